@@ -26,7 +26,11 @@ from tyreroad.bench import BenchCase
 from tyreroad.errors import InputError
 from tyreroad.ncio import write_text
 
-MODULES = ("tread_model.bench", "contact.bench_springs", "contact.bench_solver")
+MODULES = (
+    "tyreroad.tread_model.bench",
+    "tyreroad.contact.interface.bench",
+    "tyreroad.contact.solver.bench",
+)
 KEY_METRICS = 4  # metrics per row in the table; the JSON has them all
 
 

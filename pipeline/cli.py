@@ -19,9 +19,9 @@ from tyreroad.progress import TerminalProgress
 
 
 def _cmd_green(args: argparse.Namespace) -> int:
-    from pipeline.config import load_config
-    from tread_model.greens import compute_greens
     from tyreroad.ncio import check_output_path, write_dataset
+    from tyreroad.pipeline.config import load_config
+    from tyreroad.tread_model.greens import compute_greens
 
     check_output_path(args.output)
     cfg = load_config(args.config)
@@ -34,11 +34,11 @@ def _cmd_green(args: argparse.Namespace) -> int:
 
 
 def _cmd_springs(args: argparse.Namespace) -> int:
-    from contact.road import load_road
-    from contact.springs import compute_springs
-    from pipeline.config import config_from_toml_text, load_config
-    from tread_model.greens import read_greens
+    from tyreroad.contact.interface.springs import compute_springs
+    from tyreroad.contact.road.windows import load_road
     from tyreroad.ncio import check_output_path, write_dataset
+    from tyreroad.pipeline.config import config_from_toml_text, load_config
+    from tyreroad.tread_model.greens import read_greens
 
     check_output_path(args.output)
     cfg = load_config(args.config)
@@ -67,11 +67,11 @@ def _cmd_springs(args: argparse.Namespace) -> int:
 
 
 def _cmd_contact(args: argparse.Namespace) -> int:
-    from contact.solver import compute_contact, saturation_note
-    from contact.springs import read_springs
-    from pipeline.config import load_config
-    from tread_model.greens import read_greens
+    from tyreroad.contact.interface.springs import read_springs
+    from tyreroad.contact.solver.dataset import compute_contact, saturation_note
     from tyreroad.ncio import check_output_path, write_dataset
+    from tyreroad.pipeline.config import load_config
+    from tyreroad.tread_model.greens import read_greens
 
     check_output_path(args.output)
     cfg = load_config(args.config)
@@ -132,14 +132,14 @@ def _ignored_sections(config_path: Path, cfg, greens, springs) -> list[str]:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
-    from pipeline.inspect import describe
+    from tyreroad.pipeline.inspect import describe
 
     print(describe(args.file))
     return 0
 
 
 def _cmd_road(args: argparse.Namespace) -> int:
-    from contact.road import describe_road
+    from tyreroad.contact.road.describe import describe_road
 
     info = describe_road(args.file, units=args.units, resolution=args.resolution)
     if args.json:
@@ -153,31 +153,31 @@ def _cmd_road(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from pipeline.run import main_run
+    from tyreroad.pipeline.run import main_run
 
     return main_run(args)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from pipeline.demo import main_demo
+    from tyreroad.pipeline.demo import main_demo
 
     return main_demo(args)
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from pipeline.bench import main_bench
+    from tyreroad.pipeline.bench import main_bench
 
     return main_bench(args)
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from pipeline.plots import main_plot
+    from tyreroad.pipeline.plots import main_plot
 
     return main_plot(args)
 
 
 def _cmd_cache(args: argparse.Namespace) -> int:
-    from pipeline.cache import main_cache
+    from tyreroad.pipeline.cache import main_cache
 
     return main_cache(args)
 

@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from contact.config import ContactConfig, RoadConfig, SpringsConfig
-from tread_model.config import GreensConfig, GridConfig, TreadConfig
 from tyreroad.config import Section, dumps_toml, nearest, option
+from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
 from tyreroad.errors import ConfigError
+from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
 
 
 @dataclass(frozen=True)

@@ -27,12 +27,12 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from pipeline.cache import record_outputs, recorded_outputs, resolve_directory
-from pipeline.config import Config, parse_config
-from pipeline.run import REAL_STAGES, Stages, run_pipeline
-from pipeline.sweep import Workers, config_dict, run_sweep
-from tread_model.greens import flat_block_stiffness
 from tyreroad.ncio import write_text
+from tyreroad.pipeline.cache import record_outputs, recorded_outputs, resolve_directory
+from tyreroad.pipeline.config import Config, parse_config
+from tyreroad.pipeline.run import REAL_STAGES, Stages, run_pipeline
+from tyreroad.pipeline.sweep import Workers, config_dict, run_sweep
+from tyreroad.tread_model.greens import flat_block_stiffness
 
 WINDOW = 0.02  # [m] the paper's 2 cm x 2 cm tread block (sec. 3)
 DISCRETISATIONS = (10, 12, 14, 16, 18, 20)  # elements per side (paper Fig. 9)
@@ -45,7 +45,7 @@ DEMO_APPROACH = 6e-4
 
 def positions() -> dict[str, tuple[float, float]]:
     """Origins [m] of the windows A-D on the bundled road (:data:`contact.positions.POSITIONS`)."""
-    from contact.positions import POSITIONS
+    from tyreroad.contact.road.positions import POSITIONS
 
     return {k: tuple(v) for k, v in POSITIONS.items()}
 
@@ -104,7 +104,7 @@ def demo_configs(base: Config) -> dict[str, Config]:
 
 
 def _cases(path: Path) -> dict[str, xr.Dataset]:
-    from pipeline.sweep import sweep_cases
+    from tyreroad.pipeline.sweep import sweep_cases
 
     with xr.open_dataset(path) as handle:
         return sweep_cases(handle.load())
@@ -112,7 +112,7 @@ def _cases(path: Path) -> dict[str, xr.Dataset]:
 
 def write_figures(out: Path, results: dict[str, Any], road: xr.DataArray | None) -> list[Path]:
     """The demo's comparison figures (Figs. 8-12) and force maps; the run figures of A."""
-    from pipeline import plots
+    from tyreroad.pipeline import plots
 
     fig_dir = out / "figures"
     pos = _cases(results["positions"]["dataset"])
@@ -336,7 +336,7 @@ def _figures_once(out: Path, results, configs, stages: Stages, log) -> list[Path
     start = time.perf_counter()
     road = None
     if stages.real_road:
-        from contact.road import load_road
+        from tyreroad.contact.road.windows import load_road
 
         road = load_road(configs["rigid"].road, configs["rigid"].base_dir)
     paths = write_figures(out, results, road)

@@ -14,9 +14,9 @@ import sys
 import typing
 from pathlib import Path
 
-from pipeline.config import SECTIONS
 from tyreroad.config import Section
 from tyreroad.ncio import write_text
+from tyreroad.pipeline.config import SECTIONS
 
 
 def _nested(cls: type[Section]) -> list[type[Section]]:

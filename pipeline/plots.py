@@ -31,9 +31,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from pipeline.cache import record_outputs, recorded_outputs  # noqa: E402
 from tyreroad.errors import DatasetError  # noqa: E402
 from tyreroad.ncio import atomic_output, open_dataset  # noqa: E402
+from tyreroad.pipeline.cache import record_outputs, recorded_outputs  # noqa: E402
 
 FORMATS = ("png", "pdf")
 LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)))
@@ -407,7 +407,7 @@ def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
     if kind == "springs":
         return plot_road_window(ds, out_dir, road) + plot_stiffness_functions(ds, out_dir)
     if kind == "contact" and "case" in ds.dims:
-        from pipeline.sweep import sweep_cases
+        from tyreroad.pipeline.sweep import sweep_cases
 
         cases = sweep_cases(ds)
         paths = plot_relations(cases, out_dir, "sweep", "Sweep")

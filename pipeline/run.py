@@ -25,10 +25,16 @@ from typing import Any
 
 import xarray as xr
 
-from pipeline.cache import Cache, place_file, recorded_outputs, resolve_directory, stage_key
-from pipeline.config import Config, load_config
 from tyreroad.errors import InputError, SolverError
 from tyreroad.ncio import open_dataset, sha256_file, write_dataset, write_text
+from tyreroad.pipeline.cache import (
+    Cache,
+    place_file,
+    recorded_outputs,
+    resolve_directory,
+    stage_key,
+)
+from tyreroad.pipeline.config import Config, load_config
 from tyreroad.progress import ProgressCallback, TerminalProgress
 
 STAGE_SECTIONS: dict[str, tuple[str, ...]] = {
@@ -46,7 +52,7 @@ def _base_dir(func: Callable, cfg: Config) -> dict[str, Path]:
 
 
 def _real_greens(cfg: Config, progress: ProgressCallback | None) -> xr.Dataset:
-    from tread_model.greens import compute_greens
+    from tyreroad.tread_model.greens import compute_greens
 
     return compute_greens(
         cfg.tread, cfg.grid, cfg.greens, progress=progress, **_base_dir(compute_greens, cfg)
@@ -54,8 +60,8 @@ def _real_greens(cfg: Config, progress: ProgressCallback | None) -> xr.Dataset:
 
 
 def _real_springs(cfg: Config, progress: ProgressCallback | None) -> xr.Dataset:
-    from contact.road import load_road
-    from contact.springs import compute_springs
+    from tyreroad.contact.interface.springs import compute_springs
+    from tyreroad.contact.road.windows import load_road
 
     road = load_road(cfg.road, cfg.base_dir)
     return compute_springs(
@@ -66,7 +72,7 @@ def _real_springs(cfg: Config, progress: ProgressCallback | None) -> xr.Dataset:
 def _real_contact(
     greens: xr.Dataset, springs: xr.Dataset, cfg: Config, progress: ProgressCallback | None
 ) -> xr.Dataset:
-    from contact.solver import compute_contact, saturation_note
+    from tyreroad.contact.solver.dataset import compute_contact, saturation_note
 
     ds = compute_contact(
         greens, springs, cfg.contact, progress=progress, **_base_dir(compute_contact, cfg)
@@ -78,14 +84,14 @@ def _real_contact(
 
 def _real_read(stage: str, path: Path) -> xr.Dataset:
     if stage == "greens":
-        from tread_model.greens import read_greens
+        from tyreroad.tread_model.greens import read_greens
 
         return read_greens(path)
     if stage == "springs":
-        from contact.springs import read_springs
+        from tyreroad.contact.interface.springs import read_springs
 
         return read_springs(path)
-    from contact.solver import read_contact
+    from tyreroad.contact.solver.dataset import read_contact
 
     return read_contact(path)
 
@@ -104,7 +110,7 @@ def _real_road_hashes(cfg: Config) -> dict[str, str]:
         return {"road": sha256_file(path)}
     if cfg.road.synthetic is not None:
         return {}
-    from contact.road import bundled_road_path, load_road
+    from tyreroad.contact.road.windows import bundled_road_path, load_road
 
     path = bundled_road_path()
     if path.exists():
@@ -273,12 +279,12 @@ def run_pipeline(
             log("figures  up to date")
             result["figures"] = previous
         else:
-            from pipeline.plots import run_figures
+            from tyreroad.pipeline.plots import run_figures
 
             paths = {s: result[s] for s in ("greens", "springs", "contact")}
             road = None
             if stages.real_road:  # the window figure shows the scan under the grid
-                from contact.road import load_road
+                from tyreroad.contact.road.windows import load_road
 
                 road = load_road(config.road, config.base_dir)
             result["figures"] = run_figures(paths, out / "figures", stamp=stamp, log=log, road=road)
@@ -307,7 +313,7 @@ def main_run(args: argparse.Namespace) -> int:
     use_cache = False if getattr(args, "no_cache", False) else None
     progress = TerminalProgress()
     if config.sweep.parameters:
-        from pipeline.sweep import run_sweep
+        from tyreroad.pipeline.sweep import run_sweep
 
         summary = run_sweep(
             config,

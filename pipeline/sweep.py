@@ -38,12 +38,18 @@ import netCDF4
 import numpy as np
 import xarray as xr
 
-from pipeline.cache import Cache, place_file, record_outputs, recorded_outputs, resolve_directory
-from pipeline.config import SECTIONS, Config, parse_config
-from pipeline.run import REAL_STAGES, Stages, run_pipeline, stage_keys
 from tyreroad.config import Section, dumps_toml, nearest
 from tyreroad.errors import ConfigError, InputError, TyreroadError
 from tyreroad.ncio import write_dataset
+from tyreroad.pipeline.cache import (
+    Cache,
+    place_file,
+    record_outputs,
+    recorded_outputs,
+    resolve_directory,
+)
+from tyreroad.pipeline.config import SECTIONS, Config, parse_config
+from tyreroad.pipeline.run import REAL_STAGES, Stages, run_pipeline, stage_keys
 from tyreroad.progress import ProgressCallback
 
 SWEEPABLE = ("tread", "grid", "greens", "road", "springs", "contact")
@@ -625,7 +631,7 @@ def run_sweep(
         "figures": [],
     }
     if figures:
-        from pipeline.plots import plot_file
+        from tyreroad.pipeline.plots import plot_file
 
         fig_dir = out / "figures"
         key = {"sweep": stamp} if stamp and not failed else None

@@ -7,11 +7,11 @@ import json
 import pytest
 from test_pipeline_fakes import fake_greens
 
-from pipeline import cache as cache_mod
-from pipeline.cache import Cache, resolve_directory, stage_key
-from pipeline.cli import main
-from pipeline.config import Config
 from tyreroad.ncio import open_dataset
+from tyreroad.pipeline import cache as cache_mod
+from tyreroad.pipeline.cache import Cache, resolve_directory, stage_key
+from tyreroad.pipeline.cli import main
+from tyreroad.pipeline.config import Config
 
 
 def test_key_depends_on_config_inputs_and_version(monkeypatch):

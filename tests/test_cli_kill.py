@@ -30,7 +30,7 @@ max_approach = 3e-4
 
 def _command(folder):
     return [
-        sys.executable, "-m", "pipeline.cli", "run", str(folder / "run.toml"),
+        sys.executable, "-m", "tyreroad.pipeline.cli", "run", str(folder / "run.toml"),
         "--out", str(folder / "out"), "--cache-dir", str(folder / "cache"), "--no-figures",
     ]  # fmt: skip
 

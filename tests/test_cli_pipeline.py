@@ -10,10 +10,10 @@ import pytest
 import test_pipeline_fakes as fakes
 import xarray as xr
 
-from pipeline import bench, run, sweep
-from pipeline.cli import main
-from pipeline.inspect import describe
 from tyreroad.bench import BenchCase
+from tyreroad.pipeline import bench, run, sweep
+from tyreroad.pipeline.cli import main
+from tyreroad.pipeline.inspect import describe
 
 TINY = fakes.TINY_CONFIG
 
@@ -142,8 +142,8 @@ def test_bench_collects_runs_and_writes_json(work, capsys, monkeypatch):
 def test_compact_toml_keeps_the_meaning():
     import tomllib
 
-    from pipeline.config import Config
-    from pipeline.inspect import compact_toml
+    from tyreroad.pipeline.config import Config
+    from tyreroad.pipeline.inspect import compact_toml
 
     text = Config().section_toml("tread", "grid", "road", "contact")
     short = compact_toml(text)

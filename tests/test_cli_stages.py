@@ -3,7 +3,7 @@ a 'fix:' line, no traceback, no output file) for bad input."""
 
 import pytest
 
-from pipeline.cli import main
+from tyreroad.pipeline.cli import main
 
 SMALL = """
 [grid]
@@ -34,7 +34,7 @@ def test_stage_chain_writes_three_datasets(stage_files):
     out = folder / "contact.nc"
     args = ["contact", str(config), "--greens", str(folder / "greens.nc")]
     assert main([*args, "--springs", str(folder / "springs.nc"), "-o", str(out)]) == 0
-    from contact.solver import read_contact
+    from tyreroad.contact.solver.dataset import read_contact
 
     ds = read_contact(out)
     assert ds.sizes["step"] == 11 and float(ds["total_force"][-1]) > 0
@@ -84,10 +84,10 @@ def test_bad_input_gives_a_message_and_no_file(stage_files, tmp_path, capsys, co
 def test_time_stepping_predictors_agree(stage_files):
     # Both warm starts converge to the same Newton tolerance (1e-10 relative), so the force
     # curves agree to well within 1e-8 of the largest force.
-    from contact.config import ContactConfig
-    from contact.solver import compute_contact
-    from contact.springs import read_springs
-    from tread_model.greens import read_greens
+    from tyreroad.contact.config import ContactConfig
+    from tyreroad.contact.interface.springs import read_springs
+    from tyreroad.contact.solver.dataset import compute_contact
+    from tyreroad.tread_model.greens import read_greens
 
     folder, _ = stage_files
     greens, springs = read_greens(folder / "greens.nc"), read_springs(folder / "springs.nc")

@@ -4,8 +4,8 @@ import tomllib
 
 import pytest
 
-from pipeline.config import Config, config_from_toml_text, load_config, parse_config
 from tyreroad.errors import ConfigError
+from tyreroad.pipeline.config import Config, config_from_toml_text, load_config, parse_config
 
 
 def test_defaults_are_the_papers_standard_case():
@@ -76,7 +76,7 @@ def test_relative_paths_resolve_against_the_config_folder(tmp_path):
 
 
 def test_modulus_keys_the_model_ignores_are_named():
-    from tread_model.config import ConfigWarning
+    from tyreroad.tread_model.config import ConfigWarning
 
     with pytest.warns(ConfigWarning, match="does not use youngs_modulus"):
         parse_config({"tread": {"modulus": {"model": "zener", "youngs_modulus": 3e7}}})

@@ -4,7 +4,7 @@ partitioned FFT kernel run through one suite."""
 import numpy as np
 import pytest
 
-from contact.convolution import (
+from tyreroad.contact.solver.history import (
     DenseHistory,
     SpectralHistory,
     default_block,
@@ -157,7 +157,7 @@ def test_fill_equals_a_long_constant_past(kind, options):
 def test_chunked_time_transforms_give_the_same_history(monkeypatch):
     # footprint-scale grids do the time FFTs in row chunks to bound memory; force one row per
     # chunk here and compare with the dense reference (rounding, 1e-12)
-    import contact.convolution as conv
+    import tyreroad.contact.solver.history as conv
 
     monkeypatch.setattr(conv, "_CHUNK_BYTES", 1)
     rng = np.random.default_rng(5)

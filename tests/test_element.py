@@ -4,8 +4,8 @@ closed forms, the fast angular kernel against its plain reference, and Love's co
 import numpy as np
 import pytest
 
-from tread_model import element as el
-from tread_model.layer import static_surface_compliance
+from tyreroad.tread_model import element as el
+from tyreroad.tread_model.layer import static_surface_compliance
 
 A = 1e-3  # element size [m]
 
@@ -168,9 +168,9 @@ def test_production_rule_against_adaptive_quadrature(base, frequency):
     ~1e-10; measured 1e-10 and 2e-12)."""
     from scipy import integrate
 
-    from tread_model import greens as gr
-    from tread_model.config import ModulusConfig
-    from tread_model.modulus import modulus_from_config
+    from tyreroad.tread_model import greens as gr
+    from tyreroad.tread_model.config import ModulusConfig
+    from tyreroad.tread_model.modulus import modulus_from_config
 
     modulus = modulus_from_config(ModulusConfig())
     layer = gr.LayerModel(0.01, 0.48, 1100.0, base, modulus, modulus.static)

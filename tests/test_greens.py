@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.cli import main
-from tread_model import greens as gr
-from tread_model import timedomain as td
-from tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
-from tread_model.modulus import modulus_from_config
 from tyreroad.errors import ConfigError, DatasetError
 from tyreroad.ncio import write_dataset
+from tyreroad.pipeline.cli import main
+from tyreroad.tread_model import greens as gr
+from tyreroad.tread_model import timedomain as td
+from tyreroad.tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
+from tyreroad.tread_model.modulus import modulus_from_config
 
 A = 1e-3
 
@@ -187,7 +187,7 @@ def test_flat_block_stiffness(capsys):
     # (contact.punch: Fredholm integral equation, Hayes et al. 1972). A square of equal area is
     # within ~1 % of the circle (Johnson 1985 sec. 5.2), the 1 mm collocation is ~2 % soft (40 x 40
     # elements give +1.6 %): 4 % tolerance.
-    from contact.punch import stiffness
+    from tyreroad.contact.interface.punch import stiffness
 
     for nu, k in values.items():
         assert k == pytest.approx(stiffness(np.sqrt(area / np.pi), h, 25e6, nu), rel=0.04)
@@ -290,7 +290,7 @@ def test_cli_leaves_no_file_on_bad_input(tmp_path, capsys):
 @pytest.mark.slow
 def test_footprint_scale_runs():
     """150 x 100 elements (299 x 199 offsets): minutes, under 4 GiB (tread_model.bench)."""
-    from tread_model.bench import run_footprint
+    from tyreroad.tread_model.bench import run_footprint
 
     out = run_footprint()
     assert out["peak_memory_mib"] < 4096

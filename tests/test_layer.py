@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from tread_model.layer import (
+from tyreroad.tread_model.layer import (
     _SERIES_RADIUS,
     constrained_compliance,
     reference_surface_compliance,

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from contact.config import ContactConfig
-from contact.loading import (
+from tyreroad.contact.config import ContactConfig
+from tyreroad.contact.solver.loading import (
     harmonic,
     hold_each,
     impulse,

@@ -14,8 +14,9 @@ import warnings
 import numpy as np
 import pytest
 
-from tread_model.config import ModulusConfig
-from tread_model.modulus import (
+from tyreroad.errors import ConfigError, InputError, TyreroadError
+from tyreroad.tread_model.config import ModulusConfig
+from tyreroad.tread_model.modulus import (
     CausalityWarning,
     ConstantModulus,
     FractionalZenerModulus,
@@ -27,7 +28,6 @@ from tread_model.modulus import (
     read_table,
     wlf_shift,
 )
-from tyreroad.errors import ConfigError, InputError, TyreroadError
 
 F_TOP = 25.6e3  # [Hz] the paper's highest frequency (half of 51.2 kHz)
 OMEGA_ALL = 2 * np.pi * np.concatenate([[0.0], np.logspace(-2, 7, 400)])  # 0..1e7 Hz

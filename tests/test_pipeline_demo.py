@@ -8,10 +8,10 @@ import pytest
 import test_pipeline_fakes as fakes
 import xarray as xr
 
-from pipeline.config import Config
-from pipeline.demo import DISCRETISATIONS, demo_configs, stiffness_at
-from tread_model.greens import flat_block_stiffness
-from tread_model.love import rectangle_displacement
+from tyreroad.pipeline.config import Config
+from tyreroad.pipeline.demo import DISCRETISATIONS, demo_configs, stiffness_at
+from tyreroad.tread_model.greens import flat_block_stiffness
+from tyreroad.tread_model.love import rectangle_displacement
 
 
 def test_flat_stiffness_limits():
@@ -66,7 +66,7 @@ def test_demo_configs_follow_the_paper():
 
 
 def test_demo_run_with_stand_in_stages(tmp_path):
-    from pipeline.demo import run_demo
+    from tyreroad.pipeline.demo import run_demo
 
     fakes.CALLS.clear()
     messages = []

@@ -8,13 +8,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.cli import main
-from pipeline.config import load_config
-from pipeline.sweep import run_sweep
-
-pytest.importorskip("tread_model.greens")
-pytest.importorskip("contact.springs")
-pytest.importorskip("contact.solver")
+from tyreroad.pipeline.cli import main
+from tyreroad.pipeline.config import load_config
+from tyreroad.pipeline.sweep import run_sweep
 
 TINY = """
 [grid]

@@ -19,11 +19,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline.config import Config
-from pipeline.run import Stages, generic_read
-from tread_model.love import rectangle_displacement
 from tyreroad.errors import SolverError
 from tyreroad.ncio import global_attrs, sha256_file, var_attrs, write_dataset
+from tyreroad.pipeline.config import Config
+from tyreroad.pipeline.run import Stages, generic_read
+from tyreroad.tread_model.love import rectangle_displacement
 
 CALLS: Counter = Counter()
 
@@ -207,8 +207,8 @@ FAKE_STAGES = Stages(
 
 def main(argv: list[str]) -> None:
     """``python test_pipeline_fakes.py CONFIG OUT CACHE``: a run with the fakes (for kill tests)."""
-    from pipeline.config import load_config
-    from pipeline.run import run_pipeline
+    from tyreroad.pipeline.config import load_config
+    from tyreroad.pipeline.run import run_pipeline
 
     config_path, out, cache = argv
     run_pipeline(load_config(config_path), out, cache, figures=False, stages=FAKE_STAGES)

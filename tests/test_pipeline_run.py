@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 import test_pipeline_fakes as fakes
 
-from pipeline import cache as cache_mod
-from pipeline.config import load_config
-from pipeline.run import run_pipeline, stage_keys
 from tyreroad.ncio import open_dataset
+from tyreroad.pipeline import cache as cache_mod
+from tyreroad.pipeline.config import load_config
+from tyreroad.pipeline.run import run_pipeline, stage_keys
 
 TINY = fakes.TINY_CONFIG
 
@@ -215,8 +215,8 @@ def test_no_cache_writes_straight_to_out(setup):
 
 
 def test_missing_road_file_is_a_clear_error(setup):
-    from pipeline.run import REAL_STAGES
     from tyreroad.errors import InputError
+    from tyreroad.pipeline.run import REAL_STAGES
 
     (setup / "road.txt").unlink()
     with pytest.raises(InputError, match="road.file"):

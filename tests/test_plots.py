@@ -9,10 +9,10 @@ import pytest
 import test_pipeline_fakes as fakes
 import xarray as xr
 
-from pipeline import plots
-from pipeline.config import Config
 from tyreroad.errors import DatasetError
 from tyreroad.ncio import write_dataset
+from tyreroad.pipeline import plots
+from tyreroad.pipeline.config import Config
 
 
 @pytest.fixture(scope="module")

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from contact import punch
-from tread_model.layer import static_compliance_ratio
+from tyreroad.contact.interface import punch
+from tyreroad.tread_model.layer import static_compliance_ratio
 
 CASES = [("bonded", 0.3), ("bonded", 0.48), ("sliding", 0.3), ("bonded", 0.5)]
 

@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from SurfaceTopography import Topography
 
-from contact import road as rd
-from contact.config import RoadConfig, SyntheticRoadConfig
-from contact.roughness import save_road_netcdf
-from pipeline.cli import main as cli_main
+from tyreroad.contact.config import RoadConfig, SyntheticRoadConfig
+from tyreroad.contact.road import cleaning, describe, readers, windows
+from tyreroad.contact.road.synthetic import save_road_netcdf
 from tyreroad.errors import ConfigError, InputError
+from tyreroad.pipeline.cli import main as cli_main
 
 DX = 40e-6
 
@@ -45,7 +46,7 @@ def test_areal_formats_round_trip_through_netcdf(tmp_path, fmt, unit):
     topo = Topography(np.ma.masked_invalid(z.T * f), (nx * DX * f, ny * DX * f), unit=unit)
     path = tmp_path / f"scan{suffix}"
     write(topo, str(path))
-    road = rd.read_road(path)
+    road = readers.read_road(path)
     assert road.dims == ("y", "x") and road.shape == z.shape
     assert road.attrs["resolution_x"] == pytest.approx(DX, rel=1e-7)  # ST netCDF: float32 sizes
     assert road.attrs["resolution_y"] == pytest.approx(DX, rel=1e-7)
@@ -54,7 +55,7 @@ def test_areal_formats_round_trip_through_netcdf(tmp_path, fmt, unit):
     np.testing.assert_allclose(road.values, z, rtol=1e-14, atol=0)
     # ... and through our netCDF (float32 when NaN are present: 6e-8 relative)
     nc = save_road_netcdf(road, tmp_path / "road.nc")
-    back = rd.read_road(nc)
+    back = readers.read_road(nc)
     assert back.attrs["format"] == "netcdf (tyreroad road)"
     np.testing.assert_allclose(back.values, z, rtol=1e-7)
     np.testing.assert_allclose(back.x.values, road.x.values, rtol=1e-12)
@@ -77,7 +78,7 @@ def test_sdf_ascii_written_by_hand(tmp_path):
     ]
     path = tmp_path / "scan.sdf"
     path.write_text("\n".join([*header, *rows, "*", ""]))
-    road = rd.read_road(path)
+    road = readers.read_road(path)
     assert road.attrs["format"] == "sdf"
     assert road.attrs["resolution_x"] == pytest.approx(4e-5)
     assert road.attrs["resolution_y"] == pytest.approx(5e-5)
@@ -93,7 +94,7 @@ def test_areal_wrong_unit_in_file(tmp_path):
     path = tmp_path / "bad.x3p"
     topo.to_x3p(str(path))
     with pytest.raises(InputError, match="rms height .*unit stated in the file") as err:
-        rd.read_road(path, units="um")  # the file's unit wins: the argument cannot rescue it
+        readers.read_road(path, units="um")  # the file's unit wins: the argument cannot rescue it
     assert "correct the unit in the file" in err.value.fix
 
 
@@ -104,10 +105,10 @@ def test_npy_needs_units_and_resolution(tmp_path):
     path = tmp_path / "scan.npy"
     save_npy(str(path), Topography(z.T * 1e6, (1.0, 1.0), unit="um"))
     with pytest.raises(InputError, match="does not say its unit"):
-        rd.read_road(path)
+        readers.read_road(path)
     with pytest.raises(InputError, match="lateral size"):
-        rd.read_road(path, units="um")
-    road = rd.read_road(path, units="um", resolution=DX)
+        readers.read_road(path, units="um")
+    road = readers.read_road(path, units="um", resolution=DX)
     np.testing.assert_allclose(road.values, z, rtol=1e-14)
     assert road.attrs["resolution_x"] == pytest.approx(DX)
     assert road.attrs["units_from"] == "argument"
@@ -117,17 +118,17 @@ def test_plain_text_matrix_without_header(tmp_path):
     z = _heights(10, 12)
     path = tmp_path / "plain.txt"
     np.savetxt(path, z * 1e3)  # rows along x, in mm, no header
-    road = rd.read_road(path, units="mm", resolution=DX)
+    road = readers.read_road(path, units="mm", resolution=DX)
     np.testing.assert_allclose(road.values, z, rtol=1e-14)
     with pytest.raises(InputError, match="unit"):
-        rd.read_road(path)
+        readers.read_road(path)
 
 
 def test_own_netcdf_schema_packed(tmp_path):
     z = _heights()
-    road = rd.road_dataarray(z, DX, 2 * DX)
+    road = readers.road_dataarray(z, DX, 2 * DX)
     path = save_road_netcdf(road, tmp_path / "r.nc", packed=True)
-    back = rd.read_road(path)
+    back = readers.read_road(path)
     step = np.abs(z).max() / 32000
     assert np.abs(back.values - z).max() <= 0.5 * step * (1 + 1e-9)
     assert back.attrs["resolution_y"] == pytest.approx(2 * DX)
@@ -138,9 +139,9 @@ def test_unreadable_file(tmp_path):
     path = tmp_path / "junk.sur"
     path.write_bytes(b"\x00\x01garbage")
     with pytest.raises(InputError, match="not a readable road scan"):
-        rd.read_road(path)
+        readers.read_road(path)
     with pytest.raises(InputError, match="no such road file"):
-        rd.read_road(tmp_path / "absent.x3p")
+        readers.read_road(tmp_path / "absent.x3p")
 
 
 @pytest.mark.parametrize("suffix", [".x3p", ".sdf", ".opd", ".sur"])
@@ -151,13 +152,13 @@ def test_garbage_with_a_known_suffix_is_refused(tmp_path, suffix):
     path = tmp_path / f"scan{suffix}"
     path.write_bytes(np.random.default_rng(0).bytes(5000))
     with pytest.raises(InputError, match=rf"named \{suffix} but its content is not") as err:
-        rd.read_road(path, units="um", resolution=DX)
+        readers.read_road(path, units="um", resolution=DX)
     assert str(path) in str(err.value) and "detected it as 'hgt'" in str(err.value)
     assert "re-export" in err.value.fix
 
 
 def test_suffix_formats_come_from_the_readers():
-    table = rd._formats_of_suffix()
+    table = readers._formats_of_suffix()
     assert table[".x3p"] == {"x3p"} and table[".sdf"] == {"sdf"} and table[".opd"] == {"opd"}
     assert {"asc", "xyz"} <= table[".csv"] and {"asc", "metropro"} <= table[".dat"]
 
@@ -172,16 +173,16 @@ def test_tyreroad_datasets_are_not_roads(tmp_path, kind):
     ds.attrs.update(global_attrs(kind, ""))
     path = write_dataset(ds, tmp_path / f"{kind}.nc")
     with pytest.raises(InputError, match=f"this is a tyreroad {kind} dataset .*not a road"):
-        rd.read_road(path)
+        readers.read_road(path)
     renamed = tmp_path / f"{kind}.x3p"  # found by content, not by name
     path.rename(renamed)
     with pytest.raises(InputError, match=f"tyreroad {kind} dataset"):
-        rd.read_road(renamed)
+        readers.read_road(renamed)
 
 
 def test_a_directory_is_not_a_road(tmp_path, capsys):
     with pytest.raises(InputError, match="is a directory"):
-        rd.read_road(tmp_path)
+        readers.read_road(tmp_path)
     assert cli_main(["road", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "is a directory" in err and "no such road file" not in err
@@ -205,14 +206,14 @@ def test_profile_csv_with_dropouts(tmp_path):
         rows.append(f"{x:.1f},{field}")
     path = tmp_path / "prof.csv"
     path.write_text("\n".join(rows) + "\n")
-    road = rd.read_road(path)
+    road = readers.read_road(path)
     assert road.attrs["kind"] == "profile" and road.shape == (1, 12)
     z = road.values[0]
     assert int(np.isnan(z).sum()) == 5
     assert np.flatnonzero(np.isnan(z)).tolist() == [2, 4, 6, 7, 9]
     assert road.attrs["resolution_x"] == pytest.approx(0.5e-3)
     assert z[1] == pytest.approx(heights[1] * 1e-6, rel=1e-6)  # um -> m
-    info = rd.describe_road(path)
+    info = describe.describe_road(path)
     assert info["missing"] == 5 and info["missing_fraction"] == pytest.approx(5 / 12)
     assert info["ny"] == 1 and info["dy"] is None
 
@@ -222,13 +223,13 @@ def test_profile_whitespace_units_from_comment_or_argument(tmp_path):
     z = np.cos(x) * 0.2
     path = tmp_path / "p.txt"
     np.savetxt(path, np.column_stack([x, z]), header="units: mm\nx z")
-    road = rd.read_road(path)
+    road = readers.read_road(path)
     np.testing.assert_allclose(road.values[0], z * 1e-3)
     path2 = tmp_path / "p2.dat"
     np.savetxt(path2, np.column_stack([x, z]))
     with pytest.raises(InputError, match="does not give the unit"):
-        rd.read_road(path2)
-    assert rd.read_road(path2, units="mm").attrs["units_from"] == "argument"
+        readers.read_road(path2)
+    assert readers.read_road(path2, units="mm").attrs["units_from"] == "argument"
 
 
 @pytest.mark.parametrize(
@@ -242,7 +243,7 @@ def test_profile_header_units(tmp_path, header):
         body = [line.replace(".", ",") for line in body]
     path = tmp_path / "p.txt"
     path.write_text("\n".join([header, *body]) + "\n")
-    road = rd.read_road(path)
+    road = readers.read_road(path)
     assert road.attrs["resolution_x"] == pytest.approx(1e-4)
     np.testing.assert_allclose(road.values[0], 50e-6 * np.cos(np.arange(40)), atol=1e-11)
 
@@ -258,7 +259,7 @@ def test_describe_long_profile_uses_iso_baselines(tmp_path):
     path = tmp_path / "laser.csv"
     lines = ["x [m],z [m]"] + [f"{k * dx:.6f},{v:.9e}" for k, v in zip(i, z, strict=True)]
     path.write_text("\n".join(lines) + "\n")
-    info = rd.describe_road(path)
+    info = describe.describe_road(path)
     assert info["mpd_baseline"] == pytest.approx(0.1)
     assert info["mpd_baselines"] == 2 and info["mpd_note"].startswith("100 mm")
     assert info["mpd"] == pytest.approx(a * np.cos(np.pi * dx / lam), rel=1e-8)  # 9-digit file
@@ -275,7 +276,7 @@ def test_irregular_profile_is_interpolated(tmp_path):
     path = tmp_path / "irregular.csv"
     rows = [f"{a:.9f},{b:.9f}" for a, b in zip(x, z, strict=True)]
     path.write_text("x [mm],z [mm]\n" + "\n".join(rows) + "\n")
-    road = rd.read_road(path)
+    road = readers.read_road(path)
     dx = road.attrs["resolution_x"]
     assert dx == pytest.approx(np.median(np.diff(x)) * 1e-3)
     grid = x[0] * 1e-3 + dx * np.arange(road.sizes["x"])
@@ -287,7 +288,7 @@ def test_profile_non_increasing_distance(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("x [mm],z [mm]\n0.0,0.1\n0.5,0.2\n0.5,0.1\n1.0,0.0\n")
     with pytest.raises(InputError, match="does not increase at sample 3"):
-        rd.read_road(path)
+        readers.read_road(path)
 
 
 def test_units_plausibility(tmp_path):
@@ -296,27 +297,27 @@ def test_units_plausibility(tmp_path):
     path = tmp_path / "p.csv"
     np.savetxt(path, np.column_stack([x, z]), delimiter=",", header="x,z", comments="")
     with pytest.raises(InputError, match="rms height .* read as m"):
-        rd.read_road(path, units="m")  # heights of 0.35 "m" rms
+        readers.read_road(path, units="m")  # heights of 0.35 "m" rms
     path.write_text(
         "x [m],z [mm]\n" + "\n".join(f"{a:.1f},{b:.4f}" for a, b in zip(x, z, strict=True))
     )
     with pytest.raises(InputError, match="coarser than 5 mm"):
-        rd.read_road(path)  # 0.1 "m" spacing
+        readers.read_road(path)  # 0.1 "m" spacing
     path.write_text(
         "x [mm],z [nm]\n" + "\n".join(f"{a:.1f},{b:.4f}" for a, b in zip(x, z, strict=True))
     )
     with pytest.raises(InputError, match="implausibly small"):
-        rd.read_road(path)
+        readers.read_road(path)
     # heights written in um, read in the unit given (mm): the message names mm, not m
     path.write_text(
         "x [mm],z\n" + "\n".join(f"{a:.1f},{b * 1e3:.4f}" for a, b in zip(x, z, strict=True))
     )
     with pytest.raises(InputError, match="read as mm .*--units.*probably in um") as err:
-        rd.read_road(path, units="mm")
+        readers.read_road(path, units="mm")
     assert "read as m " not in str(err.value) and "--units um" in err.value.fix
     path.write_text("x [furlong],z [mm]\n0,1\n1,2\n")
     with pytest.raises(InputError, match="does not give the unit"):
-        rd.read_road(path)  # an unknown bracketed unit is no unit; the fix names the choices
+        readers.read_road(path)  # an unknown bracketed unit is no unit; the fix names the choices
 
 
 def test_profile_extrusion_in_load_road(tmp_path):
@@ -324,12 +325,12 @@ def test_profile_extrusion_in_load_road(tmp_path):
     z = 0.3 * np.sin(2 * np.pi * x / 4.0)
     path = tmp_path / "p.csv"
     np.savetxt(path, np.column_stack([x, z]), delimiter=",", header="x_mm,z_mm", comments="")
-    road = rd.load_road(RoadConfig(file="p.csv", profile_width=0.01, detrend="none"), tmp_path)
+    road = windows.load_road(RoadConfig(file="p.csv", profile_width=0.01, detrend="none"), tmp_path)
     assert road.shape == (200, 400)  # 10 mm / 0.05 mm rows
     np.testing.assert_array_equal(road.values[0], road.values[-1])  # no transverse roughness
     np.testing.assert_allclose(road.values[0], z * 1e-3)
     assert road.attrs["kind"] == "profile (extruded)"
-    rd.check_window(road, (0.0, 0.0), (0.01, 0.01), element_size=1e-3)
+    windows.check_window(road, (0.0, 0.0), (0.01, 0.01), element_size=1e-3)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -345,12 +346,12 @@ def test_fill_missing_reproduces_harmonic_fields():
     z[5:12, 8:20] = np.nan
     z[20, 30] = np.nan
     z[25:27, 2:4] = np.nan
-    np.testing.assert_allclose(rd.fill_missing(z), plane, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(cleaning.fill_missing(z), plane, rtol=1e-12, atol=1e-18)
 
 
 def test_fill_missing_profile_is_linear_interpolation():
     z = np.array([[0.0, np.nan, np.nan, 3.0, np.nan]])
-    np.testing.assert_allclose(rd.fill_missing(z), [[0.0, 1.0, 2.0, 3.0, 3.0]])
+    np.testing.assert_allclose(cleaning.fill_missing(z), [[0.0, 1.0, 2.0, 3.0, 3.0]])
 
 
 def test_despike_finds_spikes():
@@ -359,7 +360,7 @@ def test_despike_finds_spikes():
     dirty = z.copy()
     for iy, ix in spikes:
         dirty[iy, ix] += 5e-3  # 500 local standard deviations
-    out, n = rd.despike(dirty, threshold=6.0)
+    out, n = cleaning.despike(dirty, threshold=6.0)
     assert n == len(spikes)
     assert all(np.isnan(out[s]) for s in spikes)
 
@@ -369,46 +370,48 @@ def test_detrend_modes():
     yy, xx = np.mgrid[0:ny, 0:nx] * DX
     rough = _heights(ny, nx, seed=4)
     tilted = rough + 0.01 * xx - 0.02 * yy + 1e-3
-    plane_removed = rd.detrend(tilted, "plane", DX, DX)
-    np.testing.assert_allclose(plane_removed, rd.detrend(rough, "plane", DX, DX), atol=1e-15)
+    plane_removed = cleaning.detrend(tilted, "plane", DX, DX)
+    np.testing.assert_allclose(plane_removed, cleaning.detrend(rough, "plane", DX, DX), atol=1e-15)
     # the complete-grid shortcut agrees with a plain least-squares fit (rounding: 1e-15 m)
     a = np.column_stack([np.ones(xx.size), xx.ravel(), yy.ravel()])
     coef = np.linalg.lstsq(a, tilted.ravel(), rcond=None)[0]
     np.testing.assert_allclose(plane_removed, tilted - (a @ coef).reshape(ny, nx), atol=1e-15)
     holed = tilted.copy()
     holed[3, 4] = np.nan  # takes the general (masked least-squares) path
-    np.testing.assert_allclose(rd.detrend(holed, "plane", DX, DX)[0], plane_removed[0], atol=2e-6)
-    lines = rd.detrend(tilted, "line", DX, DX)
+    np.testing.assert_allclose(
+        cleaning.detrend(holed, "plane", DX, DX)[0], plane_removed[0], atol=2e-6
+    )
+    lines = cleaning.detrend(tilted, "line", DX, DX)
     assert np.allclose(lines.mean(axis=1), 0.0, atol=1e-15)
-    assert rd.detrend(tilted, "mean").mean() == pytest.approx(0.0, abs=1e-15)
-    np.testing.assert_array_equal(rd.detrend(tilted, "none"), tilted)
+    assert cleaning.detrend(tilted, "mean").mean() == pytest.approx(0.0, abs=1e-15)
+    np.testing.assert_array_equal(cleaning.detrend(tilted, "none"), tilted)
 
 
 # ------------------------------------------------------------------------------------------------
 # load_road, check_window, describe_road
 # ------------------------------------------------------------------------------------------------
 def _road_file(tmp_path, z, name="r.nc", dx=DX):
-    return save_road_netcdf(rd.road_dataarray(z, dx), tmp_path / name, packed=False)
+    return save_road_netcdf(readers.road_dataarray(z, dx), tmp_path / name, packed=False)
 
 
 def test_load_road_fills_and_records_missing(tmp_path):
     z = _heights(100, 100)
     z[10:14, 10:14] = np.nan  # 16 drop-outs in the lower-left
     _road_file(tmp_path, z)
-    road = rd.load_road(RoadConfig(file="r.nc", detrend="none"), tmp_path)
+    road = windows.load_road(RoadConfig(file="r.nc", detrend="none"), tmp_path)
     assert np.all(np.isfinite(road.values))
     assert road.attrs["missing_samples"] == 16 and int(road["missing"].sum()) == 16
     np.testing.assert_allclose(road.values[~road["missing"].values], z[np.isfinite(z)], rtol=1e-7)
     # a 1.6 mm window containing the hole: 16 of 1600 = 1 %: fine at 5 %, refused at 0.5 %
-    rd.check_window(road, (0.0, 0.0), (1.6e-3, 1.6e-3))
+    windows.check_window(road, (0.0, 0.0), (1.6e-3, 1.6e-3))
     with pytest.raises(InputError, match=r"16 of 1600 samples .* max_missing_fraction"):
-        rd.check_window(road, (0.0, 0.0), (1.6e-3, 1.6e-3), max_missing_fraction=0.005)
+        windows.check_window(road, (0.0, 0.0), (1.6e-3, 1.6e-3), max_missing_fraction=0.005)
     # the same limit from the config
-    strict = rd.load_road(RoadConfig(file="r.nc", max_missing_fraction=0.001), tmp_path)
+    strict = windows.load_road(RoadConfig(file="r.nc", max_missing_fraction=0.001), tmp_path)
     with pytest.raises(InputError, match="missing in the scan"):
-        rd.check_window(strict, (0.0, 0.0), (1.6e-3, 1.6e-3))
+        windows.check_window(strict, (0.0, 0.0), (1.6e-3, 1.6e-3))
     # windows away from the hole are clean
-    rd.check_window(strict, (2e-3, 2e-3), (1.6e-3, 1.6e-3))
+    windows.check_window(strict, (2e-3, 2e-3), (1.6e-3, 1.6e-3))
 
 
 def test_load_road_despikes_and_fills(tmp_path):
@@ -418,7 +421,7 @@ def test_load_road_despikes_and_fills(tmp_path):
     for s in spikes:
         dirty[s] -= 4e-3  # downward spikes (dust-free drop-in of the laser)
     _road_file(tmp_path, dirty)
-    road = rd.load_road(RoadConfig(file="r.nc", despike=6.0, detrend="none"), tmp_path)
+    road = windows.load_road(RoadConfig(file="r.nc", despike=6.0, detrend="none"), tmp_path)
     assert road.attrs["despiked"] == 3 and road.attrs["missing_samples"] == 3
     assert all(road["missing"].values[s] for s in spikes)
     # the Laplace fill of a single sample is the mean of its 4 neighbours: well inside the
@@ -428,65 +431,68 @@ def test_load_road_despikes_and_fills(tmp_path):
 
 def test_descending_netcdf_coordinates(tmp_path):
     z = _heights(6, 8)
-    road = rd.road_dataarray(z, DX)
+    road = readers.road_dataarray(z, DX)
     flipped = road.isel(y=slice(None, None, -1))
     path = save_road_netcdf(flipped, tmp_path / "flip.nc", packed=False)
-    back = rd.read_road(path)
+    back = readers.read_road(path)
     np.testing.assert_allclose(back.values, z, rtol=1e-7)
     assert np.all(np.diff(back.y.values) > 0)
 
 
 def test_window_slices_and_bad_windows(tmp_path):
-    road = rd.road_dataarray(np.zeros((100, 100)), DX)  # 4 mm x 4 mm
-    sy, sx = rd.window_slices(road, (0.0, 0.0), (2e-3, 2e-3))
+    road = readers.road_dataarray(np.zeros((100, 100)), DX)  # 4 mm x 4 mm
+    sy, sx = windows.window_slices(road, (0.0, 0.0), (2e-3, 2e-3))
     assert (sy, sx) == (slice(0, 50), slice(0, 50))
-    sy2, sx2 = rd.window_slices(road, (2e-3, 0.0), (2e-3, 2e-3))
+    sy2, sx2 = windows.window_slices(road, (2e-3, 0.0), (2e-3, 2e-3))
     assert sx2 == slice(50, 100)  # side by side: no shared sample
     with pytest.raises(InputError, match="outside the road scan"):
-        rd.check_window(road, (3e-3, 0.0), (2e-3, 2e-3))
+        windows.check_window(road, (3e-3, 0.0), (2e-3, 2e-3))
     with pytest.raises(InputError, match="outside the road scan"):
-        rd.check_window(road, (0.0, -1e-4), (2e-3, 2e-3))
+        windows.check_window(road, (0.0, -1e-4), (2e-3, 2e-3))
     with pytest.raises(InputError, match="too coarse"):
-        rd.check_window(road, (0.0, 0.0), (2e-3, 2e-3), element_size=6e-5)
+        windows.check_window(road, (0.0, 0.0), (2e-3, 2e-3), element_size=6e-5)
     nan_road = road.copy(data=np.full((100, 100), np.nan))
     with pytest.raises(InputError, match="NaN"):
-        rd.check_window(nan_road, (0.0, 0.0), (1e-3, 1e-3))
+        windows.check_window(nan_road, (0.0, 0.0), (1e-3, 1e-3))
 
 
 def test_load_road_config_errors(tmp_path):
     with pytest.raises(ConfigError, match="both 'file'"):
-        rd.load_road(RoadConfig(file="x.nc", synthetic=SyntheticRoadConfig()), tmp_path)
+        windows.load_road(RoadConfig(file="x.nc", synthetic=SyntheticRoadConfig()), tmp_path)
     with pytest.raises(InputError, match="no such road file"):
-        rd.load_road(RoadConfig(file="absent.nc"), tmp_path)
+        windows.load_road(RoadConfig(file="absent.nc"), tmp_path)
     z = np.full((10, 10), np.nan)
     _road_file(tmp_path, z, "allnan.nc")
     with pytest.raises(InputError, match="every sample is missing"):
-        rd.load_road(RoadConfig(file="allnan.nc"), tmp_path)
+        windows.load_road(RoadConfig(file="allnan.nc"), tmp_path)
 
 
 def test_load_road_synthetic_and_bundled():
     cfg = RoadConfig(synthetic=SyntheticRoadConfig(size=(0.01, 0.005), mpd=0.4e-3))
-    road = rd.load_road(cfg, None)
+    road = windows.load_road(cfg, None)
     assert road.shape == (132, 263)
     assert road.attrs["source_file"] == "synthetic:dense_asphalt_0_8"
     assert len(road.attrs["sha256"]) == 64
-    bundled = rd.load_road(RoadConfig(), None)
+    bundled = windows.load_road(RoadConfig(), None)
     assert bundled.shape == (1316, 1316)
     assert bundled.attrs["source_file"].endswith("dense_asphalt_0_8.nc")
     assert bundled.attrs["resolution_x"] == pytest.approx(38e-6)
 
 
-def test_bundled_road_regenerated_when_absent(monkeypatch, tmp_path):
-    # A non-editable install has no data/roads: load_road regenerates the same heights
-    shipped = rd.load_road(RoadConfig(), None)
-    monkeypatch.setattr(rd, "bundled_road_path", lambda: tmp_path / "absent.nc")
-    regen = rd.load_road(RoadConfig(), None)
-    np.testing.assert_array_equal(regen.values, shipped.values)
-    assert regen.attrs["source_file"] == "synthetic:dense_asphalt_0_8"
+def test_bundled_road_is_package_data(monkeypatch, tmp_path):
+    # found through importlib.resources inside the installed tyreroad.data package, so a wheel
+    # finds it as a checkout does; a broken installation is refused with a clear message
+    import importlib.resources
+
+    path = windows.bundled_road_path()
+    assert path.parent.parent == Path(str(importlib.resources.files("tyreroad.data")))
+    monkeypatch.setattr(importlib.resources, "files", lambda package: tmp_path)
+    with pytest.raises(InputError, match="missing from this installation"):
+        windows.load_road(RoadConfig(), None)
 
 
 def test_describe_road_and_cli(tmp_path, capsys):
-    from contact.roughness import RoadRecipe, synthetic_road
+    from tyreroad.contact.road.synthetic import RoadRecipe, synthetic_road
 
     r = RoadRecipe(
         name="t",
@@ -499,7 +505,7 @@ def test_describe_road_and_cli(tmp_path, capsys):
     )
     road = synthetic_road(r)
     path = save_road_netcdf(road, tmp_path / "t.nc", packed=False)
-    info = rd.describe_road(path)
+    info = describe.describe_road(path)
     json.dumps(info, allow_nan=False)  # JSON-able, no NaN
     assert (info["nx"], info["ny"]) == (300, 150)
     assert info["mpd"] == pytest.approx(0.45e-3, rel=1e-4)  # float32 storage

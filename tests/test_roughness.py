@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from contact import roughness, texture
-from contact.config import SyntheticRoadConfig
-from contact.positions import POSITIONS, WINDOW
-from contact.road import bundled_road_path, check_window, read_road
+from tyreroad.contact.config import SyntheticRoadConfig
+from tyreroad.contact.road import synthetic as roughness
+from tyreroad.contact.road import texture
+from tyreroad.contact.road.positions import POSITIONS, WINDOW
+from tyreroad.contact.road.readers import read_road
+from tyreroad.contact.road.windows import bundled_road_path, check_window
 from tyreroad.errors import ConfigError
 
 SMALL = roughness.RoadRecipe(
@@ -286,10 +288,10 @@ def test_chippings_recipe_config_and_errors():
 
 
 def test_chippings_road_loads_and_feeds_the_springs():
-    from contact import springs
-    from contact.config import RoadConfig, SpringsConfig
-    from contact.road import load_road
-    from tread_model.config import GridConfig, TreadConfig
+    from tyreroad.contact.config import RoadConfig, SpringsConfig
+    from tyreroad.contact.interface import springs
+    from tyreroad.contact.road.windows import load_road
+    from tyreroad.tread_model.config import GridConfig, TreadConfig
 
     synthetic = SyntheticRoadConfig(
         recipe="dense_asphalt_0_8_chippings", size=(0.012, 0.012), resolution=76e-6

@@ -5,21 +5,13 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from contact.loading import Loading, harmonic, hold_each, ramp_approaches
-from contact.solver import (
-    Compliance,
-    LinearSprings,
-    PowerLawSprings,
-    SolverSettings,
-    influence_matrix,
-    run_static,
-    run_time,
-    solve_rigid_step,
-    solve_springs_step,
-    tangent_stiffness,
-)
-from tread_model.love import element_influence
+from tyreroad.contact.interface.laws import LinearSprings, PowerLawSprings
+from tyreroad.contact.solver.drivers import SolverSettings, run_static, run_time
+from tyreroad.contact.solver.loading import Loading, harmonic, hold_each, ramp_approaches
+from tyreroad.contact.solver.newton import solve_rigid_step, solve_springs_step, tangent_stiffness
+from tyreroad.contact.solver.operator import Compliance, influence_matrix
 from tyreroad.errors import SolverError
+from tyreroad.tread_model.love import element_influence
 
 E, NU = 25e6, 0.48  # the paper's static tread modulus [Pa] and a rubber Poisson ratio
 E_STAR = E / (1 - NU**2)
@@ -205,8 +197,8 @@ def test_hertz_sphere_on_the_tread_models_halfspace():
     # The same Hertz check (Johnson 1985, eq. 4.23; 2 % as the issue asks) through the tread
     # model itself: g_static of base = "halfspace" from compute_greens (numerical element
     # integration, not Love's closed form), static modulus E = 25 MPa of the default tread.
-    from tread_model.config import GreensConfig, GridConfig, TreadConfig
-    from tread_model.greens import compute_greens
+    from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
+    from tyreroad.tread_model.greens import compute_greens
 
     n, a, radius = 31, 1e-4, 0.05
     greens = compute_greens(
@@ -405,7 +397,7 @@ def test_tabulated_law_and_its_compiled_twin_agree():
     # 256-sample table of F = c zeta^1.5 reproduces the law: the force is the integral of the
     # piecewise-linear stiffness, whose error is dominated by the first interval (k ~ sqrt(zeta):
     # 0.25 c s1^1.5, carried forward) plus O(s^2 k'') elsewhere (1e-4 relative)
-    from contact.solver import TabulatedSprings, _table_law
+    from tyreroad.contact.interface.laws import TabulatedSprings, _table_law
 
     rng = np.random.default_rng(2)
     power = PowerLawSprings(5e8)
@@ -426,7 +418,7 @@ def test_tabulated_law_and_its_compiled_twin_agree():
 def test_compiled_time_steps_equal_the_python_path(flat):
     # the compiled chord kernel makes the same iterations as the Python path (the direction by
     # the Woodbury form of the same Jacobian differs by rounding only): forces agree to 1e-9
-    from contact.solver import TabulatedSprings
+    from tyreroad.contact.interface.laws import TabulatedSprings
 
     n = 8
     g = zener_kernel(halfspace(n, 1e-3), ng=64)

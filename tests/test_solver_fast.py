@@ -5,21 +5,17 @@ the fused compiled step against the Python Newton path."""
 import numpy as np
 import pytest
 
-from contact.loading import Loading, harmonic
-from contact.solver import (
-    Compliance,
+from tyreroad.contact.interface.laws import (
     PowerLawSprings,
-    Predictor,
-    SolverSettings,
     TabulatedSprings,
     _table_law,
     _table_law_from,
-    chord_correction,
-    chord_inverse,
-    influence_matrix,
-    run_time,
 )
-from tread_model.love import element_influence
+from tyreroad.contact.solver.drivers import Predictor, SolverSettings, run_time
+from tyreroad.contact.solver.loading import Loading, harmonic
+from tyreroad.contact.solver.newton import chord_correction, chord_inverse
+from tyreroad.contact.solver.operator import Compliance, influence_matrix
+from tyreroad.tread_model.love import element_influence
 
 E, NU, A = 25e6, 0.48, 1e-3  # the paper's static tread modulus [Pa], rubber, 1 mm elements
 DT = 1.0 / 51200.0  # the paper's sampling interval [s]
@@ -158,7 +154,7 @@ def test_compiled_steps_need_fewer_iterations_with_the_adaptive_predictor():
 def test_symmetric_products_from_one_triangle_equal_the_general_ones():
     # reciprocity makes G1 symmetric; dsymv reads one triangle and must give G x to rounding
     # (1e-14 relative); an asymmetric kernel (shifted) is detected and keeps the general product
-    from contact.solver import DSYMV, _product
+    from tyreroad.contact.solver._kernels import DSYMV, _product
 
     n = 7
     sym = Compliance(halfspace(n), (n, n))

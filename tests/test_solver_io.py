@@ -5,18 +5,17 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from contact.config import ContactConfig
-from contact.solver import (
+from tyreroad.contact.config import ContactConfig
+from tyreroad.contact.interface.laws import LinearSprings, PowerLawSprings
+from tyreroad.contact.solver.dataset import (
     CONTACT_VARIABLES,
-    LinearSprings,
-    PowerLawSprings,
     check_compatible,
     compute_contact,
     read_contact,
 )
-from tread_model.love import element_influence
 from tyreroad.errors import DatasetError, SolverError
 from tyreroad.ncio import global_attrs, var_attrs, write_dataset
+from tyreroad.tread_model.love import element_influence
 
 A, E, NU, FS = 1e-3, 25e6, 0.48, 51200.0
 
@@ -146,7 +145,8 @@ def test_window_smaller_than_the_greens_offsets_uses_the_central_part():
 
 
 def test_the_springs_laws_of_a_dataset_drive_the_solver():
-    springs_mod = pytest.importorskip("contact.springs")
+    from tyreroad.contact.interface import laws as springs_mod
+
     springs = springs_like(5, seed=4, k=2e5)
     cfg = ContactConfig(max_approach=8e-5, approach_steps=4)
     from_file = compute_contact(greens_like(5), springs, cfg)
@@ -209,8 +209,8 @@ def test_springs_tables_feed_the_compiled_kernel():
     # springs.nc's table representation is taken over exactly by TabulatedSprings (rounding,
     # 1e-12), and a time-stepped run through the compiled kernel equals the Python path with the
     # same linear law (1e-9: both converge to the 1e-10 Newton tolerance)
-    springs_mod = pytest.importorskip("contact.springs")
-    from contact.solver import TabulatedSprings
+    from tyreroad.contact.interface import laws as springs_mod
+    from tyreroad.contact.interface.laws import TabulatedSprings
 
     springs = springs_like(5, seed=4, k=2e5)
     laws = springs_mod.SpringLaws.from_dataset(springs)
@@ -227,7 +227,7 @@ def test_springs_tables_feed_the_compiled_kernel():
 def test_saturation_note_names_the_first_saturated_step():
     import xarray as xr
 
-    from contact.solver import saturation_note
+    from tyreroad.contact.solver.dataset import saturation_note
 
     ds = xr.Dataset(
         {"saturated_elements": ("step", [0, 0, 3, 5]), "approach": ("step", [0, 1e-4, 2e-4, 3e-4])}

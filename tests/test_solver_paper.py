@@ -1,8 +1,7 @@
 """The paper's tread block on the bundled road (Andersson & Kropp 2008, sec. 4, Figs. 8-12):
 20 x 20 elements of 1 mm at positions A-D, springs vs rigid contact.
 
-These need the other stages (Green's functions, road, springs); they skip cleanly when those are
-not importable or the bundled road is absent. The road and the tread are not the paper's (the
+The road and the tread are not the paper's (the
 paper's scan is not available), so the tests check the paper's *character*, not its numbers.
 """
 
@@ -11,27 +10,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-greens_mod = pytest.importorskip("tread_model.greens")
-road_mod = pytest.importorskip("contact.road")
-springs_mod = pytest.importorskip("contact.springs")
-positions_mod = pytest.importorskip("contact.positions")
-
-from contact.config import ContactConfig, RoadConfig, SpringsConfig  # noqa: E402
-from contact.solver import Compliance, compute_contact  # noqa: E402
-from tread_model.config import GreensConfig, GridConfig, TreadConfig  # noqa: E402
+from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
+from tyreroad.contact.interface import springs as springs_mod
+from tyreroad.contact.road import positions as positions_mod
+from tyreroad.contact.road import windows as road_mod
+from tyreroad.contact.solver.dataset import compute_contact
+from tyreroad.contact.solver.operator import Compliance
+from tyreroad.tread_model import greens as greens_mod
+from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
 
 MAX_APPROACH = 8e-4  # [m] reaches well beyond 120 N at every position
 STEPS = 200
 
 
 def _bundled() -> Path:
-    try:
-        path = Path(road_mod.bundled_road_path())
-    except Exception as exc:  # the road stage may not ship the file yet
-        pytest.skip(f"bundled road not available: {exc}")
-    if not path.exists():
-        pytest.skip(f"bundled road {path} not present")
-    return path
+    return road_mod.bundled_road_path()
 
 
 def _springs(tread, grid, position):

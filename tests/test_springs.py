@@ -13,12 +13,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from contact import punch, springs
-from contact.config import RoadConfig, SpringsConfig
-from contact.road import road_dataarray
-from tread_model.config import GridConfig, TreadConfig
+from tyreroad.contact.config import RoadConfig, SpringsConfig
+from tyreroad.contact.interface import laws as interface_laws
+from tyreroad.contact.interface import punch, springs
+from tyreroad.contact.road.readers import road_dataarray
 from tyreroad.errors import ConfigError, DatasetError, InputError
 from tyreroad.ncio import write_dataset
+from tyreroad.tread_model.config import GridConfig, TreadConfig
 
 E, NU = 25e6, 0.48
 E_STAR = E / (1 - NU**2)
@@ -162,7 +163,7 @@ def test_exact_force_matches_plain_quadrature(rough):
 
 def test_laws_monotone_continuous_and_zero_at_first_contact(rough):
     _, ds = rough
-    laws = springs.SpringLaws.from_dataset(ds)
+    laws = interface_laws.SpringLaws.from_dataset(ds)
     n_el = laws.saturation_compression.size
     s = np.linspace(-0.05, 1.2, 3001)
     for e in range(n_el):
@@ -225,8 +226,8 @@ def test_polynomial_and_table_agree_where_the_fit_is_good(rough):
     the polynomial continues linearly and misses the saturation stiffening (far below the table
     at 0.9 zeta_sat)."""
     road, ds = rough
-    table = springs.SpringLaws.from_dataset(ds)
-    poly = springs.SpringLaws.from_dataset(ds, "polynomial")
+    table = interface_laws.SpringLaws.from_dataset(ds)
+    poly = interface_laws.SpringLaws.from_dataset(ds, "polynomial")
     idx = np.arange(table.saturation_compression.size)
     for frac, tol in ((0.1, 0.1), (0.3, 0.03), (0.5, 0.03)):
         ft, _ = table.evaluate(frac * table.saturation_compression, idx)
@@ -243,7 +244,7 @@ def test_polynomial_oscillates_over_the_whole_law(rough):
     small compressions, non-monotone force; springs.nc flags it (polynomial_monotone = 0)."""
     road, _ = rough
     ds = springs_of(road, 4, 4, 1e-3, origin=(0.5e-3, 0.5e-3), polynomial_range=0.98)
-    poly = springs.SpringLaws.from_dataset(ds, "polynomial")
+    poly = interface_laws.SpringLaws.from_dataset(ds, "polynomial")
     idx = np.arange(poly.saturation_compression.size)
     s = np.linspace(0.001, 0.3, 300)
     ks = np.stack([poly.evaluate(v * poly.saturation_compression, idx)[1] for v in s])
@@ -256,7 +257,7 @@ def test_flat_element_is_a_stiff_finite_spring():
     """z_max = z_min: saturation at once; the law uses FLAT_DEPTH (1 nm) and stays finite."""
     road = make_road(np.zeros((60, 60)), 1e-3 / 30)
     ds = springs_of(road, 2, 2, 1e-3)
-    laws = springs.SpringLaws.from_dataset(ds)
+    laws = interface_laws.SpringLaws.from_dataset(ds)
     f, k = laws.evaluate(np.array([1e-10, 1e-6]), np.array([0, 3]))
     assert np.all(np.isfinite(f)) and np.all(k > 1e3 * 2 * E_STAR * np.sqrt(1e-6 / np.pi))
     np.testing.assert_allclose(ds.law_area.values, 1e-6)
@@ -289,8 +290,8 @@ def test_dataset_contract_and_round_trip(rough, tmp_path):
     zeta = np.linspace(0, 3e-4, 50)
     idx = np.arange(50) % 16
     np.testing.assert_array_equal(
-        springs.SpringLaws.from_dataset(back).evaluate(zeta, idx),
-        springs.SpringLaws.from_dataset(ds).evaluate(zeta, idx),
+        interface_laws.SpringLaws.from_dataset(back).evaluate(zeta, idx),
+        interface_laws.SpringLaws.from_dataset(ds).evaluate(zeta, idx),
     )
 
 
@@ -356,8 +357,7 @@ def test_chunked_laws_equal_one_pass(rough, monkeypatch):
 
 def test_modulus_at_a_frequency():
     """[springs] modulus_frequency > 0 takes |E| of the tread there (stiffer than at 0 Hz for the
-    paper's Zener tread); needs tread_model.modulus."""
-    pytest.importorskip("tread_model.modulus")
+    paper's Zener tread)."""
     road = rough_road(n=60)
     grid = GridConfig(element_size=1e-3, elements=(1, 1))
     ds = springs.compute_springs(
@@ -370,7 +370,7 @@ def test_modulus_at_a_frequency():
 def test_saturation_flag_is_the_end_of_the_law(rough):
     """SpringLaws.saturation (what the solver flags) = saturation_fraction * (z_max - z_min)."""
     _, ds = rough
-    laws = springs.SpringLaws.from_dataset(ds)
+    laws = interface_laws.SpringLaws.from_dataset(ds)
     np.testing.assert_allclose(laws.saturation, 0.98 * laws.saturation_compression, rtol=1e-12)
     np.testing.assert_allclose(
         laws.saturation_compression, (ds.z_max - ds.z_min).values.ravel(), rtol=1e-12
@@ -378,7 +378,7 @@ def test_saturation_flag_is_the_end_of_the_law(rough):
 
 
 def test_bench_cases_are_declared():
-    from contact.bench_springs import CASES
+    from tyreroad.contact.interface.bench import CASES
 
     assert any(c.name == "springs.window_20x20" and c.target_seconds == 2.0 for c in CASES)
 
@@ -396,7 +396,7 @@ def test_window_on_sample_centres_keeps_every_sample():
 @pytest.mark.parametrize("representation", ["table", "polynomial"])
 def test_vectorised_evaluate_equals_the_plain_reference(rough, representation):
     _, ds = rough
-    laws = springs.SpringLaws.from_dataset(ds, representation)
+    laws = interface_laws.SpringLaws.from_dataset(ds, representation)
     rng = np.random.default_rng(5)
     idx = rng.integers(0, 16, 400)
     zeta = rng.uniform(-0.1, 1.1, 400) * laws.saturation_compression[idx]
@@ -441,9 +441,9 @@ def test_halfspace_tread_gives_the_boussinesq_law(rough):
 def test_relative_modulus_table_file_is_taken_from_base_dir(tmp_path, monkeypatch):
     """A relative [tread.modulus] table_file resolves against ``base_dir`` (the config's folder,
     not the working directory), and its sha256 goes into springs.nc's input_sha256."""
-    from tread_model.config import ModulusConfig
-    from tread_model.modulus import ZenerModulus, modulus_from_config
     from tyreroad.ncio import input_hashes, sha256_file
+    from tyreroad.tread_model.config import ModulusConfig
+    from tyreroad.tread_model.modulus import ZenerModulus, modulus_from_config
 
     freq = np.logspace(0, 5, 16)
     e = ZenerModulus(25e6, 75e6, 6.217e-6)(2 * np.pi * freq)  # the paper's tread as a table
@@ -476,7 +476,7 @@ def test_relative_modulus_table_file_is_taken_from_base_dir(tmp_path, monkeypatc
 def test_element_of_drop_outs_is_refused_even_when_filled():
     """An element whose samples were (nearly) all drop-outs is an error (issue 3), although the
     road's Laplace fill has given it heights: the ``missing`` coordinate remembers the hole."""
-    from contact.road import clean_road
+    from tyreroad.contact.road.cleaning import clean_road
 
     raw = rough_road(n=160)  # 6.08 mm: 4 x 4 elements of 1 mm from (0.5, 0.5) mm
     z = raw.values.copy()

@@ -11,10 +11,10 @@ import pytest
 import test_pipeline_fakes as fakes
 import xarray as xr
 
-from pipeline import sweep as sweep_mod
-from pipeline.config import load_config, parse_config
-from pipeline.sweep import expand_sweep, run_sweep, with_values
 from tyreroad.errors import ConfigError, InputError
+from tyreroad.pipeline import sweep as sweep_mod
+from tyreroad.pipeline.config import load_config, parse_config
+from tyreroad.pipeline.sweep import expand_sweep, run_sweep, with_values
 
 SWEEP = """
 [grid]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from contact import texture
-from contact.roughness import gaussian_surface
+from tyreroad.contact.road import texture
+from tyreroad.contact.road.synthetic import gaussian_surface
 
 
 def test_mpd_of_symmetric_cosine_is_its_amplitude():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from tread_model import timedomain as td
+from tyreroad.tread_model import timedomain as td
 
 FS = 51200.0
 NG = 256

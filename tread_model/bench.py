@@ -14,9 +14,9 @@ import resource
 import time
 import tracemalloc
 
-from tread_model.config import GreensConfig, GridConfig, TreadConfig
-from tread_model.greens import compute_greens_with_details
 from tyreroad.bench import BenchCase
+from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
+from tyreroad.tread_model.greens import compute_greens_with_details
 
 
 def _run(elements: tuple[int, int], trace_memory: bool) -> dict:

@@ -56,7 +56,7 @@ from math import factorial
 import numpy as np
 import scipy.special as sp
 
-from tread_model.love import rectangle_displacement
+from tyreroad.tread_model.love import rectangle_displacement
 
 # U_z(k, omega, E) [m3 N-1]: the layer's surface compliance at wavenumbers k [rad m-1], angular
 # frequency omega [rad s-1] and the (complex) Young's modulus E [Pa] at that frequency.

@@ -28,15 +28,15 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from tread_model import element as el
-from tread_model import timedomain as td
-from tread_model.config import GreensConfig, GridConfig, TreadConfig
-from tread_model.layer import static_surface_compliance, surface_compliance
-from tread_model.modulus import Modulus, modulus_from_config
 from tyreroad.config import dumps_toml
 from tyreroad.errors import ConfigError, DatasetError
 from tyreroad.ncio import global_attrs, open_dataset, sha256_file, var_attrs
 from tyreroad.progress import ProgressCallback
+from tyreroad.tread_model import element as el
+from tyreroad.tread_model import timedomain as td
+from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
+from tyreroad.tread_model.layer import static_surface_compliance, surface_compliance
+from tyreroad.tread_model.modulus import Modulus, modulus_from_config
 
 REFERENCES = (
     "Love A.E.H. (1929) The stress produced in a semi-infinite solid by pressure on part of the "

@@ -45,8 +45,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import lsq_linear
 
-from tread_model.config import ModulusConfig
 from tyreroad.errors import ConfigError, InputError
+from tyreroad.tread_model.config import ModulusConfig
 
 TWO_PI = 2.0 * math.pi
 

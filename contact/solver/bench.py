@@ -50,20 +50,14 @@ import tracemalloc
 
 import numpy as np
 
-from contact.convolution import spectral_cost
-from contact.loading import harmonic, ramp_approaches
-from contact.solver import (
-    DSYMV,
-    Compliance,
-    PowerLawSprings,
-    SolverSettings,
-    TabulatedSprings,
-    TimeStepper,
-    _product,
-    run_static,
-)
-from tread_model.love import element_influence
 from tyreroad.bench import BenchCase
+from tyreroad.contact.interface.laws import PowerLawSprings, TabulatedSprings
+from tyreroad.contact.solver._kernels import DSYMV, _product
+from tyreroad.contact.solver.drivers import SolverSettings, TimeStepper, run_static
+from tyreroad.contact.solver.history import spectral_cost
+from tyreroad.contact.solver.loading import harmonic, ramp_approaches
+from tyreroad.contact.solver.operator import Compliance
+from tyreroad.tread_model.love import element_influence
 
 FS = 51200.0
 DT = 1.0 / FS

@@ -85,9 +85,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from contact import texture
-from contact.config import SyntheticRoadConfig
 from tyreroad.config import dumps_toml
+from tyreroad.contact.config import SyntheticRoadConfig
+from tyreroad.contact.road import texture
 from tyreroad.errors import ConfigError, InputError
 from tyreroad.ncio import atomic_output, global_attrs, var_attrs, write_dataset
 
@@ -654,7 +654,7 @@ def synthetic_road(recipe: RoadRecipe | ChippingRecipe, quantise: bool = False) 
     ``quantise=True`` rounds to the int16 packing of the bundled file (:func:`pack_int16`), so a
     regenerated bundled road equals the shipped one.
     """
-    from contact.road import recipe_sha256, road_dataarray
+    from tyreroad.contact.road.readers import recipe_sha256, road_dataarray
 
     z = generate_heights(recipe)
     if quantise:

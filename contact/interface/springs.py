@@ -61,13 +61,14 @@ import numpy as np
 import scipy.interpolate
 import xarray as xr
 
-from contact import punch
-from contact.config import RoadConfig, SpringsConfig
-from tread_model.config import GridConfig, TreadConfig
-from tread_model.modulus import modulus_from_config
+from tyreroad.contact.config import RoadConfig, SpringsConfig
+from tyreroad.contact.interface import punch
+from tyreroad.contact.interface.laws import fit_polynomial, polynomial_law, table_force
 from tyreroad.errors import InputError
 from tyreroad.ncio import global_attrs, open_dataset, sha256_file, var_attrs
 from tyreroad.progress import ProgressCallback, silent
+from tyreroad.tread_model.config import GridConfig, TreadConfig
+from tyreroad.tread_model.modulus import modulus_from_config
 
 # Saturation depth given to a perfectly flat element [m] (see module doc).
 FLAT_DEPTH = 1e-9
@@ -157,7 +158,7 @@ def discretise(
     more than ``ELEMENT_MISSING_MAX`` (half) of the samples were drop-outs: the road's
     ``missing`` coordinate records them before filling, so a filled-in hole is caught too.
     """
-    from contact.road import check_window
+    from tyreroad.contact.road.windows import check_window
 
     nx, ny = int(elements[0]), int(elements[1])
     road = _ascending(road)
@@ -463,44 +464,6 @@ def _saturation(samples: ElementSamples) -> np.ndarray:
     return np.maximum(samples.z_max - samples.z_min, FLAT_DEPTH)
 
 
-# --- representations ----------
-def table_force(compression: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
-    """Force of the ``table`` representation at its own samples [N]: the integral of ``k``
-    piecewise linear between samples (trapezoid sums) along the last axis."""
-    dz = np.diff(compression, axis=-1)
-    inc = 0.5 * dz * (stiffness[..., 1:] + stiffness[..., :-1])
-    return np.concatenate([np.zeros(compression.shape[:-1] + (1,)), np.cumsum(inc, -1)], -1)
-
-
-def fit_polynomial(compression: np.ndarray, stiffness: np.ndarray, degree: int) -> np.ndarray:
-    """Least-squares polynomial of ``k`` in ``s = zeta / zeta_end`` per row [N m-1]:
-    coefficients (n_el, degree + 1), ``k = sum_n c_n s^n`` (paper sec. 2.6)."""
-    s = compression / compression[:, -1:]
-    coef = np.empty((compression.shape[0], degree + 1))
-    # same s for all rows when the compression grids are similar: one pseudo-inverse
-    if np.allclose(s, s[:1]):
-        v = np.vander(s[0], degree + 1, increasing=True)
-        coef[:] = np.linalg.lstsq(v, stiffness.T, rcond=None)[0].T
-    else:
-        for e in range(s.shape[0]):
-            v = np.vander(s[e], degree + 1, increasing=True)
-            coef[e] = np.linalg.lstsq(v, stiffness[e], rcond=None)[0]
-    return coef
-
-
-def polynomial_law(coef: np.ndarray, s: np.ndarray, end: np.ndarray):
-    """``(F, k)`` of the polynomial law: ``coef`` (n, degree + 1), ``s`` (n, P) normalised
-    compressions, ``end`` (n, 1) = ``zeta_end`` [m]; ``F = zeta_end sum c_n s^{n+1}/(n+1)``."""
-    degree = coef.shape[-1] - 1
-    k = np.zeros_like(s)
-    f = np.zeros_like(s)
-    for n in range(degree, -1, -1):  # Horner
-        c = coef[:, n, None]
-        k = k * s + c
-        f = f * s + c / (n + 1)
-    return f * s * end, k
-
-
 # --- springs.nc ----------
 def table_path(tread: TreadConfig, base_dir: Path | None = None) -> Path | None:
     """The ``[tread.modulus] table_file`` of a ``table`` modulus, resolved against ``base_dir``
@@ -705,135 +668,3 @@ def compute_springs(
 def read_springs(path) -> xr.Dataset:
     """springs.nc, validated (kind and the law variables)."""
     return open_dataset(path, "springs", REQUIRED)
-
-
-# --- evaluation for the solver ----------
-@dataclass(frozen=True)
-class SpringLaws:
-    """Vectorised F(zeta), k(zeta) of all elements (flat index ``iy * nx + ix``).
-
-    ``evaluate`` returns 0, 0 for compression <= 0; up to ``law_end`` the representation
-    (``table``: the law samples; ``polynomial``: the fitted polynomial), beyond it the linear
-    continuation ``F_end + k_end (zeta - law_end)``. ``saturation_compression`` is
-    ``z_max - z_min`` per element [m]; ``saturation`` the compression from which an element
-    counts as saturated: the end of its tabulated law, ``saturation_fraction`` of
-    ``z_max - z_min``, beyond which the law is the linear continuation (solvers flag it).
-    """
-
-    compression: np.ndarray  # (n_el, M) law samples [m]
-    force: np.ndarray  # (n_el, M) [N]
-    stiffness: np.ndarray  # (n_el, M) [N m-1]
-    saturation_compression: np.ndarray  # (n_el,) z_max - z_min [m]
-    representation: str = "table"
-    polynomial: np.ndarray | None = None  # (n_el, degree + 1) [N m-1]
-    polynomial_end: np.ndarray | None = None  # (n_el,) [m]
-
-    @classmethod
-    def from_dataset(cls, ds: xr.Dataset, representation: str | None = None) -> SpringLaws:
-        """The laws of a springs dataset, in its ``representation`` attribute unless given."""
-        rep = representation or str(ds.attrs.get("representation", "table"))
-        n_el = ds.sizes["y"] * ds.sizes["x"]
-
-        def flat(name: str) -> np.ndarray:
-            v = ds[name].transpose("y", "x", ...).values
-            return np.ascontiguousarray(v.reshape(n_el, -1), dtype=float)
-
-        if "saturation_compression" in ds:
-            sat = flat("saturation_compression")[:, 0]
-        else:
-            sat = (flat("z_max") - flat("z_min"))[:, 0]
-        poly = end = None
-        if rep == "polynomial":
-            if "law_polynomial" not in ds or "polynomial_end" not in ds:
-                raise InputError(
-                    "springs dataset has no law_polynomial for representation 'polynomial'",
-                    "recreate springs.nc with this tyreroad version",
-                )
-            poly, end = flat("law_polynomial"), flat("polynomial_end")[:, 0]
-        return cls(
-            flat("law_compression"), flat("law_force"), flat("law_stiffness"), sat, rep, poly, end
-        )
-
-    @property
-    def saturation(self) -> np.ndarray:
-        """Compression [m] from which each element is (practically) saturated: the table end."""
-        return self.compression[:, -1]
-
-    @property
-    def law_end(self) -> np.ndarray:
-        """Compression [m] beyond which each law continues linearly."""
-        if self.representation == "polynomial":
-            return self.polynomial_end
-        return self.compression[:, -1]
-
-    @functools.cached_property
-    def _end_values(self) -> tuple[np.ndarray, np.ndarray]:
-        if self.representation == "polynomial":
-            ones = np.ones((self.polynomial.shape[0], 1))
-            f, k = polynomial_law(self.polynomial, ones, self.polynomial_end[:, None])
-            return f[:, 0], k[:, 0]
-        return self.force[:, -1], self.stiffness[:, -1]
-
-    @functools.cached_property
-    def _keys(self) -> np.ndarray:
-        # rows offset by 2: one searchsorted finds each query's interval in its own row
-        s = self.compression / self.compression[:, -1:]
-        return (s + 2.0 * np.arange(s.shape[0])[:, None]).ravel()
-
-    def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force [N] and stiffness [N m-1] at ``compression`` (M,) [m] of elements ``index``."""
-        zeta = np.asarray(compression, dtype=float)
-        idx = np.asarray(index, dtype=np.intp)
-        end = self.law_end[idx]
-        inside = np.clip(zeta, 0.0, end)
-        if self.representation == "polynomial":
-            f, k = polynomial_law(self.polynomial[idx], (inside / end)[:, None], end[:, None])
-            f, k = f[:, 0], k[:, 0]
-        else:
-            f, k = self._table(inside, idx)
-        f_end, k_end = self._end_values
-        beyond = zeta > end
-        f = np.where(beyond, f_end[idx] + k_end[idx] * (zeta - end), f)
-        k = np.where(beyond, k_end[idx], k)
-        off = zeta <= 0.0
-        return np.where(off, 0.0, f), np.where(off, 0.0, k)
-
-    def evaluate_reference(
-        self, compression: np.ndarray, index: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Plain per-query version of :meth:`evaluate` (the readable reference)."""
-        f = np.zeros(len(compression))
-        k = np.zeros(len(compression))
-        for q, (zeta, e) in enumerate(zip(compression, index, strict=True)):
-            end = self.law_end[e]
-            if zeta <= 0.0:
-                continue
-            if zeta > end:
-                f_end, k_end = self.evaluate_reference(np.array([end]), np.array([e]))
-                f[q], k[q] = f_end[0] + k_end[0] * (zeta - end), k_end[0]
-            elif self.representation == "polynomial":
-                s = zeta / end
-                c = self.polynomial[e]
-                k[q] = sum(c[n] * s**n for n in range(c.size))
-                f[q] = end * sum(c[n] * s ** (n + 1) / (n + 1) for n in range(c.size))
-            else:
-                z, kk, ff = self.compression[e], self.stiffness[e], self.force[e]
-                j = min(int(np.searchsorted(z, zeta, side="right")) - 1, z.size - 2)
-                t = (zeta - z[j]) / (z[j + 1] - z[j])
-                k[q] = kk[j] + (kk[j + 1] - kk[j]) * t
-                f[q] = ff[j] + (z[j + 1] - z[j]) * t * (kk[j] + 0.5 * (kk[j + 1] - kk[j]) * t)
-        return f, k
-
-    def _table(self, zeta: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """k linear between law samples, F its exact integral (C1, convex)."""
-        m = self.compression.shape[1]
-        pos = np.searchsorted(self._keys, 2.0 * idx + zeta / self.compression[idx, -1], "right")
-        j = np.clip(pos - idx * m - 1, 0, m - 2)
-        z0 = self.compression[idx, j]
-        dz = self.compression[idx, j + 1] - z0
-        k0, k1 = self.stiffness[idx, j], self.stiffness[idx, j + 1]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.clip(np.where(dz > 0, (zeta - z0) / dz, 0.0), 0.0, 1.0)
-        k = k0 + (k1 - k0) * t
-        f = self.force[idx, j] + dz * t * (k0 + 0.5 * (k1 - k0) * t)
-        return f, k

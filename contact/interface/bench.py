@@ -15,10 +15,10 @@ import time
 
 import numpy as np
 
-from contact import punch, springs
-from contact.config import RoadConfig, SpringsConfig
-from tread_model.config import GridConfig, TreadConfig
 from tyreroad.bench import BenchCase
+from tyreroad.contact.config import RoadConfig, SpringsConfig
+from tyreroad.contact.interface import punch, springs
+from tyreroad.tread_model.config import GridConfig, TreadConfig
 
 
 def _clear_caches() -> None:
@@ -27,7 +27,7 @@ def _clear_caches() -> None:
 
 
 def _window_20x20() -> dict:
-    from contact import roughness
+    from tyreroad.contact.road import synthetic as roughness
 
     recipe = dataclasses.replace(roughness.RECIPES["dense_asphalt_0_8"], size=(0.024, 0.024))
     road = roughness.synthetic_road(recipe)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from contact.config import ContactConfig
+from tyreroad.contact.config import ContactConfig
 from tyreroad.errors import ConfigError, InputError
 
 

@@ -1,0 +1,1 @@
+"""Data shipped with tyreroad: the bundled road (``roads/``), read through importlib.resources."""
