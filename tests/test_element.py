@@ -3,6 +3,7 @@ closed forms, the fast angular kernel against its plain reference, and Love's co
 
 import numpy as np
 import pytest
+from oracles import plain
 
 from tyreroad.tread_model import element as el
 from tyreroad.tread_model.layer import static_surface_compliance
@@ -36,7 +37,7 @@ def test_angular_kernel_fast_equals_reference():
     exact to ~1e-12 for k a <= 30). Both compute the same integral by independent routes."""
     k = np.linspace(0.5, 30 / A, 41)
     fast = el.angular_kernel(k, OFFSETS_X, OFFSETS_Y, A)
-    ref = el.angular_kernel_reference(k, OFFSETS_X, OFFSETS_Y, A, n_gauss=40)
+    ref = plain.angular_kernel(k, OFFSETS_X, OFFSETS_Y, A, n_gauss=40)
     assert np.max(np.abs(fast - ref)) < 1e-9
 
 
@@ -185,7 +186,7 @@ def test_production_rule_against_adaptive_quadrature(base, frequency):
 
         def integrand(k, part, j=j):
             v = el.remainder_integrand(layer.compliance, np.array([k]), omega, e, 0.48)[0]
-            kern = el.angular_kernel_reference(np.array([k]), x[j : j + 1], y[j : j + 1], A)
+            kern = plain.angular_kernel(np.array([k]), x[j : j + 1], y[j : j + 1], A)
             return part(v * kern[0, 0]) / (2 * np.pi)
 
         parts = [

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from oracles.layer_mpmath import reference_surface_compliance
 from scipy.optimize import brentq
 
 from tyreroad.tread_model.layer import (
     _SERIES_RADIUS,
     constrained_compliance,
-    reference_surface_compliance,
     static_surface_compliance,
     surface_compliance,
 )

@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from oracles import plain
 
 from tyreroad.contact.config import RoadConfig, SpringsConfig
 from tyreroad.contact.interface import laws as interface_laws
@@ -154,7 +155,7 @@ def test_exact_force_matches_plain_quadrature(rough):
     )
     law = springs.element_laws(one, zeta, E, NU, "bonded")
     for j in range(3):
-        a, k, f = springs.reference_element_law(el.heights[e], zeta[0, j], 1e-3, E, NU, "bonded")
+        a, k, f = plain.element_law(el.heights[e], zeta[0, j], 1e-3, E, NU, "bonded")
         assert law.area[0, j] == pytest.approx(a, rel=1e-12)
         assert law.stiffness[0, j] == pytest.approx(k, rel=1e-12)
         # 1e-6: the trapezoid (400 per decade) of the punch integral R(lam)
@@ -434,7 +435,7 @@ def test_halfspace_tread_gives_the_boussinesq_law(rough):
     np.testing.assert_allclose(k, 2 * E_STAR * np.sqrt(ds.law_area.values / np.pi), rtol=1e-13)
     el = springs.discretise(road, (0.5e-3, 0.5e-3), 1e-3, (2, 2))
     zeta = float(ds.law_compression.values[0, 0, 40])
-    _, _, f = springs.reference_element_law(el.heights[0], zeta, 1e-3, E, NU, "halfspace")
+    _, _, f = plain.element_law(el.heights[0], zeta, 1e-3, E, NU, "halfspace")
     assert float(ds.law_force_exact.values[0, 0, 40]) == pytest.approx(f, rel=1e-9)
 
 

@@ -4,6 +4,7 @@ Vibration Analysis, 1986, sec. 3.2)."""
 
 import numpy as np
 import pytest
+from oracles import plain
 from scipy import integrate
 
 from tyreroad.tread_model import timedomain as td
@@ -76,8 +77,8 @@ def test_fft_step_response_equals_plain_reference(grid):
     re = oscillator(f).real[:, None] * scales[None, :]
     fast = td.step_response(re, f, FS, taper)
     t = np.arange(fast.shape[0]) / FS
-    plain = td.step_response_reference(re, f, t, taper)
-    assert np.max(np.abs(fast - plain)) < 1e-12 * 2 / STIFFNESS
+    matrix = plain.step_response(re, f, t, taper)
+    assert np.max(np.abs(fast - matrix)) < 1e-12 * 2 / STIFFNESS
 
 
 def test_step_response_matches_the_closed_form(grid):

@@ -248,22 +248,6 @@ def angular_kernel(
     return out
 
 
-def angular_kernel_reference(
-    k: np.ndarray, x: np.ndarray, y: np.ndarray, element_size: float, n_gauss: int = 24
-) -> np.ndarray:
-    """Plain reference for :func:`angular_kernel`: 2-D Gauss-Legendre average of J0 over the
-    source square (accurate for k a up to ~ n_gauss)."""
-    g, w = np.polynomial.legendre.leggauss(n_gauss)
-    s = 0.5 * element_size * g
-    sx, sy = np.meshgrid(s, s)
-    ww = np.outer(w, w).ravel() / 4.0
-    out = np.empty((len(k), len(x)))
-    for j, (xo, yo) in enumerate(zip(x, y, strict=True)):
-        dist = np.hypot(xo - sx.ravel(), yo - sy.ravel())
-        out[:, j] = sp.j0(np.outer(k, dist)) @ ww
-    return out
-
-
 @dataclass(frozen=True)
 class ElementQuadrature:
     """Everything frequency-independent of the element integral for one set of offsets.

@@ -144,22 +144,6 @@ def step_response(
     return s.reshape((n_freq,) + re.shape[1:])
 
 
-def step_response_reference(
-    real_response: np.ndarray, frequency: np.ndarray, times: np.ndarray, taper: np.ndarray
-) -> np.ndarray:
-    """Plain reference for :func:`step_response`: the trapezoid sum of
-    (2/pi) int W Re H sin(omega t)/omega d omega at arbitrary ``times`` [s], as a matrix product
-    (O(N_t N_f) work; for tests). ``real_response`` shape (N_f,) or (N_f, n)."""
-    omega = 2 * np.pi * np.asarray(frequency, dtype=float)
-    t = np.asarray(times, dtype=float)
-    d_omega = omega[1] - omega[0]
-    weights = _trapezoid_weights(omega.size) * taper * d_omega * 2 / np.pi
-    kernel = np.empty((t.size, omega.size))
-    kernel[:, 0] = t  # lim sin(omega t)/omega
-    kernel[:, 1:] = np.sin(np.outer(t, omega[1:])) / omega[1:]
-    return (kernel * weights) @ np.asarray(real_response, dtype=float)
-
-
 def greens_from_step(step: np.ndarray, sampling_frequency: float, samples: int) -> np.ndarray:
     """g[j] = (s_{j+1} - s_j) f_s, j = 0..samples-1 [m N-1 s-1] (DESIGN.md convention)."""
     return np.diff(step[: samples + 1], axis=0) * sampling_frequency

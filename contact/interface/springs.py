@@ -414,52 +414,6 @@ def _element_laws(
     return ElementLaws(zeta, area, stiffness, force)
 
 
-def reference_element_law(
-    heights: np.ndarray,
-    zeta: float,
-    element_size: float,
-    youngs_modulus: float,
-    poisson_ratio: float,
-    base: str,
-) -> tuple[float, float, float]:
-    """``(A, k, F)`` of one element at compression ``zeta`` [m], plainly (eqs. 34-36).
-
-    The readable reference of :func:`element_laws`: ``A`` by counting, ``k`` from the punch,
-    ``F`` by adaptive quadrature of ``k`` between the steps of ``A``.
-
-    Parameters
-    ----------
-    heights : array_like
-        The element's sample heights [m] (NaN ignored).
-    zeta : float
-        Compression [m], ``0 <= zeta < z_max - z_min``.
-    element_size : float
-        Element edge L [m]; each sample stands for ``L^2 / n``.
-    """
-    import scipy.integrate
-
-    z = np.asarray(heights, dtype=float)
-    z = z[np.isfinite(z)]
-    d_a = element_size**2 / z.size
-    z_max, zsat = z.max(), max(z.max() - z.min(), FLAT_DEPTH)
-
-    def area(s: float) -> float:
-        return d_a * np.count_nonzero(z >= z_max - s)
-
-    def k(s: float) -> float:
-        return float(
-            punch.stiffness(np.sqrt(area(s) / np.pi), zsat - s, youngs_modulus, poisson_ratio, base)
-        )
-
-    steps = np.unique(np.concatenate(([0.0], z_max - z, [zeta])))
-    steps = steps[steps <= zeta]
-    force = sum(
-        scipy.integrate.quad(k, a, b, epsrel=1e-10, limit=200)[0]
-        for a, b in zip(steps[:-1], steps[1:], strict=True)
-    )
-    return area(zeta), k(zeta), force
-
-
 def _saturation(samples: ElementSamples) -> np.ndarray:
     return np.maximum(samples.z_max - samples.z_min, FLAT_DEPTH)
 
