@@ -1,0 +1,413 @@
+"""The Python API for scripts and notebooks: a config in, the three stages' datasets out.
+
+Each stage is one function returning an :class:`xarray.Dataset` with exactly the variables and
+attributes of the file the command line writes (greens.nc, springs.nc, contact.nc), so a
+dataset computed here can be saved with :func:`tyreroad.ncio.write_dataset` and read back with
+the readers below. The functions are exported from the top-level package
+(``tyreroad.compute_greens`` and so on) and imported only when first used, so ``import
+tyreroad`` stays light.
+
+Every ``config`` argument takes a :class:`~tyreroad.pipeline.config.Config`, the path of a TOML
+file, a nested dict of TOML tables (``{"grid": {"elements": [4, 4]}}``), or None for the paper's
+standard case. Relative paths in a config are taken from the config file's folder (from the
+working directory for a dict).
+
+Examples
+--------
+>>> import tyreroad
+>>> cfg = tyreroad.load_config({"grid": {"elements": [4, 4]}, "greens": {"samples": 64}})
+>>> cfg.grid.elements, cfg.tread.thickness
+((4, 4), 0.01)
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import xarray as xr
+
+    from tyreroad.pipeline.config import Config
+    from tyreroad.progress import ProgressCallback
+
+
+def load_config(source: Config | str | os.PathLike | Mapping[str, Any] | None = None) -> Config:
+    """A validated config: every section typed, every omitted key at its default.
+
+    Parameters
+    ----------
+    source : Config, str, os.PathLike, Mapping or None
+        The path of a TOML config file; a nested dict of TOML tables, as ``tomllib`` would give
+        (``{"contact": {"max_approach": 3e-4}}``); a :class:`Config` (returned as it is); or
+        None for the paper's standard case (sec. 3 of Andersson & Kropp 2008).
+
+    Returns
+    -------
+    Config
+        One frozen section object per TOML table (``cfg.tread``, ``cfg.grid``, ``cfg.greens``,
+        ``cfg.road``, ``cfg.springs``, ``cfg.contact``, ...) and ``cfg.base_dir``, the folder
+        relative paths are taken from.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For a missing or unreadable file, invalid TOML, an unknown section or key, a value of
+        the wrong type or out of range; the message names the problem and the fix.
+
+    Examples
+    --------
+    >>> import tyreroad
+    >>> tyreroad.load_config().contact.formulation
+    'springs'
+    >>> tyreroad.load_config({"grid": {"elements": [4, 4]}}).grid.nx
+    4
+    """
+    from tyreroad.pipeline.config import Config, parse_config
+    from tyreroad.pipeline.config import load_config as _load_file
+
+    if isinstance(source, Config):
+        return source
+    if source is None:
+        return Config()
+    if isinstance(source, Mapping):
+        return parse_config(dict(source))
+    return _load_file(Path(source))
+
+
+def compute_greens(
+    config: Config | str | os.PathLike | Mapping[str, Any] | None = None,
+    *,
+    progress: ProgressCallback | None = None,
+) -> xr.Dataset:
+    """Stage 1: the element Green's functions of the tread (the greens.nc dataset).
+
+    Reads ``[tread]``, ``[grid]`` and ``[greens]`` only. ``g(time, offset_y, offset_x)``
+    [m N-1 s-1] is 0-based: ``g[j] * dt`` is the displacement at ``t = (j+1) dt`` of an
+    element's centre caused by a unit force spread over the source element and held for one
+    time step (``g[0]`` is the paper's g(1), eqs. 13-14 and 29); ``g_static`` [m N-1] is the
+    static compliance, equal to ``dt * sum_j g[j]``.
+
+    Parameters
+    ----------
+    config : Config, str, os.PathLike, Mapping or None, optional
+        The config (see :func:`load_config`); None for the paper's standard case.
+    progress : callable, optional
+        ``progress(done, total, message)``, called as the computation advances.
+
+    Returns
+    -------
+    xarray.Dataset
+        greens.nc: ``g``, ``g_static``, the element frequency response and the modulus on a
+        ``frequency`` [Hz] coordinate; attributes ``element_size`` [m], ``sampling_frequency``
+        [Hz], ``thickness`` [m], ``poisson_ratio``, ``density`` [kg m-3], ``base``, ``config``.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        When the sampling cannot carry the tread's response (too few samples for it to decay,
+        a pass band below the first thickness resonance) or the modulus is lossless.
+
+    Examples
+    --------
+    >>> import tyreroad
+    >>> cfg = tyreroad.load_config({"grid": {"elements": [4, 4]}, "greens": {"samples": 64}})
+    >>> greens = tyreroad.compute_greens(cfg)
+    >>> dict(greens["g"].sizes)
+    {'time': 64, 'offset_y': 7, 'offset_x': 7}
+    >>> dt = 1.0 / greens.attrs["sampling_frequency"]
+    >>> bool(abs(dt * greens["g"].sum("time") / greens["g_static"] - 1).max() < 0.005)
+    True
+    """
+    from tyreroad.tread_model.greens import compute_greens as _compute
+
+    cfg = load_config(config)
+    return _compute(cfg.tread, cfg.grid, cfg.greens, progress=progress, base_dir=cfg.base_dir)
+
+
+def _dataset(value: xr.Dataset | str | os.PathLike, reader) -> xr.Dataset:
+    import xarray as xr
+
+    return value if isinstance(value, xr.Dataset) else reader(value)
+
+
+def compute_springs(
+    config: Config | str | os.PathLike | Mapping[str, Any] | None = None,
+    greens: xr.Dataset | str | os.PathLike | None = None,
+    *,
+    road: xr.DataArray | None = None,
+    progress: ProgressCallback | None = None,
+) -> xr.Dataset:
+    """Stage 2a: the interfacial spring law of every element of the road window (springs.nc).
+
+    Reads ``[tread]``, ``[grid]``, ``[road]`` and ``[springs]``. Each element's law follows
+    sec. 2.6 of the paper: the real contact area A(zeta) from the road samples above
+    ``z_max - zeta``, the equivalent radius ``sqrt(A / pi)``, and the stiffness of a rigid flat
+    circular punch of that radius on the remaining layer of rubber.
+
+    Parameters
+    ----------
+    config : Config, str, os.PathLike, Mapping or None, optional
+        The config (see :func:`load_config`); None for the paper's standard case on the
+        bundled road.
+    greens : xarray.Dataset, str or os.PathLike, optional
+        A greens.nc (dataset or path): the tread is then taken from the config it records, so
+        springs and Green's functions describe one tread (as ``tyreroad springs --greens``).
+    road : xarray.DataArray, optional
+        ``height(y, x)`` [m] to use instead of the road of ``[road]`` (see :func:`read_road`,
+        :func:`load_road`); the window is still cut at ``[road] origin``.
+    progress : callable, optional
+        ``progress(done, total, message)``.
+
+    Returns
+    -------
+    xarray.Dataset
+        springs.nc on dims ``y``, ``x`` (element centres [m]) and ``law_sample``: ``z_max``,
+        ``z_min`` [m] and the sampled laws ``law_compression`` [m], ``law_force`` [N],
+        ``law_stiffness`` [N m-1], ``law_area`` [m2].
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For a window outside the road, a road that does not resolve the element (fewer than
+        2 samples per element and axis) or too many missing samples.
+    tyreroad.errors.DatasetError
+        When ``greens`` does not record the tread config it was made for.
+
+    Examples
+    --------
+    >>> import tyreroad
+    >>> cfg = tyreroad.load_config({"grid": {"elements": [4, 4]}})
+    >>> springs = tyreroad.compute_springs(cfg)
+    >>> dict(springs["law_force"].sizes)
+    {'y': 4, 'x': 4, 'law_sample': 64}
+    >>> bool((springs["law_force"].diff("law_sample") >= 0).all())  # F grows with compression
+    True
+    """
+    from tyreroad.contact.interface.springs import compute_springs as _compute
+    from tyreroad.contact.road.windows import load_road as _load_road
+    from tyreroad.errors import DatasetError
+    from tyreroad.pipeline.config import config_from_toml_text
+    from tyreroad.tread_model.greens import read_greens as _read_greens
+
+    cfg = load_config(config)
+    tread = cfg.tread
+    if greens is not None:
+        greens = _dataset(greens, _read_greens)
+        if "config" not in greens.attrs:
+            raise DatasetError(
+                "the greens dataset does not record the tread config it was made for",
+                "pass greens=None and give the tread in [tread] of the config",
+            )
+        tread = config_from_toml_text(greens.attrs["config"]).tread
+    if road is None:
+        road = _load_road(cfg.road, cfg.base_dir)
+    return _compute(
+        road, cfg.road, cfg.grid, tread, cfg.springs, progress=progress, base_dir=cfg.base_dir
+    )
+
+
+def compute_contact(
+    config: Config | str | os.PathLike | Mapping[str, Any] | None = None,
+    greens: xr.Dataset | str | os.PathLike | None = None,
+    springs: xr.Dataset | str | os.PathLike | None = None,
+    *,
+    progress: ProgressCallback | None = None,
+) -> xr.Dataset:
+    """Stage 2b: the contact of the tread on the road window under the loading of ``[contact]``.
+
+    Only ``[contact]`` is read from the config: the tread and the grid come from the datasets.
+    With ``formulation = "springs"`` each element carries its interfacial law; ``"rigid"`` is
+    the paper's comparison without springs (each element open or closed).
+
+    Parameters
+    ----------
+    config : Config, str, os.PathLike, Mapping or None, optional
+        The config (see :func:`load_config`); None for the paper's standard case.
+    greens : xarray.Dataset, str or os.PathLike, optional
+        greens.nc (dataset or path); None computes it from the config (:func:`compute_greens`).
+    springs : xarray.Dataset, str or os.PathLike, optional
+        springs.nc (dataset or path); None computes it from the config
+        (:func:`compute_springs`).
+    progress : callable, optional
+        ``progress(done, total, message)``.
+
+    Returns
+    -------
+    xarray.Dataset
+        contact.nc on dim ``step``: ``approach`` [m], ``total_force`` [N] (compressive
+        positive), ``contact_stiffness`` [N m-1] (the tangent dF/d approach),
+        ``active_elements``, and per element ``element_force(step, y, x)`` [N] and
+        ``compression(step, y, x)`` [m]; attribute ``formulation``.
+
+    Raises
+    ------
+    tyreroad.errors.DatasetError
+        When greens and springs were made for different grids or treads.
+    tyreroad.errors.SolverError
+        When a step does not converge; ``err.partial`` holds the dataset of the steps done.
+
+    Examples
+    --------
+    >>> import tyreroad
+    >>> cfg = tyreroad.load_config({
+    ...     "grid": {"elements": [4, 4]},
+    ...     "greens": {"samples": 64},
+    ...     "contact": {"max_approach": 3e-4, "approach_steps": 5},
+    ... })
+    >>> contact = tyreroad.compute_contact(cfg)
+    >>> contact["total_force"].sizes["step"]
+    6
+    >>> bool((contact["total_force"].diff("step") > 0).all())  # pressing harder, more force
+    True
+    """
+    from tyreroad.contact.interface.springs import read_springs as _read_springs
+    from tyreroad.contact.solver.dataset import compute_contact as _compute
+    from tyreroad.tread_model.greens import read_greens as _read_greens
+
+    cfg = load_config(config)
+    greens = compute_greens(cfg) if greens is None else _dataset(greens, _read_greens)
+    if springs is None:
+        springs = compute_springs(cfg, greens)
+    else:
+        springs = _dataset(springs, _read_springs)
+    return _compute(greens, springs, cfg.contact, progress=progress, base_dir=cfg.base_dir)
+
+
+def read_greens(path: str | os.PathLike) -> xr.Dataset:
+    """Open and validate a greens.nc (written by tyreroad or by another tread model).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The netCDF file.
+
+    Returns
+    -------
+    xarray.Dataset
+        The Green's functions, units checked (``g`` [m N-1 s-1], ``g_static`` [m N-1]).
+
+    Raises
+    ------
+    tyreroad.errors.DatasetError
+        For a missing, damaged or foreign file, wrong units, a non-positive self term or
+        missing attributes.
+    """
+    from tyreroad.tread_model.greens import read_greens as _read
+
+    return _read(path)
+
+
+def read_springs(path: str | os.PathLike) -> xr.Dataset:
+    """Open and validate a springs.nc.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The netCDF file.
+
+    Returns
+    -------
+    xarray.Dataset
+        The interfacial laws of the window's elements.
+
+    Raises
+    ------
+    tyreroad.errors.DatasetError
+        For a missing, damaged or foreign file or one that lacks the law variables.
+    """
+    from tyreroad.contact.interface.springs import read_springs as _read
+
+    return _read(path)
+
+
+def read_contact(path: str | os.PathLike) -> xr.Dataset:
+    """Open and validate a contact.nc.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The netCDF file.
+
+    Returns
+    -------
+    xarray.Dataset
+        The contact solution along ``step``.
+
+    Raises
+    ------
+    tyreroad.errors.DatasetError
+        For a missing, damaged or foreign file or one that lacks the contact variables.
+    """
+    from tyreroad.contact.solver.dataset import read_contact as _read
+
+    return _read(path)
+
+
+def read_road(
+    path: str | os.PathLike, units: str | None = None, resolution: float | None = None
+) -> xr.DataArray:
+    """Read a road scan or profile as it is in the file (no cleaning, no window).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A scan (x3p, sdf, sur, plu, opd, gwy, text matrix), a two-column profile (distance,
+        height) or a netCDF road (``height(y, x)`` [m] with coordinates ``x``, ``y`` [m]).
+    units : str, optional
+        Unit of heights and lengths when the file does not say (``"m"``, ``"mm"``, ``"um"``,
+        ``"nm"``).
+    resolution : float, optional
+        Sample spacing [m] for files that hold no lateral size.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``height(y, x)`` [m], z up from the road towards the tread; drop-outs are NaN.
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        For a missing or unreadable file, an unknown unit, or heights implausible in the
+        given unit.
+    """
+    from tyreroad.contact.road.readers import read_road as _read
+
+    return _read(path, units, resolution)
+
+
+def load_road(config: Config | str | os.PathLike | Mapping[str, Any] | None = None) -> xr.DataArray:
+    """The road of a config's ``[road]``: a file read and cleaned, a synthetic road, or the
+    bundled road.
+
+    Parameters
+    ----------
+    config : Config, str, os.PathLike, Mapping or None, optional
+        The config (see :func:`load_config`); None gives the bundled road.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``height(y, x)`` [m], detrended and with drop-outs filled as ``[road]`` says; the
+        whole road, not only the contact window.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        When ``[road]`` names both a file and a synthetic road.
+    tyreroad.errors.InputError
+        For an unreadable road file.
+
+    Examples
+    --------
+    >>> import tyreroad
+    >>> road = tyreroad.load_road()
+    >>> road.dims, road.attrs["units"]
+    (('y', 'x'), 'm')
+    """
+    from tyreroad.contact.road.windows import load_road as _load
+
+    cfg = load_config(config)
+    return _load(cfg.road, cfg.base_dir)
