@@ -30,8 +30,9 @@ import xarray as xr
 
 from tyreroad.config import dumps_toml
 from tyreroad.errors import ConfigError, DatasetError
-from tyreroad.ncio import global_attrs, open_dataset, sha256_file, var_attrs
+from tyreroad.ncio import global_attrs, sha256_file
 from tyreroad.progress import ProgressCallback
+from tyreroad.schema import GREENS, read_dataset
 from tyreroad.tread_model import element as el
 from tyreroad.tread_model import timedomain as td
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
@@ -42,18 +43,10 @@ REFERENCES = (
     "Love A.E.H. (1929) The stress produced in a semi-infinite solid by pressure on part of the "
     "boundary. Phil. Trans. R. Soc. A 228, 377-420. doi:10.1098/rsta.1929.0009",
 )
-# What the contact solver needs: any linear tread model that writes these can feed tyreroad.
-REQUIRED = ("g", "g_static")
-REQUIRED_ATTRS = (
-    "element_size",
-    "sampling_frequency",
-    "thickness",
-    "poisson_ratio",
-    "base",
-)
-# Written by this stage and used by inspect, plots and the springs' consistency check when present:
-# response_real, response_imag, storage_modulus, loss_modulus (variables); density,
-# youngs_modulus_static, modulus_model, config (attributes).
+# What the contact solver needs (any linear tread model that writes these can feed tyreroad) is
+# declared once, with everything else this stage writes, in tyreroad.schema.GREENS.
+REQUIRED = GREENS.required_variables
+REQUIRED_ATTRS = GREENS.required_attributes
 # Offsets within this many elements integrate the wavenumber remainder to wavenumber_max; the
 # others stop at FAR_WAVES_FACTOR times the largest shear wavenumber (see element.py).
 NEAR_ELEMENTS = 8
@@ -467,77 +460,27 @@ def build_dataset(
     mx = min(nx - 1, greens.stored_response_offsets)
     my = min(ny - 1, greens.stored_response_offsets)
     window = expand_offsets(res.response, res.u, res.v, mx + 1, my + 1)
-    off3 = ("time", "offset_y", "offset_x")
-    resp3 = ("frequency", "response_offset_y", "response_offset_x")
     self_term = float(res.static[0])
     significant = np.abs(res.static) > SIGNIFICANT * abs(self_term)
+    lowpass = td.lowpass_taper(res.frequency, fs, greens.taper_start, greens.taper_end)
     ds = xr.Dataset(
         {
-            "g": (
-                off3,
-                g,
-                var_attrs(
-                    "m N-1 s-1",
-                    "element Green's function (unit force held over one time step, divided by dt)",
-                ),
-            ),
-            "g_static": (
-                ("offset_y", "offset_x"),
-                g_static,
-                var_attrs("m N-1", "static element compliance"),
-            ),
-            "static_sum_residual": (
-                ("offset_y", "offset_x"),
-                residual,
-                var_attrs("m N-1", "dt*sum(g) minus g_static (response not decayed by T)"),
-            ),
-            "response_real": (
-                resp3,
-                window.real,
-                var_attrs("m N-1", "element frequency response H(f), real part (e^{i omega t})"),
-            ),
-            "response_imag": (
-                resp3,
-                window.imag,
-                var_attrs(
-                    "m N-1", "element frequency response H(f), imaginary part (e^{i omega t})"
-                ),
-            ),
-            "storage_modulus": (
-                ("frequency",),
-                res.modulus.real,
-                var_attrs("Pa", "storage modulus E' of the tread"),
-            ),
-            "loss_modulus": (
-                ("frequency",),
-                res.modulus.imag,
-                var_attrs("Pa", "loss modulus E'' of the tread"),
-            ),
-            "lowpass_taper": (
-                ("frequency",),
-                td.lowpass_taper(res.frequency, fs, greens.taper_start, greens.taper_end),
-                var_attrs("1", "low-pass taper W(f) applied before the time transform"),
-            ),
+            "g": GREENS.variable("g", g),
+            "g_static": GREENS.variable("g_static", g_static),
+            "static_sum_residual": GREENS.variable("static_sum_residual", residual),
+            "response_real": GREENS.variable("response_real", window.real),
+            "response_imag": GREENS.variable("response_imag", window.imag),
+            "storage_modulus": GREENS.variable("storage_modulus", res.modulus.real),
+            "loss_modulus": GREENS.variable("loss_modulus", res.modulus.imag),
+            "lowpass_taper": GREENS.variable("lowpass_taper", lowpass),
         },
         coords={
-            "time": (
-                "time",
-                np.arange(1, ng + 1) / fs,
-                var_attrs("s", "time of sample j, (j+1) dt"),
-            ),
-            "offset_y": ("offset_y", oy, var_attrs("m", "receiver minus source element centre, y")),
-            "offset_x": ("offset_x", ox, var_attrs("m", "receiver minus source element centre, x")),
-            "frequency": ("frequency", res.frequency, var_attrs("Hz", "frequency")),
-            "response_offset_y": (
-                "response_offset_y",
-                oy[ny - 1 - my : ny + my],
-                var_attrs("m", "offset y of the stored frequency response"),
-            ),
-            "response_offset_x": (
-                "response_offset_x",
-                ox[nx - 1 - mx : nx + mx],
-                var_attrs("m", "offset x of the stored frequency response"),
-            ),
+            "time": GREENS.variable("time", np.arange(1, ng + 1) / fs),
+            "offset_y": GREENS.variable("offset_y", oy),
+            "offset_x": GREENS.variable("offset_x", ox),
+            "frequency": GREENS.variable("frequency", res.frequency),
+            "response_offset_y": GREENS.variable("response_offset_y", oy[ny - 1 - my : ny + my]),
+            "response_offset_x": GREENS.variable("response_offset_x", ox[nx - 1 - mx : nx + mx]),
         },
     )
     ds.attrs = global_attrs(
@@ -575,36 +518,16 @@ def build_dataset(
 def read_greens(path: str | Path) -> xr.Dataset:
     """Read and validate a greens.nc; DatasetError for a foreign, damaged or inconsistent file.
 
-    A file written by another tread model needs no ``tyreroad_kind`` attribute: holding ``g`` and
-    ``g_static`` with the attributes of ``REQUIRED_ATTRS`` is enough (README, "Bring your own
-    Green's functions"). Units are checked here, where the data enter.
+    A file written by another tread model needs no ``tyreroad_kind`` attribute: holding the
+    required variables and attributes of :data:`tyreroad.schema.GREENS` is enough (README, "Bring
+    your own Green's functions"). Dims and units are checked here, where the data enter.
     """
-    ds = open_dataset(path, "greens", required=REQUIRED, allow_undeclared=True)
-    expected_units = {"g": "m N-1 s-1", "g_static": "m N-1", "offset_x": "m", "offset_y": "m"}
-    for name, unit in expected_units.items():
-        given = ds[name].attrs.get("units")
-        if given is not None and given.replace("/", " ").split() != unit.split():
-            raise DatasetError(
-                f"{path}: {name} has units {given!r}, expected {unit!r}",
-                f"convert {name} to SI ({unit}) before writing the file",
-            )
+    ds = read_dataset(path, GREENS)
     if not float(ds["g_static"].values[ds.sizes["offset_y"] // 2, ds.sizes["offset_x"] // 2]) > 0:
         raise DatasetError(
             f"{path}: the self-term static compliance g_static(0, 0) is not positive",
-            "w is positive into the tread (DESIGN.md): a unit compressive force must give a "
+            "w is positive into the tread: a unit compressive force must give a "
             "positive displacement; check the sign convention of the model that wrote the file",
-        )
-    absent = [name for name in REQUIRED_ATTRS if name not in ds.attrs]
-    if absent:
-        raise DatasetError(
-            f"{path}: greens dataset lacks the attributes {', '.join(absent)}",
-            "the file is damaged or from an incompatible version; recreate it with "
-            "'tyreroad green'",
-        )
-    if ds["g"].dims != ("time", "offset_y", "offset_x"):
-        raise DatasetError(
-            f"{path}: g has dims {ds['g'].dims}, expected ('time', 'offset_y', 'offset_x')",
-            "recreate the file with 'tyreroad green'",
         )
     for dim in ("offset_x", "offset_y"):
         off = ds[dim].values

@@ -65,8 +65,9 @@ from tyreroad.contact.config import RoadConfig, SpringsConfig
 from tyreroad.contact.interface import punch
 from tyreroad.contact.interface.laws import fit_polynomial, polynomial_law, table_force
 from tyreroad.errors import InputError
-from tyreroad.ncio import global_attrs, open_dataset, sha256_file, var_attrs
+from tyreroad.ncio import global_attrs, sha256_file
 from tyreroad.progress import ProgressCallback, silent
+from tyreroad.schema import SPRINGS, read_dataset
 from tyreroad.tread_model.config import GridConfig, TreadConfig
 from tyreroad.tread_model.modulus import modulus_from_config
 
@@ -82,7 +83,7 @@ CHUNK = 1024
 # Uniform samples of k on [0, zeta_fit] for the least-squares polynomial.
 FIT_SAMPLES = 201
 
-REQUIRED = ("z_max", "z_min", "law_compression", "law_force", "law_stiffness", "law_area")
+REQUIRED = SPRINGS.required_variables  # the schema: tyreroad.schema.SPRINGS
 
 
 # --- discretisation ----------
@@ -502,84 +503,28 @@ def compute_springs(
     def grid2(a: np.ndarray) -> np.ndarray:
         return a.reshape(shape + a.shape[1:])
 
-    dims3 = ("y", "x", "law_sample")
-    data = {
-        "z_max": (
-            ("y", "x"),
-            grid2(samples.z_max),
-            var_attrs("m", "matching point height (highest sample of the element)"),
-        ),
-        "z_min": (
-            ("y", "x"),
-            grid2(samples.z_min),
-            var_attrs("m", "lowest sample height of the element"),
-        ),
-        "saturation_compression": (
-            ("y", "x"),
-            grid2(samples.z_max - samples.z_min),
-            var_attrs("m", "saturation compression z_max - z_min (k -> inf)"),
-        ),
-        "samples_per_element": (
-            ("y", "x"),
-            grid2(samples.counts).astype(np.int32),
-            var_attrs("1", "road samples in the element"),
-        ),
-        "sample_area": (
-            ("y", "x"),
-            grid2(samples.sample_area),
-            var_attrs("m2", "area per road sample, element area / samples"),
-        ),
-        "law_compression": (
-            dims3,
-            grid2(law.compression),
-            var_attrs("m", "spring compression zeta (law samples)"),
-        ),
-        "law_force": (dims3, grid2(force), var_attrs("N", "spring force F(zeta) of the table law")),
-        "law_stiffness": (
-            dims3,
-            grid2(law.stiffness),
-            var_attrs("N m-1", "spring stiffness k(zeta) = 2 E* r_eq kappa(r_eq/h)"),
-        ),
-        "law_area": (
-            dims3,
-            grid2(law.area),
-            var_attrs("m2", "estimated real contact area A(zeta), eq. 34"),
-        ),
-        "law_force_exact": (
-            dims3,
-            grid2(law.force),
-            var_attrs("N", "F(zeta) integrated exactly over the steps of A(zeta)"),
-        ),
-        "table_error": (
-            ("y", "x"),
-            grid2(table_error),
-            var_attrs("1", "max |F_table - F_exact| / F_exact(end) at the law samples"),
-        ),
-        "law_polynomial": (
-            ("y", "x", "degree"),
-            grid2(coef),
-            var_attrs("N m-1", "coefficients c_n of k = sum c_n (zeta/zeta_fit)^n"),
-        ),
-        "polynomial_end": (
-            ("y", "x"),
-            grid2(fit_end),
-            var_attrs("m", "end zeta_fit of the polynomial's fit range"),
-        ),
-        "polynomial_error": (
-            ("y", "x"),
-            grid2(poly_error),
-            var_attrs("1", "max |F_poly - F_exact| / F_exact(zeta_fit) on [0, zeta_fit]"),
-        ),
-        "polynomial_monotone": (
-            ("y", "x"),
-            grid2(monotone).astype(np.int8),
-            var_attrs("1", "1 if the polynomial k is >= 0 and non-decreasing on [0, zeta_fit]"),
-        ),
+    variables = {
+        "z_max": grid2(samples.z_max),
+        "z_min": grid2(samples.z_min),
+        "saturation_compression": grid2(samples.z_max - samples.z_min),
+        "samples_per_element": grid2(samples.counts).astype(np.int32),
+        "sample_area": grid2(samples.sample_area),
+        "law_compression": grid2(law.compression),
+        "law_force": grid2(force),
+        "law_stiffness": grid2(law.stiffness),
+        "law_area": grid2(law.area),
+        "law_force_exact": grid2(law.force),
+        "table_error": grid2(table_error),
+        "law_polynomial": grid2(coef),
+        "polynomial_end": grid2(fit_end),
+        "polynomial_error": grid2(poly_error),
+        "polynomial_monotone": grid2(monotone).astype(np.int8),
     }
+    data = {name: SPRINGS.variable(name, values) for name, values in variables.items()}
     coords = {
-        "x": ("x", samples.x, var_attrs("m", "element centre along the road (x)")),
-        "y": ("y", samples.y, var_attrs("m", "element centre across the road (y)")),
-        "degree": ("degree", np.arange(coef.shape[1]), var_attrs("1", "polynomial power n")),
+        "x": SPRINGS.variable("x", samples.x),
+        "y": SPRINGS.variable("y", samples.y),
+        "degree": SPRINGS.variable("degree", np.arange(coef.shape[1])),
     }
     ds = xr.Dataset(data, coords=coords)
     config_toml = "\n".join(sec.to_toml() for sec in (tread, grid, road_cfg, springs_cfg))
@@ -619,6 +564,22 @@ def compute_springs(
     return ds
 
 
-def read_springs(path) -> xr.Dataset:
-    """springs.nc, validated (kind and the law variables)."""
-    return open_dataset(path, "springs", REQUIRED)
+def read_springs(path: str | Path) -> xr.Dataset:
+    """Read and validate a springs.nc against :data:`tyreroad.schema.SPRINGS`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    xr.Dataset
+        The loaded dataset.
+
+    Raises
+    ------
+    DatasetError
+        Another kind of file, or a required variable, dim, unit or attribute missing or wrong.
+    """
+    return read_dataset(path, SPRINGS)

@@ -15,16 +15,12 @@ from tyreroad.contact.solver.drivers import SolverSettings, Trace, run_static, r
 from tyreroad.contact.solver.loading import loading_from_config
 from tyreroad.contact.solver.operator import Compliance
 from tyreroad.errors import DatasetError, SolverError
-from tyreroad.ncio import global_attrs, open_dataset, sha256_file, var_attrs
+from tyreroad.ncio import global_attrs, sha256_file
+from tyreroad.schema import CONTACT, read_dataset
 
-CONTACT_VARIABLES = (
-    "approach",
-    "total_force",
-    "contact_stiffness",
-    "active_elements",
-    "element_force",
-    "compression",
-)
+CONTACT_VARIABLES = tuple(
+    name for name in CONTACT.required_variables if not CONTACT[name].coordinate
+)  # the schema: tyreroad.schema.CONTACT
 
 
 # --- datasets -----------------------------------------------------------------------------------
@@ -126,52 +122,25 @@ def trace_dataset(
     n = len(trace)
     ny, nx = shape
     coords = {
-        "step": ("step", np.arange(n), var_attrs("1", "recorded solver step")),
-        "y": ("y", np.asarray(y, float), var_attrs("m", "element centre y on the road")),
-        "x": ("x", np.asarray(x, float), var_attrs("m", "element centre x on the road")),
+        "step": CONTACT.variable("step", np.arange(n)),
+        "y": CONTACT.variable("y", np.asarray(y, float)),
+        "x": CONTACT.variable("x", np.asarray(x, float)),
     }
-    data = {
-        "approach": (
-            "step",
-            a["approach"],
-            var_attrs("m", "approach of the tread towards the road"),
-        ),
-        "total_force": ("step", a["total_force"], var_attrs("N", "total contact force")),
-        "contact_stiffness": (
-            "step",
-            a["contact_stiffness"],
-            var_attrs("N m-1", "tangent contact stiffness dF/d(approach), linearised system"),
-        ),
-        "active_elements": (
-            "step",
-            a["active_elements"].astype("int32"),
-            var_attrs("1", "elements in contact"),
-        ),
-        "iterations": (
-            "step",
-            a["iterations"].astype("int32"),
-            var_attrs("1", "Newton iterations"),
-        ),
-        "residual": ("step", a["residual"], var_attrs("m", "final residual of eq. (32), max norm")),
-        "saturated_elements": (
-            "step",
-            a["saturated_elements"].astype("int32"),
-            var_attrs("1", "springs at or beyond saturation"),
-        ),
+    variables = {
+        "approach": a["approach"],
+        "total_force": a["total_force"],
+        "contact_stiffness": a["contact_stiffness"],
+        "active_elements": a["active_elements"].astype("int32"),
+        "iterations": a["iterations"].astype("int32"),
+        "residual": a["residual"],
+        "saturated_elements": a["saturated_elements"].astype("int32"),
     }
     if a["element_force"].size:
-        data["element_force"] = (
-            ("step", "y", "x"),
-            a["element_force"].reshape(n, ny, nx),
-            var_attrs("N", "contact force of each element"),
-        )
-        data["compression"] = (
-            ("step", "y", "x"),
-            a["compression"].reshape(n, ny, nx),
-            var_attrs("m", "spring compression (rigid: penetration, 0 where closed)"),
-        )
+        variables["element_force"] = a["element_force"].reshape(n, ny, nx)
+        variables["compression"] = a["compression"].reshape(n, ny, nx)
     if a["time"].size:
-        data["time"] = ("step", a["time"], var_attrs("s", "time"))
+        variables["time"] = a["time"]
+    data = {name: CONTACT.variable(name, values) for name, values in variables.items()}
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update(
         global_attrs(
@@ -267,8 +236,9 @@ def compute_contact(
 
 
 def read_contact(path: str | Path) -> xr.Dataset:
-    """Read and validate a contact.nc."""
-    return open_dataset(path, "contact", required=CONTACT_VARIABLES)
+    """Read and validate a contact.nc against :data:`tyreroad.schema.CONTACT` (variables, dims,
+    units, the ``formulation`` attribute); :class:`DatasetError` otherwise."""
+    return read_dataset(path, CONTACT)
 
 
 def saturation_note(ds: xr.Dataset) -> str | None:
