@@ -153,9 +153,44 @@ def _cmd_road(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from tyreroad.pipeline.run import main_run
+    """``tyreroad run CONFIG --out DIR [--cache-dir D] [--no-cache] [--no-figures]
+    [--scheduler tcp://H:P] [--workers N]``: all stages (or a [sweep]), cached, with figures."""
+    # Here, above both run and sweep: run_sweep calls run_pipeline, so run.py must not import
+    # sweep.py back.
+    from tyreroad.pipeline.config import load_config
+    from tyreroad.pipeline.run import run_pipeline
 
-    return main_run(args)
+    config = load_config(args.config)
+    use_cache = False if getattr(args, "no_cache", False) else None
+    progress = TerminalProgress()
+    if config.sweep.parameters:
+        from tyreroad.pipeline.sweep import run_sweep
+
+        summary = run_sweep(
+            config,
+            args.out,
+            cache_dir=args.cache_dir,
+            scheduler=getattr(args, "scheduler", None),
+            workers=getattr(args, "workers", 2),
+            figures=not args.no_figures,
+            use_cache=use_cache,
+            progress=progress,
+        )
+        print(f"wrote {summary['dataset']}")
+        return 1 if summary["failed"] else 0
+    if getattr(args, "scheduler", None):
+        print("note: --scheduler is used only by a [sweep]; running locally", file=sys.stderr)
+    result = run_pipeline(
+        config,
+        args.out,
+        cache_dir=args.cache_dir,
+        figures=not args.no_figures,
+        progress=progress,
+        use_cache=use_cache,
+    )
+    figures = len(result["figures"])
+    print(f"wrote {args.out}/ (greens.nc, springs.nc, contact.nc, {figures} figures)")
+    return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:

@@ -104,7 +104,7 @@ def demo_configs(base: Config) -> dict[str, Config]:
 
 
 def _cases(path: Path) -> dict[str, xr.Dataset]:
-    from tyreroad.pipeline.sweep import sweep_cases
+    from tyreroad.pipeline.plots import sweep_cases
 
     with xr.open_dataset(path) as handle:
         return sweep_cases(handle.load())

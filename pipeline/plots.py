@@ -407,8 +407,6 @@ def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
     if kind == "springs":
         return plot_road_window(ds, out_dir, road) + plot_stiffness_functions(ds, out_dir)
     if kind == "contact" and "case" in ds.dims:
-        from tyreroad.pipeline.sweep import sweep_cases
-
         cases = sweep_cases(ds)
         paths = plot_relations(cases, out_dir, "sweep", "Sweep")
         if "element_force" in ds:
@@ -425,6 +423,28 @@ def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
     raise DatasetError(
         f"nothing to plot: this is {what}", "pass a greens.nc, springs.nc, contact.nc or sweep.nc"
     )
+
+
+def sweep_cases(ds: xr.Dataset) -> dict[str, xr.Dataset]:
+    """The cases of a combined sweep dataset (dim ``case``), each without its NaN padding.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep's contact dataset: the contact.nc variables with a leading ``case`` dim, the
+        shorter cases padded with NaN steps.
+
+    Returns
+    -------
+    dict of str to xarray.Dataset
+        One contact dataset per case name, only the computed steps.
+    """
+    out = {}
+    for name in ds["case"].values:
+        case = ds.sel(case=name)
+        good = np.isfinite(case["total_force"].values)
+        out[str(name)] = case.isel(step=np.nonzero(good)[0])
+    return out
 
 
 def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[Path]:

@@ -13,7 +13,6 @@ through a :class:`Stages` registry; tests substitute small fakes to make failure
 
 from __future__ import annotations
 
-import argparse
 import inspect
 import json
 import sys
@@ -34,8 +33,8 @@ from tyreroad.pipeline.cache import (
     resolve_directory,
     stage_key,
 )
-from tyreroad.pipeline.config import Config, load_config
-from tyreroad.progress import ProgressCallback, TerminalProgress
+from tyreroad.pipeline.config import Config
+from tyreroad.progress import ProgressCallback
 
 STAGE_SECTIONS: dict[str, tuple[str, ...]] = {
     "greens": ("tread", "grid", "greens"),
@@ -304,39 +303,3 @@ def _run_contact(
             partial = write_dataset(err.partial, out / "contact.partial.nc")
             err.fix = (err.fix or "") + f" (what was computed is in {partial})"
         raise
-
-
-def main_run(args: argparse.Namespace) -> int:
-    """``tyreroad run CONFIG --out DIR [--cache-dir D] [--no-cache] [--no-figures]
-    [--scheduler tcp://H:P] [--workers N]``: all stages (or a [sweep]), cached, with figures."""
-    config = load_config(args.config)
-    use_cache = False if getattr(args, "no_cache", False) else None
-    progress = TerminalProgress()
-    if config.sweep.parameters:
-        from tyreroad.pipeline.sweep import run_sweep
-
-        summary = run_sweep(
-            config,
-            args.out,
-            cache_dir=args.cache_dir,
-            scheduler=getattr(args, "scheduler", None),
-            workers=getattr(args, "workers", 2),
-            figures=not args.no_figures,
-            use_cache=use_cache,
-            progress=progress,
-        )
-        print(f"wrote {summary['dataset']}")
-        return 1 if summary["failed"] else 0
-    if getattr(args, "scheduler", None):
-        print("note: --scheduler is used only by a [sweep]; running locally", file=sys.stderr)
-    result = run_pipeline(
-        config,
-        args.out,
-        cache_dir=args.cache_dir,
-        figures=not args.no_figures,
-        progress=progress,
-        use_cache=use_cache,
-    )
-    figures = len(result["figures"])
-    print(f"wrote {args.out}/ (greens.nc, springs.nc, contact.nc, {figures} figures)")
-    return 0

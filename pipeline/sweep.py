@@ -550,16 +550,6 @@ def _reuse(
     return done
 
 
-def sweep_cases(ds: xr.Dataset) -> dict[str, xr.Dataset]:
-    """The cases of a combined sweep dataset, each without its NaN padding."""
-    out = {}
-    for name in ds["case"].values:
-        case = ds.sel(case=name)
-        good = np.isfinite(case["total_force"].values)
-        out[str(name)] = case.isel(step=np.nonzero(good)[0])
-    return out
-
-
 def run_sweep(
     config: Config,
     out_dir: str | Path,
