@@ -1,6 +1,6 @@
 """Whole config files: TOML -> validated, typed sections; defaults are the paper's standard case.
 
-Each command reads only the sections it needs (DESIGN.md): ``green`` reads [tread], [grid],
+Each command reads only the sections it needs: ``green`` reads [tread], [grid],
 [greens]; ``springs`` adds [road], [springs]; ``contact`` reads [contact]; ``run`` reads all.
 """
 

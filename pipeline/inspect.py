@@ -4,7 +4,7 @@ Key numbers (what a user checks first):
 
 - greens: the self term's static compliance g_static(0, 0) [m/N], compared with the half-space
   value of Love's uniformly loaded square, 4 ln(1 + sqrt 2) / (pi E* a) (a bonded layer is stiffer),
-  and the static sum check ``dt * sum_j g[j] = g_static`` (DESIGN.md, eq. 13-14 of the paper);
+  and the static sum check ``dt * sum_j g[j] = g_static`` (paper eqs. 13-14, 0-based g);
 - springs: the range of z_max and z_min, the saturation compression z_max - z_min per element,
   the largest force and stiffness of the sampled laws;
 - contact: the largest total force, the contact stiffness there, the active elements, and the

@@ -70,7 +70,7 @@ def test_spectral_equals_dense_for_all_block_lengths(block):
 @pytest.mark.parametrize(("kind", "options"), KINDS)
 def test_constant_force_gives_the_static_sum_minus_the_first_sample(kind, options):
     # After Ng steps of a constant force the history is dt * sum_{j>=1} g[j] (*) F: the static
-    # compliance without the instantaneous part (DESIGN.md convention).
+    # compliance without the instantaneous part (0-based g, docs/design.md).
     rng = np.random.default_rng(1)
     ng, shape, dt = 6, (4, 4), 1e-4
     g = rng.random((ng, 7, 7))

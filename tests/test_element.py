@@ -128,10 +128,10 @@ def test_love_coefficients_from_the_halfspace_kernel():
 
 
 def test_thick_bonded_layer_tends_to_the_halfspace():
-    """U_z -> 2/(E* k) for k h >> 1 (DESIGN.md): a layer much thicker than the element gives
-    Love's coefficients up to a nearly uniform shift of order a/h (the layer's finite depth stiffens
-    the long wavelengths). The shift must shrink like 1/h: halving it from h = 50a to 100a within
-    10 %, and be below 2 a/h of the self term."""
+    """U_z -> 2/(E* k) for k h >> 1 (half-space limit): a layer much thicker than the element
+    gives Love's coefficients up to a nearly uniform shift of order a/h (the layer's finite depth
+    stiffens the long wavelengths). The shift must shrink like 1/h: halving it from h = 50a to
+    100a within 10 %, and be below 2 a/h of the self term."""
     nu, modulus = 0.48, 25e6
     e_star = modulus / (1 - nu**2)
     x = np.array([0, A, A, 2 * A])

@@ -36,7 +36,7 @@ def _static_sum_misses(ds):
 
 
 def test_standard_case_static_sum(standard):
-    """DESIGN.md / issue 2: dt * sum(g) = g_static within 0.5 % where |g_static| > 1 % of self."""
+    """Issue 2: dt * sum(g) = g_static within 0.5 % where |g_static| > 1 % of self."""
     misses = _static_sum_misses(standard)
     assert misses.size > 50  # the bonded layer's response falls below 1 % within ~5 elements
     assert misses.max() < 0.005
@@ -198,7 +198,7 @@ def test_flat_block_stiffness(capsys):
 
 
 def test_incompressible_bonded_far_field_uplift():
-    """DESIGN.md: an incompressible bonded layer gives a small negative (uplift) far field. Along
+    """An incompressible bonded layer gives a small negative (uplift) far field. Along
     the axis, beyond ~one thickness, g_static < 0 and below 1 % of the self term in magnitude."""
     layer = _layer(0.499)
     gs = gr.static_greens(layer, 2e-3, 20, 1)[0, 19:]  # offsets 0..38 mm along x
@@ -339,7 +339,7 @@ def test_read_greens_checks_sign_and_units_and_accepts_foreign_models(tmp_path, 
     foreign.attrs = {k: standard.attrs[k] for k in gr.REQUIRED_ATTRS}
     write_dataset(foreign, tmp_path / "foreign.nc")
     assert gr.read_greens(tmp_path / "foreign.nc")["g"].shape == standard["g"].shape
-    # DESIGN.md: w is positive into the tread, so the self term must be positive
+    # w is positive into the tread (docs/design.md), so the self term must be positive
     flipped = standard.copy()
     flipped["g_static"] = -standard["g_static"]
     write_dataset(flipped, tmp_path / "flipped.nc")

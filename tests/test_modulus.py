@@ -1,9 +1,9 @@
 """Complex modulus models: paper end points, model identities, causality, the table model.
 
-Sources: the paper's tread (Andersson & Kropp 2008, sec. 3, doi:10.1016/j.jsv.2008.04.013, and
-DESIGN.md): E = 25 MPa at 0 Hz, 50 + 25i MPa at 25.6 kHz; the literal linear ramp between these
-(not causal). WLF: Williams, Landel & Ferry 1955, doi:10.1021/ja01619a008, with the 'universal'
-constants C1 = 8.86, C2 = 101.6 K used as defaults.
+Sources: the paper's tread (Andersson & Kropp 2008, sec. 3, doi:10.1016/j.jsv.2008.04.013; see
+docs/design.md): E = 25 MPa at 0 Hz, 50 + 25i MPa at 25.6 kHz; the literal linear ramp between
+these (not causal). WLF: Williams, Landel & Ferry 1955, doi:10.1021/ja01619a008, with the
+'universal' constants C1 = 8.86, C2 = 101.6 K used as defaults.
 """
 
 from __future__ import annotations
@@ -149,8 +149,9 @@ def test_kk_check_silent_for_zener_samples():
 
 
 def test_kk_check_warns_for_paper_linear_ramp():
-    """The literal linear ramp of E' and E'' (DESIGN.md) is not causal: E'' ~ f at low f needs
-    E' - E'(0) ~ f^2, not ~ f. Measured misfit ~12 %; the warning states it."""
+    """The literal linear ramp of E' and E'' (the paper's tread, read literally) is not causal:
+    E'' ~ f at low f needs E' - E'(0) ~ f^2, not ~ f. Measured misfit ~12 %; the warning says
+    so."""
     freq = np.linspace(100.0, F_TOP, 30)
     storage, loss = ramp(freq)
     with pytest.warns(CausalityWarning, match=r"Kramers-Kronig.*misses the data by up to \d"):

@@ -2,7 +2,7 @@
 
 The real stages take seconds; these take milliseconds and can be made slow (to be killed mid-stage)
 or made to fail, which is what the cache/rerun/kill tests need. They build tiny datasets with the
-names and attributes of DESIGN.md "Datasets", so the cache, figures and inspect code run on real
+names and attributes of the real datasets, so the cache, figures and inspect code run on real
 netCDF files. Calls are counted in ``CALLS`` (per process) and, when ``$TYREROAD_FAKE_LOG`` names a
 file, appended there (one line per executed stage), which is how a test sees what a subprocess or a
 dask worker executed.
@@ -223,7 +223,7 @@ def test_fake_datasets_follow_the_schema(tmp_path):
     for kind, ds in (("greens", g), ("springs", s), ("contact", c)):
         write_dataset(ds, tmp_path / f"{kind}.nc")  # raises on missing units/long_name
         assert generic_read(kind, tmp_path / f"{kind}.nc").attrs["tyreroad_kind"] == kind
-    # dt * sum_j g[j] is the static compliance once the response has decayed (DESIGN.md);
+    # dt * sum_j g[j] is the static compliance once the response has decayed (0-based g);
     # the creep has decayed to exp(-256/8) ~ 1e-14 of the step at the end of the record.
     dt = 1.0 / cfg.greens.sampling_frequency
     np.testing.assert_allclose(dt * g["g"].sum("time"), g["g_static"], rtol=1e-12)

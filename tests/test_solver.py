@@ -36,7 +36,7 @@ def rough_window(n: int, rms: float = 5e-5, seed: int = 0) -> np.ndarray:
 
 def decaying_kernel(static: np.ndarray, ng: int = 8, q: float = 0.1) -> np.ndarray:
     """g [m/N/s] = static kernel x a geometric time kernel h_j ~ q^j with sum_j h_j = 1, so that
-    dt * sum_j g[j] is exactly the static kernel (DESIGN.md convention)."""
+    dt * sum_j g[j] is exactly the static kernel (0-based g, docs/design.md)."""
     h = q ** np.arange(ng)
     return (h / h.sum())[:, None, None] * static[None] / DT
 

@@ -1,5 +1,5 @@
 """Config sections read by the tread-model stage: ``[tread]``, ``[tread.modulus]``, ``[grid]``,
-``[greens]``. Defaults are the paper's standard case (Andersson & Kropp 2008, sec. 3; DESIGN.md)."""
+``[greens]``. Defaults are the paper's standard case (Andersson & Kropp 2008, sec. 3)."""
 
 from __future__ import annotations
 
@@ -138,7 +138,7 @@ class ModulusConfig(Section):
 
 @dataclass(frozen=True)
 class TreadConfig(Section):
-    """The tread: a viscoelastic layer on a rigid base (DESIGN.md, physics notes)."""
+    """The tread: a viscoelastic layer on a rigid base (bonded or sliding), or a half-space."""
 
     NAME = "tread"
     thickness: float = option(0.01, doc="layer thickness h", units="m", gt=0)

@@ -1,5 +1,5 @@
 """Element frequency response of a layer: uniform unit force on a square element, displacement at
-the receiver's centre, for a set of centre-to-centre offsets (paper eq. 6; DESIGN.md physics notes).
+the receiver's centre, for a set of centre-to-centre offsets (paper eq. 6).
 
 Method
 ------

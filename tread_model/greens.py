@@ -5,7 +5,7 @@
 (:mod:`tread_model.layer`), the element frequency response over all offsets
 (:mod:`tread_model.element`: Love's rectangle for the half-space part, a radial wavenumber
 quadrature for the rest) and the causal time-domain transform (:mod:`tread_model.timedomain`).
-The result is the dataset of DESIGN.md "Datasets" (greens.nc).
+The result is the greens.nc dataset (docs/design.md, "Datasets").
 
 Symmetry: the response depends on |offset_x|, |offset_y| and is symmetric under x <-> y (square
 elements, axisymmetric layer), so it is computed once per unordered pair (|ix|, |iy|) and copied to
@@ -395,7 +395,7 @@ def compute_greens(
     progress: ProgressCallback | None = None,
     base_dir: Path | None = None,
 ) -> xr.Dataset:
-    """The greens.nc dataset (DESIGN.md "Datasets") of a tread on an element grid.
+    """The greens.nc dataset of a tread on an element grid.
 
     ``base_dir`` resolves a relative ``tread.modulus.table_file``. Raises ConfigError when the
     sampling cannot carry the tread's response: ``sampling_frequency`` whose pass band

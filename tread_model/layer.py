@@ -166,8 +166,8 @@ def constrained_compliance(
 #   R / eps = k^2 [-16 + 8 n (3n - 2m) x - 8 n^3 x^2 + n^4 x^3] / ((2 - n x)^2 + 4 alpha beta / k^2)
 #   with x = eps / k^2, which is free of the 0/0 at omega -> 0.
 #
-# Sign: w = U_z p is positive into the layer for a compressive traction p (DESIGN.md), so every
-# static value is positive: U_z(k, 0) = 2 H / (E* k).
+# Sign: w = U_z p is positive into the layer for a compressive traction p (w > 0 compresses the
+# tread), so every static value is positive: U_z(k, 0) = 2 H / (E* k).
 
 _SERIES_RADIUS = 2.0  # |a|, |b| below which the power series are used (converge to 1e-30 there)
 _SERIES_TERMS = 18

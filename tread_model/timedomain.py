@@ -1,5 +1,5 @@
-"""Causal, band-limited time-domain Green's functions from a frequency response (DESIGN.md,
-"Discrete Green's function"; paper sec. 3 and its ref. 32).
+"""Causal, band-limited time-domain Green's functions from a frequency response (the 0-based
+discrete Green's function of docs/design.md; paper eqs. 13-14, sec. 3 and its ref. 32).
 
 Convention
 ----------
@@ -145,7 +145,7 @@ def step_response(
 
 
 def greens_from_step(step: np.ndarray, sampling_frequency: float, samples: int) -> np.ndarray:
-    """g[j] = (s_{j+1} - s_j) f_s, j = 0..samples-1 [m N-1 s-1] (DESIGN.md convention)."""
+    """g[j] = (s_{j+1} - s_j) f_s, j = 0..samples-1 [m N-1 s-1] (g[0]: paper's g(1))."""
     return np.diff(step[: samples + 1], axis=0) * sampling_frequency
 
 

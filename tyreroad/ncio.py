@@ -1,4 +1,4 @@
-"""netCDF conventions shared by greens.nc, springs.nc and contact.nc (DESIGN.md, "Datasets").
+"""netCDF conventions shared by greens.nc, springs.nc and contact.nc (docs/design.md, "Datasets").
 
 Every dataset is CF-style: each variable carries ``units`` and ``long_name``; global attributes
 carry ``tyreroad_kind`` (which stage made it), ``source`` (package and version), ``history``,

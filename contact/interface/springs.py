@@ -40,7 +40,7 @@ Representations
     (negative ``k``, non-monotone ``F``, mostly at small compressions), which springs.nc flags per
     element (``polynomial_monotone``, ``polynomial_error``).
 
-springs.nc (DESIGN.md "Datasets")
+springs.nc (docs/design.md, "Datasets")
     ``z_max``, ``z_min``, ``saturation_compression``, ``samples_per_element``, ``sample_area``
     (y, x); ``law_compression`` (0 .. zeta_end), ``law_force`` (the table's F), ``law_stiffness``,
     ``law_area``, ``law_force_exact`` (y, x, law_sample); ``table_error`` (max force deviation of
@@ -454,7 +454,7 @@ def compute_springs(
     *,
     base_dir: Path | None = None,
 ) -> xr.Dataset:
-    """springs.nc of the window ``[road] origin`` / ``[grid]`` on ``road`` (DESIGN.md).
+    """springs.nc of the window ``[road] origin`` / ``[grid]`` on ``road``.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Road surfaces: reading scans and profiles, cleaning them, and the contact window.
 
 A road inside tyreroad is an ``xarray.DataArray`` named ``height`` with dims ``(y, x)``, coords
-``x``, ``y`` [m] at sample centres, heights [m] with z up (DESIGN.md, "Conventions").
+``x``, ``y`` [m] at sample centres, heights [m] with z up, from the road towards the tread.
 
 Reading (:func:`read_road`)
     - areal scans through SurfaceTopography (x3p, sdf, sur, plu, opd, Gwyddion gwy, plain-text
