@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import cloudpickle  # a dependency of dask.distributed, so always present with tyreroad
 import numpy as np
 import pytest
 import test_pipeline_fakes as fakes
@@ -157,7 +158,6 @@ def test_grids_that_differ_keep_only_the_totals(tmp_path):
 
 
 def test_local_dask_cluster_matches_serial(tmp_path):
-    cloudpickle = pytest.importorskip("cloudpickle")
     # The workers cannot import the test folder: ship the stand-in stages by value.
     cloudpickle.register_pickle_by_value(fakes)
     try:
@@ -202,7 +202,6 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
 
 
 def test_failing_case_on_the_cluster(tmp_path, monkeypatch):
-    cloudpickle = pytest.importorskip("cloudpickle")
     monkeypatch.setenv("TYREROAD_FAKE_FAIL", "0.025")  # inherited by the worker processes
     cloudpickle.register_pickle_by_value(fakes)
     try:
