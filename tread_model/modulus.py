@@ -12,8 +12,18 @@ Models
 - ``zener`` (standard linear solid, relaxation form):
   E(omega) = E0 + (Einf - E0) i omega tau / (1 + i omega tau). The default (E0 = 25 MPa,
   Einf = 75 MPa, tau = 6.217 us) gives 25 MPa at 0 Hz and 50 + 25i MPa at 25.6 kHz, the end
-  points of the paper's tread (Andersson & Kropp 2008, sec. 3, doi:10.1016/j.jsv.2008.04.013;
-  DESIGN.md): at omega tau = 1, E = E0 + (Einf - E0)(1 + i)/2.
+  points of the paper's tread (Andersson & Kropp 2008, sec. 3, doi:10.1016/j.jsv.2008.04.013):
+  at omega tau = 1, E = E0 + (Einf - E0)(1 + i)/2.
+
+The paper's tread, and the choice made here
+-------------------------------------------
+The paper gives E' rising from 25 MPa at 0 Hz to 50 MPa and E'' from 0 to 25 MPa at the top of
+its band (25.6 kHz, half the 51.2 kHz sampling) but not the curve between. Read as two linear
+ramps this modulus is not causal: E'' proportional to f at low frequency requires
+E' - E'(0) ~ f^2 by the Kramers-Kronig relations (the table model's check measures a ~12 %
+misfit for the ramps). The default is therefore the Zener model above, the simplest causal
+model through both end points; tau = 1 / (2 pi 25.6 kHz) = 6.217 us puts omega tau = 1 at the
+top of the band.
 - ``fractional_zener``: E0 + (Einf - E0) (i omega tau)^alpha / (1 + (i omega tau)^alpha),
   0 < alpha <= 1 (Bagley & Torvik, J. Rheol. 30 (1986) 133, doi:10.1122/1.549887); alpha = 1 is
   the Zener model.
@@ -479,10 +489,12 @@ class TableModulus(Modulus):
         )
 
 
-def modulus_from_config(cfg: ModulusConfig, base_dir: Path | None = None) -> Modulus:
+def modulus_from_config(cfg: ModulusConfig) -> Modulus:
     """Build the modulus model of a ``[tread.modulus]`` section.
 
-    ``base_dir`` resolves a relative ``table_file`` (the directory of the config file).
+    ``table_file`` is read as given: a config read by ``tyreroad.pipeline.config.load_config``
+    holds it absolute (``~`` expanded, relative to the config file's folder); a section built in
+    Python with a relative path reads it relative to the current folder.
     """
     if cfg.model == "constant":
         return ConstantModulus(cfg.youngs_modulus)
@@ -510,8 +522,6 @@ def modulus_from_config(cfg: ModulusConfig, base_dir: Path | None = None) -> Mod
             )
         if cfg.table_file is not None:
             path = Path(cfg.table_file)
-            if not path.is_absolute() and base_dir is not None:
-                path = Path(base_dir) / path
             freq, storage, loss = read_table(path)
             return TableModulus(freq, storage, loss, source=str(path), **common)
         return TableModulus(cfg.table_frequency, cfg.table_storage, cfg.table_loss, **common)

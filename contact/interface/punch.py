@@ -4,6 +4,11 @@ The interfacial springs (eqs. 34-36) need the stiffness of a punch of radius ``a
 layer of thickness ``h``: ``k = 2 E* a kappa(a/h, nu)`` with ``E* = E / (1 - nu^2)``; ``kappa = 1``
 for the half-space (Boussinesq; Barber, Elasticity) and grows without bound as ``h -> 0``.
 
+The paper does not say how it obtained the punch stiffness on a layer. The choice made here is
+to solve the punch problem exactly, as the Fredholm integral equation of the second kind below,
+on the same static layer compliance as the tread model (:mod:`tyreroad.tread_model.layer`), so
+that the springs and the Green's functions describe one tread.
+
 Derivation (Lebedev & Ufliand 1958, PMM 22, 442; Hayes, Keer, Herrmann & Mockros 1972, J. Biomech.
 5, 541-551, doi:10.1016/0021-9290(72)90010-3). The layer's static surface compliance under an
 axisymmetric pressure ``p(r)`` with Hankel transform ``P(k) = int_0^inf p(r) J0(kr) r dr`` is

@@ -18,7 +18,7 @@ Interfacial law of one element (eqs. 34-36)
     universal integral ``int kappa(lam)/lam^2 dlam`` (:class:`PunchIntegral`), so no quadrature
     error depends on how close to saturation the law goes.
 
-Saturation
+Saturation (the paper leaves it open; this is the choice made here)
     At ``zeta_sat = z_max - z_min`` the layer thickness vanishes and ``k -> inf`` (F diverges too:
     logarithmically for a compressible layer). The law is therefore tabulated on
     ``0 <= zeta <= zeta_end = saturation_fraction * zeta_sat`` (default 0.98), where ``k`` is
@@ -30,7 +30,7 @@ Saturation
     element (``zeta_sat`` below ``FLAT_DEPTH`` = 1 nm, under any scan's height resolution) is given
     ``zeta_sat = FLAT_DEPTH``: its law is a very stiff spring, the bulk in direct contact.
 
-Representations
+Representations (the paper fits a polynomial; the monotone table is the choice made here)
     ``table`` (default): ``k`` piecewise linear between the law samples, ``F`` its exact integral
     (piecewise quadratic). ``F`` is C1 and convex, ``k`` continuous and non-decreasing, so Newton's
     method sees a consistent, monotone law. ``polynomial`` (the paper's): a least-squares
