@@ -35,6 +35,16 @@ def fill_missing(z: np.ndarray) -> np.ndarray:
     values and zero-gradient conditions at the scan's edges: a smooth membrane spanned over each
     hole (in a profile, linear interpolation and constant extension at the ends). Solved exactly
     as one sparse linear system over the missing samples.
+
+    Parameters
+    ----------
+    z : ndarray
+        Heights ``z[iy, ix]`` [m] (or a profile of one row), NaN where missing.
+
+    Returns
+    -------
+    ndarray
+        The heights with every NaN replaced; a copy.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.linalg import spsolve
@@ -86,8 +96,23 @@ def despike(z: np.ndarray, threshold: float, size: int = 5) -> tuple[np.ndarray,
 
     The local median and standard deviation are over a ``size x size`` neighbourhood (``1 x size``
     for a profile); the standard deviation excludes the sample itself, so that a spike cannot
-    hide behind its own contribution. Existing NaN samples are ignored. Returns the heights with
-    spikes set to NaN and the number of spikes.
+    hide behind its own contribution. Existing NaN samples are ignored.
+
+    Parameters
+    ----------
+    z : ndarray
+        Heights ``z[iy, ix]`` [m], NaN where missing.
+    threshold : float
+        Spike threshold in local standard deviations [-].
+    size : int, optional
+        Edge of the neighbourhood [samples].
+
+    Returns
+    -------
+    z : ndarray
+        The heights with spikes set to NaN.
+    count : int
+        Number of spikes found.
     """
     from scipy import ndimage
 
@@ -109,8 +134,30 @@ def despike(z: np.ndarray, threshold: float, size: int = 5) -> tuple[np.ndarray,
 
 
 def detrend(z: np.ndarray, mode: str = "plane", dx: float = 1.0, dy: float = 1.0) -> np.ndarray:
-    """Remove the mean (``mean``), a least-squares plane (``plane``), a least-squares line of
-    each profile along x (``line``), or nothing (``none``). NaN samples are ignored in the fit."""
+    """Remove the mean, a least-squares plane or a line per profile from the heights.
+
+    NaN samples are ignored in the fit and stay NaN.
+
+    Parameters
+    ----------
+    z : ndarray
+        Heights ``z[iy, ix]`` [m].
+    mode : {"plane", "mean", "line", "none"}, optional
+        ``mean``: the mean; ``plane``: a least-squares plane; ``line``: a least-squares line of
+        each profile along x; ``none``: nothing.
+    dx, dy : float, optional
+        Sample spacings along x and y [m] (the plane's coordinates).
+
+    Returns
+    -------
+    ndarray
+        The detrended heights [m].
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For an unknown ``mode``.
+    """
     z = np.array(z, dtype=float)
     if mode == "none":
         return z
@@ -148,9 +195,21 @@ def detrend(z: np.ndarray, mode: str = "plane", dx: float = 1.0, dy: float = 1.0
 
 
 def extrude_profile(road: xr.DataArray, width: float) -> xr.DataArray:
-    """An areal road from a profile: the profile repeated across ``width`` [m] at its spacing.
+    """An areal road from a profile: the profile repeated across ``width`` at its spacing.
 
     Approximation: no transverse roughness (see the module doc).
+
+    Parameters
+    ----------
+    road : xarray.DataArray
+        A profile, ``height(y, x)`` [m] with one row.
+    width : float
+        Width across the profile [m].
+
+    Returns
+    -------
+    xarray.DataArray
+        ``height(y, x)`` [m] with the profile in every row.
     """
     dx = float(road.attrs["resolution_x"])
     ny = max(1, int(round(width / dx)))
@@ -170,11 +229,23 @@ def extrude_profile(road: xr.DataArray, width: float) -> xr.DataArray:
 
 
 def clean_road(road: xr.DataArray, cfg: RoadConfig) -> xr.DataArray:
-    """Despike (``[road] despike``), fill drop-outs (``fill_missing``), detrend (``detrend``) and,
-    for a profile, extrude it to ``profile_width``. Adds the coordinate ``missing(y, x)`` (True
-    where the sample was a drop-out or a spike) and attrs ``missing_samples``, ``despiked``,
-    ``detrend``,
-    ``max_missing_fraction``."""
+    """Despike, fill drop-outs, detrend and (for a profile) extrude a road as ``[road]`` says.
+
+    Adds the coordinate ``missing(y, x)`` (True where the sample was a drop-out or a spike) and
+    attrs ``missing_samples``, ``despiked``, ``detrend``, ``max_missing_fraction``.
+
+    Parameters
+    ----------
+    road : xarray.DataArray
+        ``height(y, x)`` [m] as read (:func:`read_road`), NaN where missing.
+    cfg : RoadConfig
+        The ``[road]`` section: ``despike``, ``fill_missing``, ``detrend``, ``profile_width``.
+
+    Returns
+    -------
+    xarray.DataArray
+        The cleaned road ``height(y, x)`` [m].
+    """
     z = road.values.astype(float)
     spikes = 0
     if cfg.despike is not None:

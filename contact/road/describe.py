@@ -25,8 +25,27 @@ def describe_road(
     the whole length for shorter scans); ``ltx_wavelength``/``ltx_level`` are the one-third-octave
     texture level spectrum (ISO 13473-4 spirit, dB re 1 um) for the bands the scan resolves;
     ``psd_wavenumber`` [rad m-1] / ``psd`` [m3] the row-averaged profile PSD
-    (:func:`contact.texture.psd_1d`, ``var = integral C1 dq``) averaged in 24 log bins.
-    All lengths in m; the dict is JSON-able (no NaN: absent values are None).
+    (:func:`tyreroad.contact.road.texture.psd_1d`, ``var = integral C1 dq``) averaged in 24 log
+    bins.
+
+    Parameters
+    ----------
+    path : str or Path
+        The road file (any format :func:`read_road` reads).
+    units : str, optional
+        Unit of heights and lengths when the file does not say (``m``, ``mm``, ``um``, ``nm``).
+    resolution : float, optional
+        Sample spacing [m] for files that hold no lateral size.
+
+    Returns
+    -------
+    dict
+        All lengths in m; JSON-able (no NaN: absent values are None).
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        For a missing or unreadable file.
     """
     road = read_road(path, units, resolution)
     z = road.values

@@ -35,7 +35,23 @@ WINDOW = 0.02
 
 
 def position_origin(name: str) -> tuple[float, float]:
-    """Origin [m] of position ``name`` ("A" ... "D", case-insensitive) on the bundled road."""
+    """Origin of a named position on the bundled road.
+
+    Parameters
+    ----------
+    name : str
+        ``"A"`` ... ``"D"``, case-insensitive.
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y)`` [m], the lower-left corner of the contact window (``[road] origin``).
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For another name.
+    """
     key = name.strip().upper()
     if key not in POSITIONS:
         raise ConfigError(f"unknown road position {name!r}", f"use one of {', '.join(POSITIONS)}")

@@ -80,7 +80,25 @@ _SPACING_MAX, _SPACING_MIN = 5e-3, 1e-8
 
 
 def unit_factor(unit: str | None, where: str) -> float:
-    """Metres per ``unit`` (m, mm, um/µm, nm and spelled-out forms); InputError otherwise."""
+    """Metres per ``unit``.
+
+    Parameters
+    ----------
+    unit : str or None
+        ``m``, ``mm``, ``um``/``µm``, ``nm`` or a spelled-out form; None means metres.
+    where : str
+        What the unit belongs to, for the error message.
+
+    Returns
+    -------
+    float
+        The factor [m per unit].
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        For an unknown unit.
+    """
     if unit is None:
         raise InputError(f"{where}: no length unit", f"give one of {_ACCEPTED}")
     key = unit.strip().lower().replace("μ", "µ")
@@ -149,8 +167,25 @@ def read_road(
 def road_dataarray(
     z: np.ndarray, dx: float, dy: float | None = None, attrs: dict | None = None
 ) -> xr.DataArray:
-    """Wrap heights ``z[iy, ix]`` [m] as the road DataArray, coords at sample centres
-    ``x = (i + 1/2) dx`` [m] (so the scan covers ``[0, nx dx]``)."""
+    """Wrap heights as the road DataArray, coordinates at sample centres.
+
+    Parameters
+    ----------
+    z : ndarray
+        Heights ``z[iy, ix]`` [m].
+    dx : float
+        Sample spacing along x [m].
+    dy : float, optional
+        Sample spacing along y [m]; default ``dx``.
+    attrs : dict, optional
+        Attributes to add.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``height(y, x)`` [m] with ``x = (i + 1/2) dx`` [m] (the scan covers ``[0, nx dx]``), and
+        likewise ``y``.
+    """
     z = np.atleast_2d(np.asarray(z, dtype=float))
     dy = dx if dy is None else dy
     ny, nx = z.shape
@@ -188,12 +223,29 @@ def check_plausible(
     height_unit: str = "m",
     length_unit: str = "m",
 ) -> None:
-    """Refuse heights/lengths that only a unit mistake explains (InputError naming it).
+    """Refuse heights or lengths that only a unit mistake explains.
 
     Limits: rms height in [10 nm, 5 cm] (0 allowed: a flat test surface), scan length <= 100 m,
-    sample spacing in [10 nm, 5 mm]. ``units_from`` ("file" or "argument") says whom to blame;
-    ``height_unit`` / ``length_unit`` are the units the numbers were read in, which the message
-    names (with the units that would have made them plausible).
+    sample spacing in [10 nm, 5 mm].
+
+    Parameters
+    ----------
+    z : ndarray
+        Heights [m], NaN where missing.
+    dx, dy : float
+        Sample spacings [m].
+    where : str
+        The file, for the message.
+    units_from : {"file", "argument"}, optional
+        Where the unit came from (whom the message blames).
+    height_unit, length_unit : str, optional
+        The units the numbers were read in; the message names them and the units that would have
+        made the numbers plausible.
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        When a limit is broken.
     """
     from_file = units_from == "file"
     source = "the file" if from_file else "--units / [road] units"
@@ -647,5 +699,16 @@ def _to_uniform(x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def recipe_sha256(text: str) -> str:
-    """sha256 of a recipe's TOML text (the ``sha256`` of a generated road)."""
+    """sha256 of a recipe's TOML text (the ``sha256`` attribute of a generated road).
+
+    Parameters
+    ----------
+    text : str
+        The recipe as TOML.
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
