@@ -57,7 +57,9 @@ class RoadConfig(Section):
     """The road: a scan file or a synthetic road, and the contact window on it."""
 
     NAME = "road"
-    file: str | None = option(None, doc="road scan (x3p, sdf, sur, plu, opd, gwy, txt, csv, nc)")
+    file: str | None = option(
+        None, doc="road scan (x3p, sdf, sur, plu, opd, gwy, txt, csv, nc)", path=True
+    )
     units: str | None = option(
         None, doc="height/length unit when the file does not say", choices=("m", "mm", "um", "nm")
     )
@@ -141,7 +143,9 @@ class ContactConfig(Section):
         doc="delta(t) shape for loading='history'",
         choices=("ramp", "harmonic", "impulse", "file"),
     )
-    history_file: str | None = option(None, doc="two-column text: time [s], approach [m]")
+    history_file: str | None = option(
+        None, doc="two-column text: time [s], approach [m]", path=True
+    )
     duration: float = option(0.01, doc="length of a prescribed history", units="s", gt=0)
     speed: float = option(0.02, doc="approach speed of a 'ramp' history", units="m/s", gt=0)
     amplitude: float = option(

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tyreroad.config import Section, dumps_toml, nearest, option
+from tyreroad.config import Section, dumps_toml, nearest, option, resolve_path
 from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
 from tyreroad.errors import ConfigError
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
@@ -23,7 +23,7 @@ class CacheConfig(Section):
 
     NAME = "cache"
     directory: str | None = option(
-        None, doc="cache folder (default: $TYREROAD_CACHE or ~/.cache/tyreroad)"
+        None, doc="cache folder (default: $TYREROAD_CACHE or ~/.cache/tyreroad)", path=True
     )
     enabled: bool = option(True, doc="use the cache")
 
@@ -54,7 +54,12 @@ SECTIONS: dict[str, type[Section]] = {
 
 @dataclass(frozen=True)
 class Config:
-    """A whole config: one typed object per section; ``base_dir`` resolves relative paths."""
+    """A whole config: one typed object per section.
+
+    Every path key holds an absolute path (resolved by :func:`parse_config` against
+    ``base_dir``, the config file's folder); ``base_dir`` stays for paths given later (e.g. a
+    cache folder on the command line).
+    """
 
     tread: TreadConfig = field(default_factory=TreadConfig)
     grid: GridConfig = field(default_factory=GridConfig)
@@ -71,13 +76,28 @@ class Config:
         return dumps_toml({name: getattr(self, name).to_dict() for name in names})
 
     def resolve(self, path: str | Path) -> Path:
-        """A path from the config, relative to the config file's folder."""
-        path = Path(path).expanduser()
-        return path if path.is_absolute() else (self.base_dir / path)
+        """A path relative to the config file's folder (``~`` expanded); the config's own path
+        keys are already absolute, so this returns them unchanged."""
+        return resolve_path(path, self.base_dir)
 
 
 def parse_config(data: dict[str, Any], base_dir: Path | None = None) -> Config:
-    """Validate a config given as a nested dict (as from ``tomllib``)."""
+    """Validate a config given as a nested dict (as from ``tomllib``).
+
+    Parameters
+    ----------
+    data : dict
+        Section name -> table.
+    base_dir : Path, optional
+        Folder that relative path keys (``[road] file``, ``[tread.modulus] table_file``,
+        ``[contact] history_file``, ``[cache] directory``) are taken from; default the current
+        folder. ``~`` is expanded.
+
+    Returns
+    -------
+    Config
+        The validated config, its path keys absolute.
+    """
     unknown = [key for key in data if key not in SECTIONS]
     if unknown:
         key = unknown[0]
@@ -89,7 +109,11 @@ def parse_config(data: dict[str, Any], base_dir: Path | None = None) -> Config:
         if not isinstance(value, dict):
             raise ConfigError(f"'{name}' must be a table [{name}]", f"write [{name}] and its keys")
         sections[name] = SECTIONS[name].from_dict(value)
-    return Config(**sections, base_dir=base_dir or Path.cwd())
+    base_dir = Path(base_dir).expanduser().absolute() if base_dir is not None else Path.cwd()
+    # The one place where config paths are resolved (~ and relative to the config's folder):
+    # stages, cache keys and the config recorded in each dataset all see the same absolute path.
+    resolved = {name: section.resolve_paths(base_dir) for name, section in sections.items()}
+    return Config(**resolved, base_dir=base_dir)
 
 
 def load_config(path: str | Path | None) -> Config:

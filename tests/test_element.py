@@ -172,9 +172,10 @@ def test_production_rule_against_adaptive_quadrature(base, frequency):
     from tyreroad.tread_model import greens as gr
     from tyreroad.tread_model.config import ModulusConfig
     from tyreroad.tread_model.modulus import modulus_from_config
+    from tyreroad.tread_model.tread import Tread
 
     modulus = modulus_from_config(ModulusConfig())
-    layer = gr.LayerModel(0.01, 0.48, 1100.0, base, modulus, modulus.static)
+    layer = Tread(0.01, 0.48, 1100.0, base, modulus)
     rule, _ = gr.wavenumber_rule_for(layer, gr.Numerics(51200.0, 256), A, 0.027)
     x, y = np.array([0.0, 10 * A]), np.array([0.0, 5 * A])
     quad = el.element_quadrature(x, y, A, rule)

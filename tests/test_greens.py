@@ -12,6 +12,7 @@ from tyreroad.tread_model import greens as gr
 from tyreroad.tread_model import timedomain as td
 from tyreroad.tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
 from tyreroad.tread_model.modulus import modulus_from_config
+from tyreroad.tread_model.tread import Tread
 
 A = 1e-3
 
@@ -24,7 +25,7 @@ def standard():
 
 def _layer(nu=0.48, base="bonded", thickness=0.01):
     modulus = modulus_from_config(ModulusConfig())
-    return gr.LayerModel(thickness, nu, 1100.0, base, modulus, modulus.static)
+    return Tread(thickness, nu, 1100.0, base, modulus)
 
 
 def _static_sum_misses(ds):

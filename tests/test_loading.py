@@ -96,5 +96,5 @@ def test_loading_from_config():
 def test_history_file_relative_to_base_dir(tmp_path):
     (tmp_path / "h.txt").write_text("0 5e-5\n2e-4 5e-5\n")
     cfg = ContactConfig(loading="history", history="file", history_file="h.txt")
-    loading = loading_from_config(cfg, DT, 256, base_dir=tmp_path)
+    loading = loading_from_config(cfg.resolve_paths(tmp_path), DT, 256)
     assert np.allclose(loading.approach, 5e-5) and loading.initial_approach == 5e-5

@@ -256,8 +256,9 @@ def test_table_file_formats(tmp_path):
     np.testing.assert_array_equal(f1, freq)
     np.testing.assert_array_equal(s2, e.real)
     np.testing.assert_array_equal(l1, l2)
-    cfg = ModulusConfig(model="table", table_file="master.csv")
-    m = modulus_from_config(cfg, base_dir=tmp_path)
+    # a relative table_file is taken from the config's folder when the config is read
+    cfg = ModulusConfig(model="table", table_file="master.csv").resolve_paths(tmp_path)
+    m = modulus_from_config(cfg)
     assert m.model == "table" and "master.csv" in m.describe()
     np.testing.assert_allclose(m(2 * np.pi * freq), e, rtol=1e-14)
 
@@ -298,7 +299,7 @@ def test_bad_inline_tables(freq, storage, loss, match):
 
 def test_bad_table_files(tmp_path):
     with pytest.raises(InputError, match="not found") as info:
-        modulus_from_config(ModulusConfig(model="table", table_file="absent.csv"), tmp_path)
+        modulus_from_config(ModulusConfig(model="table", table_file=str(tmp_path / "absent.csv")))
     assert "absent.csv" in str(info.value) and info.value.fix
     bad = tmp_path / "bad.csv"
     bad.write_text("f,E1,E2\n10,1e6,1e5\n100,abc,1e5\n1000,3e6,1e5\n")

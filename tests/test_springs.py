@@ -468,7 +468,7 @@ def test_relative_modulus_table_file_is_taken_from_base_dir(tmp_path, monkeypatc
     with pytest.raises(InputError, match="not found"):
         springs.compute_springs(*args)  # without base_dir: relative to the cwd, absent there
     ds = springs.compute_springs(*args, base_dir=tmp_path)
-    assert ds.attrs["youngs_modulus"] == modulus_from_config(mod, tmp_path).static
+    assert ds.attrs["youngs_modulus"] == modulus_from_config(mod.resolve_paths(tmp_path)).static
     hashes = input_hashes(ds)
     assert hashes["modulus_table"] == sha256_file(table)
     assert hashes["road"] == "0" * 64

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from tyreroad.config import Section, check, option
+from tyreroad.tread_model.layer import BASES
 
 MODULUS_MODELS = ("constant", "zener", "fractional_zener", "prony", "table")
-BASES = ("bonded", "sliding", "halfspace")
 
 
 # The [tread.modulus] keys each model reads, besides 'model' itself.
@@ -57,7 +57,9 @@ class ModulusConfig(Section):
         (6.217e-6,), doc="Prony series relaxation times tau_i", units="s", gt=0
     )
     table_file: str | None = option(
-        None, doc="CSV/text master curve: frequency [Hz], storage E' [Pa], loss E'' [Pa]"
+        None,
+        doc="CSV/text master curve: frequency [Hz], storage E' [Pa], loss E'' [Pa]",
+        path=True,
     )
     table_frequency: tuple[float, ...] | None = option(
         None, doc="inline master curve frequencies (instead of table_file)", units="Hz", gt=0

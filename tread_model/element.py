@@ -56,6 +56,7 @@ from math import factorial
 import numpy as np
 import scipy.special as sp
 
+from tyreroad.tread_model.layer import plane_strain_modulus
 from tyreroad.tread_model.love import rectangle_displacement
 
 # U_z(k, omega, E) [m3 N-1]: the layer's surface compliance at wavenumbers k [rad m-1], angular
@@ -312,7 +313,7 @@ def remainder_integrand(
     poisson_ratio: float,
 ) -> np.ndarray:
     """k * R(k, omega) = U_z k - 2/E* [m2 N-1], finite at k = 0, decaying like 1/k^2."""
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     return compliance(k, omega, youngs_modulus) * k - 2.0 / e_star
 
 
@@ -341,7 +342,7 @@ def element_response(
         if progress is not None and (i % 32 == 0 or i == omega.size - 1):
             progress(i + 1, omega.size, "layer compliance")
     mid = time.perf_counter()
-    e_star = modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(modulus, poisson_ratio)
     out = quad.love[None, :] / e_star[:, None]
     out = out.astype(complex)
     stacked = np.concatenate([integrand.real, integrand.imag])  # real BLAS products

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,8 +35,8 @@ from tyreroad.schema import GREENS, read_dataset
 from tyreroad.tread_model import element as el
 from tyreroad.tread_model import timedomain as td
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
-from tyreroad.tread_model.layer import static_surface_compliance, surface_compliance
-from tyreroad.tread_model.modulus import Modulus, modulus_from_config
+from tyreroad.tread_model.modulus import Modulus
+from tyreroad.tread_model.tread import Tread
 
 REFERENCES = (
     "Love A.E.H. (1929) The stress produced in a semi-infinite solid by pressure on part of the "
@@ -59,49 +58,6 @@ SIGNIFICANT = 0.01  # |g_static| above 1 % of the self term is checked for the s
 
 class GreensWarning(UserWarning):
     """A Green's function property is weaker than asked (e.g. a marginal static sum)."""
-
-
-@dataclass(frozen=True)
-class LayerModel:
-    """The tread as the element integral sees it (SI units)."""
-
-    thickness: float  # [m]
-    poisson_ratio: float  # [1]
-    density: float  # [kg m-3]
-    base: str
-    modulus: Callable[[np.ndarray], np.ndarray]  # E(omega [rad s-1]) -> complex [Pa]
-    static_modulus: float  # [Pa]
-
-    def compliance(self, k: np.ndarray, omega: float, youngs_modulus: complex) -> np.ndarray:
-        """U_z(k, omega) [m3 N-1]; the static closed form at omega = 0."""
-        if omega == 0.0:
-            return static_surface_compliance(
-                k, self.thickness, float(np.real(youngs_modulus)), self.poisson_ratio, self.base
-            )
-        return surface_compliance(
-            k,
-            omega,
-            self.thickness,
-            youngs_modulus,
-            self.poisson_ratio,
-            self.density,
-            self.base,
-        )
-
-    def shear_speed(self, youngs_modulus: complex) -> float:
-        """Shear wave speed sqrt(|G| / rho) [m s-1] for a Young's modulus [Pa]."""
-        shear = abs(youngs_modulus) / (2 * (1 + self.poisson_ratio))
-        return float(np.sqrt(shear / self.density))
-
-    def first_resonance(self) -> float | None:
-        """Lowest thickness resonance [Hz] (shear, at the static modulus): c_s/(4h) on a bonded
-        base, c_s/(2h) on a sliding one; None for the half-space."""
-        c_s = self.shear_speed(self.static_modulus)
-        if self.base == "bonded":
-            return c_s / (4 * self.thickness)
-        if self.base == "sliding":
-            return c_s / (2 * self.thickness)
-        return None
 
 
 @dataclass(frozen=True)
@@ -154,7 +110,7 @@ def expand_offsets(
 
 
 def wavenumber_rule_for(
-    layer: LayerModel, numerics: Numerics, element_size: float, max_radius: float
+    layer: Tread, numerics: Numerics, element_size: float, max_radius: float
 ) -> tuple[el.WavenumberRule, float]:
     """The radial quadrature for one problem, and the far-offset cut-off wavenumber [rad m-1].
 
@@ -196,7 +152,7 @@ def wavenumber_rule_for(
     return rule, min(far, k_max)
 
 
-def check_damping(layer: LayerModel, numerics: Numerics) -> None:
+def check_damping(layer: Tread, numerics: Numerics) -> None:
     """Refuse a (nearly) lossless tread: its waves never decay, the wave poles sit on the real
     wavenumber axis and g would not reach the static compliance."""
     f = td.internal_frequencies(
@@ -214,7 +170,7 @@ def check_damping(layer: LayerModel, numerics: Numerics) -> None:
         )
 
 
-def check_sampling(layer: LayerModel, numerics: Numerics) -> None:
+def check_sampling(layer: Tread, numerics: Numerics) -> None:
     """Refuse a sampling frequency whose pass band misses the layer's first thickness resonance."""
     f1 = layer.first_resonance()
     band = numerics.taper_start * numerics.sampling_frequency
@@ -248,7 +204,7 @@ class ElementGreens:
 
 
 def element_greens(
-    layer: LayerModel,
+    layer: Tread,
     element_size: float,
     nx: int,
     ny: int,
@@ -305,7 +261,7 @@ def element_greens(
 
 
 def static_greens(
-    layer: LayerModel,
+    layer: Tread,
     element_size: float,
     nx: int,
     ny: int,
@@ -372,20 +328,10 @@ def _check_record(res: ElementGreens, numerics: Numerics) -> None:
     )
 
 
-def layer_from_config(
-    tread: TreadConfig, base_dir: Path | None = None
-) -> tuple[LayerModel, Modulus]:
-    """The LayerModel and the Modulus object of a [tread] config."""
-    modulus = modulus_from_config(tread.modulus, base_dir)
-    layer = LayerModel(
-        tread.thickness,
-        tread.poisson_ratio,
-        tread.density,
-        tread.base,
-        modulus,
-        float(modulus.static),
-    )
-    return layer, modulus
+def layer_from_config(tread: TreadConfig) -> tuple[Tread, Modulus]:
+    """The :class:`Tread` of a ``[tread]`` config and its modulus model."""
+    layer = Tread.from_config(tread)
+    return layer, layer.modulus
 
 
 def compute_greens(
@@ -397,7 +343,9 @@ def compute_greens(
 ) -> xr.Dataset:
     """The greens.nc dataset of a tread on an element grid.
 
-    ``base_dir`` resolves a relative ``tread.modulus.table_file``. Raises ConfigError when the
+    ``base_dir``, if given, is the folder that relative path keys of ``tread`` (the modulus
+    ``table_file``) are taken from (:meth:`tyreroad.config.Section.resolve_paths`; a config read
+    by ``load_config`` is resolved already). Raises ConfigError when the
     sampling cannot carry the tread's response: ``sampling_frequency`` whose pass band
     (taper_start x f_s) misses the first thickness resonance, ``samples`` too few for the
     response to decay (dt*sum(g) would miss g_static by more than static_sum_tolerance where
@@ -415,7 +363,9 @@ def compute_greens_with_details(
     base_dir: Path | None = None,
 ) -> tuple[xr.Dataset, ElementGreens]:
     """:func:`compute_greens` and the :class:`ElementGreens` behind it (timings, step responses)."""
-    layer, modulus = layer_from_config(tread, base_dir)
+    if base_dir is not None:
+        tread = tread.resolve_paths(base_dir)
+    layer = Tread.from_config(tread)
     numerics = Numerics.from_config(greens)
     res = element_greens(layer, grid.element_size, grid.nx, grid.ny, numerics, progress)
     if res.acausal > 1e-3:
@@ -426,14 +376,12 @@ def compute_greens_with_details(
             stacklevel=2,
         )
     inputs = {}
-    if tread.modulus.model == "table" and tread.modulus.table_file:
-        path = Path(tread.modulus.table_file)
-        path = path if path.is_absolute() or base_dir is None else base_dir / path
-        inputs["modulus_table"] = sha256_file(path)
+    if layer.table_file is not None:
+        inputs["modulus_table"] = sha256_file(layer.table_file)
     config_toml = dumps_toml(
         {"tread": tread.to_dict(), "grid": grid.to_dict(), "greens": greens.to_dict()}
     )
-    describe = modulus.describe()
+    describe = layer.modulus.describe()
     start = time.perf_counter()
     ds = build_dataset(res, tread, grid, greens, config_toml, inputs, str(describe))
     res.timings["dataset"] = time.perf_counter() - start

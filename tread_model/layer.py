@@ -30,9 +30,20 @@ from numpy.typing import ArrayLike
 BASES = ("bonded", "sliding", "halfspace")
 
 
-def _check_base(base: str) -> None:
+def check_base(base: str) -> None:
+    """Raise ValueError unless ``base`` is one of :data:`BASES`."""
     if base not in BASES:
         raise ValueError(f"base must be one of {BASES}, not {base!r}")
+
+
+def plane_strain_modulus(youngs_modulus: ArrayLike, poisson_ratio: float) -> np.ndarray | float:
+    """Plane-strain modulus E* = E / (1 - nu^2) [Pa] (real or complex E [Pa], nu [1]).
+
+    The one place this formula is written: the layer compliances, Love's rectangle, the element
+    response, the punch stiffness and ``tyreroad inspect`` all call it (through
+    :class:`tyreroad.tread_model.tread.Tread` where a tread is at hand).
+    """
+    return youngs_modulus / (1.0 - poisson_ratio**2)
 
 
 def static_compliance_ratio(
@@ -52,7 +63,7 @@ def static_compliance_ratio(
     Evaluated without overflow for large kh (ratios rewritten in exp(-2t)) and with a series for
     small kh, so the result is accurate over the whole range.
     """
-    _check_base(base)
+    check_base(base)
     t = np.asarray(kh, dtype=float)
     if base == "halfspace":
         return np.ones_like(t)
@@ -108,7 +119,7 @@ def static_surface_compliance(
         ``"bonded"``, ``"sliding"`` or ``"halfspace"``.
     """
     k = np.asarray(k, dtype=float)
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     return 2.0 * static_compliance_ratio(k * thickness, poisson_ratio, base) / (e_star * k)
 
 
@@ -116,12 +127,12 @@ def constrained_compliance(
     thickness: float, youngs_modulus: float, poisson_ratio: float, base: str = "bonded"
 ) -> float:
     """k -> 0 limit of U_z [m Pa-1]: h(1+nu)(1-2nu)/(E(1-nu)) (bonded), h/E* (sliding)."""
-    _check_base(base)
+    check_base(base)
     if base == "bonded":
         nu = poisson_ratio
         return thickness * (1 + nu) * (1 - 2 * nu) / (youngs_modulus * (1 - nu))
     if base == "sliding":
-        return thickness * (1 - poisson_ratio**2) / youngs_modulus
+        return thickness / plane_strain_modulus(youngs_modulus, poisson_ratio)
     return np.inf
 
 
@@ -364,7 +375,7 @@ def surface_compliance(
     At (k, omega) -> (0, 0) the sliding layer has no unique limit: h/E* along omega = 0 (the layer
     can expand laterally), h (1+nu)(1-2nu)/(E(1-nu)) along k = 0 (lateral inertia prevents it).
     """
-    _check_base(base)
+    check_base(base)
     nu = float(poisson_ratio)
     if not -1.0 < nu <= 0.5:
         raise ValueError(f"poisson_ratio must be in (-1, 0.5], not {nu}")
@@ -388,7 +399,9 @@ def surface_compliance(
         res = np.empty(ks.shape, dtype=complex)
         kpos = np.where(zero, 1.0, ks)
         res[:] = (
-            2.0 * static_compliance_ratio(kpos * thickness, nu, base) * (1.0 - nu**2) / (es * kpos)
+            2.0
+            * static_compliance_ratio(kpos * thickness, nu, base)
+            / (plane_strain_modulus(es, nu) * kpos)
         )
         if np.any(zero):
             if base == "halfspace":

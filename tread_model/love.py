@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from tyreroad.tread_model.layer import plane_strain_modulus
+
 
 def _corner(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Antiderivative of 1/sqrt(x^2 + y^2) in x and y: x asinh(y/|x|) + y asinh(x/|y|) [m]."""
@@ -54,7 +56,7 @@ def rectangle_displacement(
     4 ln(1 + sqrt 2) / (pi E* a) = 1.1222 / (E* a), at the neighbour's centre 0.33042 / (E* a),
     at the diagonal neighbour 0.23068 / (E* a) and two elements away 0.16078 / (E* a).
     """
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     pressure = force / (side_x * side_y)
     return pressure / (np.pi * e_star) * inverse_distance_integral(x, y, side_x / 2, side_y / 2)
 

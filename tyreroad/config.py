@@ -13,9 +13,11 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
 import types
 import typing
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar, Self
 
 import tomli_w
@@ -34,10 +36,17 @@ def option(
     le: float | None = None,
     choices: tuple | None = None,
     length: int | None = None,
+    path: bool = False,
     default_factory: Any = dataclasses.MISSING,
 ) -> Any:
-    """Declare a config key: its default, doc, SI unit, bounds and allowed values."""
-    meta = dict(doc=doc, units=units, gt=gt, ge=ge, lt=lt, le=le, choices=choices, length=length)
+    """Declare a config key: its default, doc, SI unit, bounds and allowed values.
+
+    ``path=True`` marks a file or folder name: :meth:`Section.resolve_paths` (called once, when a
+    config is read) expands ``~`` and makes it absolute, relative to the config file's folder.
+    """
+    meta = dict(
+        doc=doc, units=units, gt=gt, ge=ge, lt=lt, le=le, choices=choices, length=length, path=path
+    )
     if default_factory is not dataclasses.MISSING:
         return dataclasses.field(default_factory=default_factory, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -95,6 +104,25 @@ class Section:
         except TypeError as exc:
             raise ConfigError(f"[{where}]: {exc}", "check the section against the README") from None
 
+    def resolve_paths(self, base_dir: str | os.PathLike) -> Self:
+        """This section with every path key (``option(path=True)``, nested tables included)
+        expanded (``~``) and made absolute relative to ``base_dir`` [a folder].
+
+        The one place where config paths are resolved: a config read from a file gets its paths
+        resolved against the file's folder once, so every stage, the cache keys and the recorded
+        config see the same absolute path. Resolving twice changes nothing.
+        """
+        changes: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, Section):
+                resolved = value.resolve_paths(base_dir)
+                if resolved is not value:
+                    changes[f.name] = resolved
+            elif f.metadata.get("path") and isinstance(value, str):
+                changes[f.name] = str(resolve_path(value, base_dir))
+        return dataclasses.replace(self, **changes) if changes else self
+
     def to_dict(self) -> dict[str, Any]:
         """All keys with their values (defaults filled in), TOML-ready; None values are omitted."""
         out: dict[str, Any] = {}
@@ -129,6 +157,14 @@ class Section:
                 default = f"[{default.NAME}]"
             rows.append((f.name, repr(default), f.metadata.get("units") or "", f.metadata["doc"]))
         return rows
+
+
+def resolve_path(path: str | os.PathLike, base_dir: str | os.PathLike) -> Path:
+    """``path`` with ``~`` expanded, made absolute relative to the folder ``base_dir``."""
+    resolved = Path(path).expanduser()
+    if not resolved.is_absolute():
+        resolved = Path(base_dir).expanduser().absolute() / resolved
+    return resolved
 
 
 def _nest(path: str, table: dict[str, Any]) -> dict[str, Any]:

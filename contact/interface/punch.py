@@ -56,7 +56,7 @@ import scipy.linalg
 import scipy.special
 from numpy.typing import ArrayLike
 
-from tyreroad.tread_model.layer import BASES, static_compliance_ratio
+from tyreroad.tread_model.layer import check_base, plane_strain_modulus, static_compliance_ratio
 
 # Table range of a/h and its density: 16 points per decade keeps the PCHIP interpolation error
 # below 1e-5 relative (tests/test_punch.py checks midpoints against direct solves).
@@ -70,8 +70,7 @@ _U_CUT = 60.0
 
 
 def _check(poisson_ratio: float, base: str) -> None:
-    if base not in BASES:
-        raise ValueError(f"base must be one of {BASES}, not {base!r}")
+    check_base(base)
     if not -1.0 < poisson_ratio <= 0.5:
         raise ValueError(f"poisson_ratio must be in (-1, 0.5], not {poisson_ratio}")
 
@@ -393,7 +392,7 @@ def stiffness(
     """
     a = np.asarray(radius, dtype=float)
     h = np.asarray(thickness, dtype=float)
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = np.where(a > 0, a / h, 0.0)
     k = 2.0 * e_star * a * kappa(lam, poisson_ratio, base)

@@ -69,7 +69,8 @@ from tyreroad.ncio import global_attrs, sha256_file
 from tyreroad.progress import ProgressCallback, silent
 from tyreroad.schema import SPRINGS, read_dataset
 from tyreroad.tread_model.config import GridConfig, TreadConfig
-from tyreroad.tread_model.modulus import modulus_from_config
+from tyreroad.tread_model.layer import plane_strain_modulus
+from tyreroad.tread_model.tread import Tread
 
 # Saturation depth given to a perfectly flat element [m] (see module doc).
 FLAT_DEPTH = 1e-9
@@ -389,7 +390,7 @@ def _element_laws(
     poisson_ratio: float,
     base: str,
 ) -> ElementLaws:
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     depths = samples.z_max[:, None] - samples.heights  # ascending, NaN-padded
     zsat = _saturation(samples)
     d_a = samples.sample_area
@@ -420,28 +421,13 @@ def _saturation(samples: ElementSamples) -> np.ndarray:
 
 
 # --- springs.nc ----------
-def table_path(tread: TreadConfig, base_dir: Path | None = None) -> Path | None:
-    """The ``[tread.modulus] table_file`` of a ``table`` modulus, resolved against ``base_dir``
-    (the config file's folder) as :func:`tread_model.modulus.modulus_from_config` does; None
-    for other models or an inline table."""
-    cfg = tread.modulus
-    if cfg.model != "table" or not cfg.table_file:
-        return None
-    path = Path(cfg.table_file)
-    return path if path.is_absolute() or base_dir is None else Path(base_dir) / path
-
-
-def springs_modulus(
-    tread: TreadConfig, springs_cfg: SpringsConfig, base_dir: Path | None = None
-) -> float:
-    """Young's modulus [Pa] of the springs: |E| of the tread at ``modulus_frequency`` (0 Hz:
-    the static modulus), so springs and Green's functions describe one tread. ``base_dir``
-    resolves a relative ``table_file``."""
-    modulus = modulus_from_config(tread.modulus, base_dir)
+def springs_modulus(tread: Tread, springs_cfg: SpringsConfig) -> float:
+    """Young's modulus [Pa] of the springs: |E| of the tread at ``modulus_frequency`` [Hz]
+    (0 Hz: the static modulus), so springs and Green's functions describe one tread."""
     if springs_cfg.modulus_frequency == 0.0:
-        return float(modulus.static)
+        return tread.static_modulus
     omega = 2.0 * np.pi * springs_cfg.modulus_frequency
-    return float(np.abs(modulus(np.array([omega]))[0]))
+    return float(np.abs(tread.youngs_modulus(np.array([omega]))[0]))
 
 
 def compute_springs(
@@ -465,8 +451,9 @@ def compute_springs(
     progress : callable, optional
         ``progress(done, total, message)``.
     base_dir : Path, optional
-        Folder that a relative ``[tread.modulus] table_file`` is taken from (the config file's
-        folder); its sha256 is recorded in ``input_sha256``.
+        Folder that relative path keys of ``tread`` (``[tread.modulus] table_file``) are taken
+        from (:meth:`tyreroad.config.Section.resolve_paths`); a config read by ``load_config``
+        is resolved already. The table's sha256 is recorded in ``input_sha256``.
     """
     progress = progress or silent
     total = 4
@@ -475,8 +462,11 @@ def compute_springs(
         road, road_cfg.origin, grid.element_size, grid.elements, road_cfg.max_missing_fraction
     )
     progress(1, total, "springs")
-    nu, base = tread.poisson_ratio, tread.base
-    youngs = springs_modulus(tread, springs_cfg, base_dir)
+    if base_dir is not None:
+        tread = tread.resolve_paths(base_dir)
+    layer = Tread.from_config(tread)
+    nu, base = layer.poisson_ratio, layer.base
+    youngs = springs_modulus(layer, springs_cfg)
     zsat = _saturation(samples)
     end = springs_cfg.saturation_fraction * zsat
     s = compression_grid(springs_cfg.law_samples)
@@ -529,9 +519,8 @@ def compute_springs(
     ds = xr.Dataset(data, coords=coords)
     config_toml = "\n".join(sec.to_toml() for sec in (tread, grid, road_cfg, springs_cfg))
     inputs = {"road": str(road.attrs.get("sha256", "unknown"))}
-    table = table_path(tread, base_dir)
-    if table is not None:  # the same key as greens.nc: both stages read one master curve
-        inputs["modulus_table"] = sha256_file(table)
+    if layer.table_file is not None:  # the same key as greens.nc: both read one master curve
+        inputs["modulus_table"] = sha256_file(layer.table_file)
     ds.attrs.update(
         global_attrs(
             "springs",

@@ -70,11 +70,10 @@ def load_road(cfg: RoadConfig, base_dir: Path | None = None) -> xr.DataArray:
             "[road] has both 'file' and a [road.synthetic] table",
             "keep one: a road file or a synthetic road",
         )
+    if base_dir is not None:
+        cfg = cfg.resolve_paths(base_dir)
     if cfg.file is not None:
-        path = Path(cfg.file).expanduser()
-        if not path.is_absolute() and base_dir is not None:
-            path = Path(base_dir) / path
-        road = read_road(path, cfg.units, cfg.resolution)
+        road = read_road(Path(cfg.file), cfg.units, cfg.resolution)
     elif cfg.synthetic is not None:
         from tyreroad.contact.road import synthetic as roughness
 

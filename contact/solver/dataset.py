@@ -171,7 +171,9 @@ def compute_contact(
     loading of ``cfg``; returns the contact.nc dataset. Raises :class:`DatasetError` for
     incompatible inputs and :class:`SolverError` (with the partial dataset) on failure.
 
-    ``base_dir`` resolves a relative ``history_file``; ``law`` overrides the springs' laws
+    ``base_dir``, if given, is the folder a relative ``history_file`` is taken from
+    (:meth:`tyreroad.config.Section.resolve_paths`; a config read by ``load_config`` is
+    resolved already); ``law`` overrides the springs' laws
     (default ``contact.springs.SpringLaws.from_dataset(springs)``)."""
     check_compatible(greens, springs)
     ny, nx = springs.sizes["y"], springs.sizes["x"]
@@ -200,7 +202,9 @@ def compute_contact(
         predictor=cfg.predictor,
     )
     ng = greens.sizes["time"]
-    loading = loading_from_config(cfg, dt, ng, base_dir)
+    if base_dir is not None:
+        cfg = cfg.resolve_paths(base_dir)
+    loading = loading_from_config(cfg, dt, ng)
     inputs = {"greens": _hash(greens), "springs": _hash(springs)}
     try:
         if cfg.method == "static":

@@ -121,9 +121,7 @@ def read_history_file(path: Path, dt: float) -> np.ndarray:
     return np.interp(dt * np.arange(1, steps + 1), t, delta)
 
 
-def loading_from_config(
-    cfg: ContactConfig, dt: float, ng: int, base_dir: Path | None = None
-) -> Loading:
+def loading_from_config(cfg: ContactConfig, dt: float, ng: int) -> Loading:
     """The steps to solve for ``cfg`` with time step ``dt`` [s] and Ng-sample Green's functions."""
     if cfg.loading == "ramp":
         approaches = ramp_approaches(cfg.max_approach, cfg.approach_steps, cfg.unload)
@@ -151,9 +149,7 @@ def loading_from_config(
                 "contact.history = 'file' but contact.history_file is not set",
                 "set history_file to a two-column text file (time [s], approach [m])",
             )
-        path = Path(cfg.history_file)
-        if base_dir is not None and not path.is_absolute():
-            path = base_dir / path
+        path = Path(cfg.history_file)  # absolute once the config is read (load_config)
         approach = read_history_file(path, dt)
         initial = float(approach[0])
     time = dt * np.arange(1, approach.size + 1)
