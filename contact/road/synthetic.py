@@ -239,7 +239,23 @@ _CHIPPING_KEYS = (
 
 
 def recipe_from_config(cfg: SyntheticRoadConfig) -> RoadRecipe | ChippingRecipe:
-    """The recipe ``cfg.recipe`` with the keys of ``[road.synthetic]`` applied over it."""
+    """The recipe ``cfg.recipe`` with the keys of ``[road.synthetic]`` applied over it.
+
+    Parameters
+    ----------
+    cfg : SyntheticRoadConfig
+        The ``[road.synthetic]`` section.
+
+    Returns
+    -------
+    RoadRecipe or ChippingRecipe
+        The checked recipe (:func:`check_recipe`).
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For an unknown recipe, both ``rms`` and ``mpd``, or keys that do not apply to the recipe.
+    """
     if cfg.recipe not in RECIPES:
         raise ConfigError(
             f"road.synthetic.recipe = {cfg.recipe!r} is not a known recipe",
@@ -288,7 +304,18 @@ def _check_samples(r: RoadRecipe | ChippingRecipe) -> None:
 
 
 def check_recipe(r: RoadRecipe | ChippingRecipe) -> None:
-    """ConfigError for a recipe that cannot be sampled as asked."""
+    """Refuse a recipe that cannot be sampled as asked.
+
+    Parameters
+    ----------
+    r : RoadRecipe or ChippingRecipe
+        The recipe.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        Naming the key at fault and a value that works.
+    """
     if isinstance(r, ChippingRecipe):
         check_chipping_recipe(r)
         return
@@ -309,7 +336,18 @@ def check_recipe(r: RoadRecipe | ChippingRecipe) -> None:
 
 
 def check_chipping_recipe(r: ChippingRecipe) -> None:
-    """ConfigError for a chippings recipe that cannot be built as asked."""
+    """Refuse a chippings recipe that cannot be built as asked.
+
+    Parameters
+    ----------
+    r : ChippingRecipe
+        The chippings recipe.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        Naming the key at fault and a value that works.
+    """
     _check_samples(r)
     d_min, d_max = r.chipping_sizes
     if not 0 < d_min < d_max <= r.max_aggregate:
@@ -341,9 +379,23 @@ def check_chipping_recipe(r: ChippingRecipe) -> None:
 def self_affine_psd(
     q: np.ndarray, q_rolloff: float, q_cutoff: float, hurst: float, plateau: bool = True
 ) -> np.ndarray:
-    """Shape of the isotropic areal PSD (module doc), 1 on the plateau, 0 at q = 0 [-].
+    """Shape of the isotropic areal PSD (module doc): 1 on the plateau, 0 at q = 0 [-].
 
-    ``plateau=False``: 0 below the roll-off too (a band-limited field, e.g. a microtexture).
+    Parameters
+    ----------
+    q : ndarray
+        Wavenumbers [rad m-1].
+    q_rolloff, q_cutoff : float
+        Roll-off and short-wavelength cut-off wavenumbers [rad m-1].
+    hurst : float
+        Hurst exponent H [-]; the PSD falls as ``q^-2(1+H)`` between roll-off and cut-off.
+    plateau : bool, optional
+        False: 0 below the roll-off too (a band-limited field, e.g. a microtexture).
+
+    Returns
+    -------
+    ndarray
+        The PSD shape at ``q`` [-].
     """
     q = np.asarray(q, dtype=float)
     power_law = (np.maximum(q, q_rolloff) / q_rolloff) ** (-2 * (1 + hurst))
@@ -364,6 +416,26 @@ def gaussian_surface(
     """Zero-mean, unit-rms Gaussian self-affine surface ``z[iy, ix]`` (periodic).
 
     White noise from ``rng`` is filtered by ``sqrt(C(q))`` (:func:`self_affine_psd`).
+
+    Parameters
+    ----------
+    shape : tuple of int
+        ``(ny, nx)`` samples.
+    dx, dy : float
+        Sample spacings [m].
+    rolloff_wavelength, cutoff_wavelength : float
+        Longest and shortest wavelengths of the self-affine range [m].
+    hurst : float
+        Hurst exponent H [-].
+    rng : numpy.random.Generator
+        The random stream.
+    plateau : bool, optional
+        False: no content at wavelengths above the roll-off.
+
+    Returns
+    -------
+    ndarray
+        ``z[iy, ix]`` [-], zero mean and unit rms.
     """
     ny, nx = shape
     noise = rng.standard_normal((ny, nx))
@@ -382,7 +454,18 @@ def gaussian_surface(
 
 
 def lognormal_skewness(b: float) -> float:
-    """Skewness of ``exp(b u)`` for standard Gaussian ``u``: ``(e^{b^2}+2) sqrt(e^{b^2}-1)``."""
+    """Skewness of ``exp(b u)`` for standard Gaussian ``u``: ``(e^{b^2}+2) sqrt(e^{b^2}-1)``.
+
+    Parameters
+    ----------
+    b : float
+        Exponent factor [-].
+
+    Returns
+    -------
+    float
+        The skewness [-].
+    """
     e = math.exp(b * b)
     return (e + 2) * math.sqrt(e - 1)
 
@@ -392,8 +475,19 @@ def skew_transform(z: np.ndarray, target: float) -> np.ndarray:
 
     ``y = -exp(-b z)`` (``+exp(b z)`` for a positive target). The log-normal formula gives ``b``
     for an ideal Gaussian sample; a finite, correlated field's own histogram differs, so ``b`` is
-    solved on the field's measured skewness (which is monotone in ``b``). The result is
-    standardised (zero mean, unit rms); ``target = 0`` returns ``z`` unchanged.
+    solved on the field's measured skewness (which is monotone in ``b``).
+
+    Parameters
+    ----------
+    z : ndarray
+        The field [-], zero mean and unit rms.
+    target : float
+        The skewness wanted [-]; 0 returns ``z`` unchanged.
+
+    Returns
+    -------
+    ndarray
+        The transformed field, standardised (zero mean, unit rms).
     """
     z = np.asarray(z, dtype=float)
     if target == 0:
@@ -418,10 +512,20 @@ def skew_transform(z: np.ndarray, target: float) -> np.ndarray:
 
 
 def generate_heights(recipe: RoadRecipe | ChippingRecipe) -> np.ndarray:
-    """Heights ``z[iy, ix]`` [m] of a recipe: seeded, filtered, skewed and scaled to its target.
+    """Heights of a recipe: seeded, filtered, skewed and scaled to its target.
 
     The scale hits the rms or MPD target exactly (both scale linearly with the heights).
     A :class:`ChippingRecipe` is built by :func:`chipping_heights`.
+
+    Parameters
+    ----------
+    recipe : RoadRecipe or ChippingRecipe
+        The recipe.
+
+    Returns
+    -------
+    ndarray
+        ``z[iy, ix]`` [m].
     """
     if isinstance(recipe, ChippingRecipe):
         return chipping_heights(recipe)
@@ -448,10 +552,26 @@ def generate_heights(recipe: RoadRecipe | ChippingRecipe) -> np.ndarray:
 def fuller_number_sizes(
     count: int, d_min: float, d_max: float, exponent: float, rng: np.random.Generator
 ) -> np.ndarray:
-    """``count`` stone sizes [m] of a Fuller grading restricted to ``[d_min, d_max]``.
+    """Stone sizes of a Fuller grading restricted to ``[d_min, d_max]``.
 
     The passing mass fraction ``P(d) = (d/D)^n`` has mass density ``~ d^(n-1)``; a stone weighs
     ``~ d^3``, so the number density is ``~ d^(n-4)``, sampled by inverting its CDF.
+
+    Parameters
+    ----------
+    count : int
+        Number of stones.
+    d_min, d_max : float
+        Size range [m].
+    exponent : float
+        Fuller exponent n [-] (0.45-0.5 for dense gradings).
+    rng : numpy.random.Generator
+        The random stream.
+
+    Returns
+    -------
+    ndarray
+        ``count`` sizes [m].
     """
     k = exponent - 3.0
     u = rng.random(count)
@@ -461,11 +581,27 @@ def fuller_number_sizes(
 def stone_cap(
     u: np.ndarray, v: np.ndarray, a: float, b: float, c: float, squareness: float, embedment: float
 ) -> np.ndarray:
-    """Height above the binder plane [m] of a superellipsoid stone, ``-inf`` off its footprint.
+    """Height above the binder plane of a superellipsoid stone, ``-inf`` off its footprint.
 
-    Stone: ``|u/a|^p + |v/b|^p + |w/c|^p <= 1`` (axes ``u``, ``v`` in plan [m], ``p`` the
-    squareness), its centre ``w = 0`` at height ``c (1 - 2 e)`` for an embedded fraction ``e`` of
-    its height ``2c``; the visible cap is its upper surface where that is above the plane.
+    Stone: ``|u/a|^p + |v/b|^p + |w/c|^p <= 1`` (``p`` the squareness), its centre ``w = 0`` at
+    height ``c (1 - 2 e)`` for an embedded fraction ``e`` of its height ``2c``; the visible cap is
+    its upper surface where that is above the plane.
+
+    Parameters
+    ----------
+    u, v : ndarray
+        Plan coordinates relative to the stone's centre, along its axes [m].
+    a, b, c : float
+        Semi-axes in plan (a, b) and in height (c) [m].
+    squareness : float
+        Superellipsoid exponent p [-] (2: an ellipsoid).
+    embedment : float
+        Fraction of the stone's height below the binder plane [-].
+
+    Returns
+    -------
+    ndarray
+        Cap height [m], ``-inf`` where the stone does not show.
     """
     rp = np.abs(u / a) ** squareness + np.abs(v / b) ** squareness
     top = c * (1.0 - 2.0 * embedment) + c * np.maximum(1.0 - rp, 0.0) ** (1.0 / squareness)
@@ -490,13 +626,32 @@ def _wrap_patch(n: int, start: int, width: int) -> np.ndarray:
 def place_chippings(
     shape: tuple[int, int], dx: float, r: ChippingRecipe, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Random sequential addition of stones (module doc): ``(heights, occupied, count)``.
+    """Random sequential addition of stones (module doc).
 
-    ``heights[iy, ix]`` [m] is the highest stone cap (``-inf`` between stones), ``occupied`` the
-    union of the footprints. Rounds draw stones whose footprints add up to the area still missing
-    from ``r.coverage``; each round places its stones largest first, each at the first of
-    ``r.attempts`` random positions where at most ``r.overlap`` of its footprint lies on earlier
-    stones (periodic domain). It stops at the target coverage or after a round that placed none.
+    Rounds draw stones whose footprints add up to the area still missing from ``r.coverage``;
+    each round places its stones largest first, each at the first of ``r.attempts`` random
+    positions where at most ``r.overlap`` of its footprint lies on earlier stones (periodic
+    domain). It stops at the target coverage or after a round that placed none.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        ``(ny, nx)`` samples.
+    dx : float
+        Sample spacing [m].
+    r : ChippingRecipe
+        The chippings recipe.
+    rng : numpy.random.Generator
+        The random stream.
+
+    Returns
+    -------
+    heights : ndarray
+        ``[iy, ix]`` [m], the highest stone cap (``-inf`` between stones).
+    occupied : ndarray of bool
+        The union of the footprints.
+    count : int
+        Stones placed.
     """
     ny, nx = shape
     heights = np.full(shape, -np.inf)
@@ -570,8 +725,22 @@ def place_chippings(
 
 
 def gaussian_smooth(z: np.ndarray, dx: float, sigma: float) -> np.ndarray:
-    """Periodic convolution of ``z[iy, ix]`` with a Gaussian of standard deviation ``sigma`` [m]
-    (transfer function ``exp(-(q sigma)^2 / 2)``); ``sigma = 0`` returns ``z``."""
+    """Periodic convolution with a Gaussian (transfer function ``exp(-(q sigma)^2 / 2)``).
+
+    Parameters
+    ----------
+    z : ndarray
+        ``z[iy, ix]``, periodic.
+    dx : float
+        Sample spacing [m].
+    sigma : float
+        Standard deviation of the Gaussian [m]; 0 returns ``z``.
+
+    Returns
+    -------
+    ndarray
+        The smoothed field.
+    """
     if sigma <= 0:
         return z
     ny, nx = z.shape
@@ -586,6 +755,16 @@ def chipping_surface(r: ChippingRecipe) -> ChippingSurface:
 
     Three independent streams of ``r.seed`` (stones, binder, microtexture), so that changing,
     say, the coverage leaves the microtexture as it was.
+
+    Parameters
+    ----------
+    r : ChippingRecipe
+        The chippings recipe.
+
+    Returns
+    -------
+    ChippingSurface
+        The three unscaled parts.
     """
     check_chipping_recipe(r)
     shape, dx = r.shape, r.resolution
@@ -608,8 +787,21 @@ def chipping_surface(r: ChippingRecipe) -> ChippingSurface:
 
 
 def chipping_scale(surface: ChippingSurface, r: ChippingRecipe) -> float:
-    """Factor ``s`` on the macrotexture (about the binder plane) so that ``s macro + micro``
-    meets the recipe's MPD or rms target (microtexture rms kept as asked)."""
+    """Factor on the macrotexture (about the binder plane) so that the road meets its target.
+
+    Parameters
+    ----------
+    surface : ChippingSurface
+        The unscaled parts (:func:`chipping_surface`).
+    r : ChippingRecipe
+        The chippings recipe.
+
+    Returns
+    -------
+    float
+        ``s`` [-] such that ``s macro + micro`` has the recipe's MPD or rms (the microtexture rms
+        kept as asked).
+    """
     from scipy.optimize import brentq
 
     dx = r.resolution
@@ -636,23 +828,58 @@ def chipping_scale(surface: ChippingSurface, r: ChippingRecipe) -> float:
 
 
 def chipping_heights(r: ChippingRecipe) -> np.ndarray:
-    """Heights ``z[iy, ix]`` [m] of a chippings recipe, on its target, zero mean."""
+    """Heights of a chippings recipe, on its target, zero mean.
+
+    Parameters
+    ----------
+    r : ChippingRecipe
+        The chippings recipe.
+
+    Returns
+    -------
+    ndarray
+        ``z[iy, ix]`` [m].
+    """
     surface = chipping_surface(r)
     z = chipping_scale(surface, r) * surface.macro + surface.micro
     return z - z.mean()
 
 
 def pack_int16(z: np.ndarray) -> tuple[np.ndarray, float]:
-    """Pack heights as int16 counts of ``step = max|z| / 32000`` [m]; returns (counts, step)."""
+    """Pack heights as int16 counts of ``step = max|z| / 32000``.
+
+    Parameters
+    ----------
+    z : ndarray
+        Heights [m], finite.
+
+    Returns
+    -------
+    counts : ndarray of int16
+        ``round(z / step)``.
+    step : float
+        The quantisation step [m].
+    """
     step = float(np.max(np.abs(z))) / _INT16_MAX or 1e-12
     return np.rint(z / step).astype(np.int16), step
 
 
 def synthetic_road(recipe: RoadRecipe | ChippingRecipe, quantise: bool = False) -> xr.DataArray:
-    """The road of a recipe as the ``height(y, x)`` DataArray (see :func:`contact.road.read_road`).
+    """The road of a recipe as the ``height(y, x)`` DataArray (as :func:`read_road` gives).
 
-    ``quantise=True`` rounds to the int16 packing of the bundled file (:func:`pack_int16`), so a
-    regenerated bundled road equals the shipped one.
+    Parameters
+    ----------
+    recipe : RoadRecipe or ChippingRecipe
+        The recipe.
+    quantise : bool, optional
+        Round to the int16 packing of the bundled file (:func:`pack_int16`), so that a regenerated
+        bundled road equals the shipped one.
+
+    Returns
+    -------
+    xarray.DataArray
+        ``height(y, x)`` [m]; attrs ``sha256`` of the recipe's TOML, ``resolution_x``,
+        ``resolution_y`` [m].
     """
     from tyreroad.contact.road.readers import recipe_sha256, road_dataarray
 
@@ -682,8 +909,20 @@ def synthetic_road(recipe: RoadRecipe | ChippingRecipe, quantise: bool = False) 
 def road_dataset(road: xr.DataArray, recipe_toml: str = "", packed: bool = True) -> xr.Dataset:
     """The netCDF road schema: ``height(y, x)`` [m], coords ``x``, ``y`` [m], CF attrs.
 
-    ``packed``: int16 counts with ``scale_factor`` (CF packing; zlib-compressed by
-    :func:`tyreroad.ncio.write_dataset`); only for roads without NaN. Otherwise float32.
+    Parameters
+    ----------
+    road : xarray.DataArray
+        ``height(y, x)`` [m].
+    recipe_toml : str, optional
+        The recipe, recorded in the attributes.
+    packed : bool, optional
+        int16 counts with ``scale_factor`` (CF packing; zlib-compressed by
+        :func:`tyreroad.ncio.write_dataset`); only for roads without NaN. Otherwise float32.
+
+    Returns
+    -------
+    xarray.Dataset
+        The road dataset.
     """
     z = np.asarray(road.values, dtype=float)
     attrs = var_attrs("m", "road surface height (z up)")
@@ -721,13 +960,44 @@ def road_dataset(road: xr.DataArray, recipe_toml: str = "", packed: bool = True)
 def save_road_netcdf(
     road: xr.DataArray, path: str | os.PathLike, recipe_toml: str = "", packed: bool = True
 ) -> Path:
-    """Write a road in the netCDF road schema (atomically, :func:`tyreroad.ncio.write_dataset`)."""
+    """Write a road in the netCDF road schema, atomically (:func:`tyreroad.ncio.write_dataset`).
+
+    Parameters
+    ----------
+    road : xarray.DataArray
+        ``height(y, x)`` [m].
+    path : str or os.PathLike
+        The file to write.
+    recipe_toml : str, optional
+        The recipe, recorded in the attributes.
+    packed : bool, optional
+        Store int16 counts (see :func:`road_dataset`).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return write_dataset(road_dataset(road, recipe_toml, packed), path)
 
 
 def save_road_x3p(road: xr.DataArray, path: str | os.PathLike) -> Path:
-    """Write a road as ISO 25178-72 x3p through SurfaceTopography's writer (64-bit floats,
-    drop-outs as invalid points); atomically (temporary file, rename)."""
+    """Write a road as ISO 25178-72 x3p through SurfaceTopography's writer.
+
+    64-bit floats, drop-outs as invalid points; atomically (temporary file, rename).
+
+    Parameters
+    ----------
+    road : xarray.DataArray
+        ``height(y, x)`` [m].
+    path : str or os.PathLike
+        The file to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     from SurfaceTopography import Topography
 
     z = np.asarray(road.values, dtype=float)
@@ -740,7 +1010,25 @@ def save_road_x3p(road: xr.DataArray, path: str | os.PathLike) -> Path:
 
 
 def load_recipe(path: str | os.PathLike) -> RoadRecipe | ChippingRecipe:
-    """A recipe file: a TOML ``[road.synthetic]`` table."""
+    """A recipe file: a TOML ``[road.synthetic]`` table.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML file.
+
+    Returns
+    -------
+    RoadRecipe or ChippingRecipe
+        The recipe.
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        For an unreadable file or one without ``[road.synthetic]``.
+    tyreroad.errors.ConfigError
+        For invalid keys (:func:`recipe_from_config`).
+    """
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -755,7 +1043,18 @@ def load_recipe(path: str | os.PathLike) -> RoadRecipe | ChippingRecipe:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m contact.roughness RECIPE.toml|NAME -o ROAD.nc [--x3p ROAD.x3p]``."""
+    """``python -m tyreroad.contact.road.synthetic RECIPE.toml|NAME -o ROAD.nc [--x3p ROAD.x3p]``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status, 0.
+    """
     p = argparse.ArgumentParser(
         prog="python -m contact.roughness", description=__doc__.split("\n")[0]
     )

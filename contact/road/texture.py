@@ -43,13 +43,45 @@ def _rows(height: np.ndarray) -> np.ndarray:
 
 
 def rms_height(height: np.ndarray) -> float:
-    """Root-mean-square height about the mean [m] (Sq, or Rq for a profile)."""
+    """Root-mean-square height about the mean (Sq, or Rq for a profile).
+
+    Parameters
+    ----------
+    height : ndarray
+        Heights [m]: a profile ``(n,)`` or an areal scan ``z[iy, ix]``, without NaN.
+
+    Returns
+    -------
+    float
+        The rms height [m].
+
+    Raises
+    ------
+    ValueError
+        For NaN or inf heights or more than two dimensions.
+    """
     z = _rows(height)
     return float(np.sqrt(np.mean((z - z.mean()) ** 2)))
 
 
 def skewness(height: np.ndarray) -> float:
-    """Skewness of the height distribution (Ssk), dimensionless; 0 for a flat surface."""
+    """Skewness of the height distribution (Ssk); 0 for a flat surface.
+
+    Parameters
+    ----------
+    height : ndarray
+        Heights [m]: a profile ``(n,)`` or an areal scan ``z[iy, ix]``, without NaN.
+
+    Returns
+    -------
+    float
+        The skewness [-].
+
+    Raises
+    ------
+    ValueError
+        For NaN or inf heights or more than two dimensions.
+    """
     z = _rows(height)
     d = z - z.mean()
     s2 = np.mean(d**2)
@@ -57,15 +89,40 @@ def skewness(height: np.ndarray) -> float:
 
 
 def baseline_samples(n: int, dx: float, baseline: float = MPD_BASELINE) -> int:
-    """Samples per MPD baseline: ``round(baseline/dx)``, or the whole profile when it is shorter."""
+    """Samples per MPD baseline: ``round(baseline / dx)``, or the whole profile when it is shorter.
+
+    Parameters
+    ----------
+    n : int
+        Samples of the profile.
+    dx : float
+        Sample spacing [m].
+    baseline : float, optional
+        Baseline length [m] (ISO 13473-1: 0.1 m).
+
+    Returns
+    -------
+    int
+        Samples per baseline.
+    """
     return int(min(n, max(2, round(baseline / dx))))
 
 
 def mean_segment_depth(segments: np.ndarray) -> np.ndarray:
-    """Mean segment depth MSD [m] of baselines ``segments[..., n]`` (ISO 13473-1).
+    """Mean segment depth MSD of baselines (ISO 13473-1).
 
     Slope suppression: the least-squares line of each baseline is removed, so the baseline's
     average level is zero; then ``MSD = (peak of first half + peak of second half) / 2`` above it.
+
+    Parameters
+    ----------
+    segments : ndarray
+        Heights ``segments[..., n]`` [m], one baseline per last axis.
+
+    Returns
+    -------
+    ndarray
+        MSD per baseline [m].
     """
     seg = np.asarray(segments, dtype=float)
     n = seg.shape[-1]
@@ -127,10 +184,23 @@ def psd_1d(
     power-normalised), i.e. ``var = integral_0^inf C1(q) dq``. For an isotropic self-affine surface
     ``C1 ~ q^-(1+2H)`` in the self-affine range.
 
+    Parameters
+    ----------
+    height : ndarray
+        Heights [m]: a profile ``(n,)`` or an areal scan ``z[iy, ix]``, without NaN.
+    dx : float
+        Sample spacing along x [m].
+    window : str or None, optional
+        ``"hann"`` or None (periodic data).
+    detrend : bool, optional
+        Remove each row's least-squares line first.
+
     Returns
     -------
-    q : ndarray  Wavenumbers ``2 pi k / (n dx)``, k = 1..n/2 [rad m-1].
-    C1 : ndarray  PSD [m3 rad-1] (m^2 per rad/m).
+    q : ndarray
+        Wavenumbers ``2 pi k / (n dx)``, k = 1..n/2 [rad m-1].
+    C1 : ndarray
+        PSD [m3 rad-1] (m^2 per rad/m).
     """
     z = _rows(height)
     n = z.shape[1]
@@ -161,10 +231,23 @@ def psd_radial(
     isotropic self-affine surface ``C2 ~ q^-2(1+H)``. Without a window the scan is taken as
     periodic (right for generated roads); use ``window="hann"`` on measured scans.
 
+    Parameters
+    ----------
+    height : ndarray
+        Heights ``z[iy, ix]`` [m], without NaN.
+    dx, dy : float
+        Sample spacings [m].
+    window : str or None, optional
+        ``"hann"`` or None (periodic data).
+    bins : int, optional
+        Number of logarithmic bins.
+
     Returns
     -------
-    q : ndarray  Bin centres (geometric) [rad m-1], only bins holding spectral lines.
-    C2 : ndarray  PSD [m4 rad-2].
+    q : ndarray
+        Bin centres (geometric) [rad m-1], only bins holding spectral lines.
+    C2 : ndarray
+        PSD [m4 rad-2].
     """
     z = _rows(height)
     ny, nx = z.shape
@@ -193,8 +276,22 @@ def psd_radial(
 def log_binned(q: np.ndarray, psd: np.ndarray, bins: int = 24) -> tuple[np.ndarray, np.ndarray]:
     """Average a PSD over logarithmically spaced wavenumber bins (empty bins dropped).
 
-    Returns, per bin, the geometric mean of its lines' wavenumbers [rad m-1] (not the bin's
-    centre: the lowest bins hold one or two lines) and the mean PSD of those lines.
+    Parameters
+    ----------
+    q : ndarray
+        Wavenumbers [rad m-1], positive.
+    psd : ndarray
+        The PSD at ``q`` (any units).
+    bins : int, optional
+        Number of bins over the range of ``q``.
+
+    Returns
+    -------
+    q : ndarray
+        Per bin, the geometric mean of its lines' wavenumbers [rad m-1] (not the bin's centre:
+        the lowest bins hold one or two lines).
+    psd : ndarray
+        The mean PSD of those lines.
     """
     q, psd = np.asarray(q, dtype=float), np.asarray(psd, dtype=float)
     edges = np.geomspace(q[0], q[-1] * (1 + 1e-12), bins + 1)
@@ -209,9 +306,23 @@ def log_binned(q: np.ndarray, psd: np.ndarray, bins: int = 24) -> tuple[np.ndarr
 def hurst_from_psd(
     q: np.ndarray, psd: np.ndarray, q_range: tuple[float, float], dim: int = 2
 ) -> float:
-    """Hurst exponent from the log-log slope of a PSD over ``q_range`` [rad m-1].
+    """Hurst exponent from the log-log slope of a PSD.
 
-    ``dim=2``: areal ``C2 ~ q^-2(1+H)``; ``dim=1``: profile ``C1 ~ q^-(1+2H)``.
+    Parameters
+    ----------
+    q : ndarray
+        Wavenumbers [rad m-1].
+    psd : ndarray
+        The PSD at ``q``.
+    q_range : tuple of float
+        The fitted range ``(q_min, q_max)`` [rad m-1].
+    dim : {2, 1}, optional
+        2: areal ``C2 ~ q^-2(1+H)``; 1: profile ``C1 ~ q^-(1+2H)``.
+
+    Returns
+    -------
+    float
+        H [-].
     """
     q, psd = np.asarray(q), np.asarray(psd)
     sel = (q >= q_range[0]) & (q <= q_range[1]) & (psd > 0)
@@ -228,9 +339,15 @@ def third_octave_bands(
 
     Exact centres are ``10^(k/10)`` mm, edges ``centre * 10^(-/+ 1/20)``.
 
+    Parameters
+    ----------
+    shortest, longest : float, optional
+        Nominal centre wavelengths of the first and last band [m].
+
     Returns
     -------
-    nominal, centre, lower, upper : ndarray  Wavelengths [m]; ``lower < centre < upper``.
+    nominal, centre, lower, upper : ndarray
+        Wavelengths [m]; ``lower < centre < upper``.
     """
     k = np.arange(-3, 18)  # 0.5 mm ... 50 mm
     centre = 10.0 ** (k / 10.0) * 1e-3
@@ -251,19 +368,33 @@ def texture_level_spectrum(
     """One-third-octave texture level spectrum ``L_TX = 20 log10(a / 1 um)`` [dB].
 
     In the spirit of ISO 13473-4 (FFT method): ``a`` is the rms amplitude of the profile in the
-    band, from the row-averaged narrow-band PSD of :func:`psd_1d` (Hann window, linear trend
-    removed). Each spectral line stands for the wavenumber interval ``q_k +/- dq/2``; a line
-    straddling a band edge gives each band the share of its power that its interval overlaps
-    (so band levels do not jump with how many lines happen to fall inside a narrow band).
-    A band is reported only when lines ``k >= 3`` cover it (the lowest lines carry the window's
-    leakage of the mean and trend; so its longest wavelength is at most 0.4 of the profile
-    length) and its shortest wavelength is at least twice the sample spacing: a 50 mm scan
-    resolves bands up to 16 mm.
+    band, from the row-averaged narrow-band PSD of :func:`psd_1d`. Each spectral line stands for
+    the wavenumber interval ``q_k +/- dq/2``; a line straddling a band edge gives each band the
+    share of its power that its interval overlaps (so band levels do not jump with how many lines
+    happen to fall inside a narrow band). A band is reported only when lines ``k >= 3`` cover it
+    (the lowest lines carry the window's leakage of the mean and trend; so its longest wavelength
+    is at most 0.4 of the profile length) and its shortest wavelength is at least twice the sample
+    spacing: a 50 mm scan resolves bands up to 16 mm.
+
+    Parameters
+    ----------
+    height : ndarray
+        Heights [m]: a profile ``(n,)`` or an areal scan ``z[iy, ix]``, without NaN.
+    dx : float
+        Sample spacing along x [m].
+    shortest, longest : float, optional
+        Nominal centre wavelengths of the first and last band considered [m].
+    window : str or None, optional
+        Window of :func:`psd_1d` (default Hann).
+    detrend : bool, optional
+        Remove each row's linear trend first.
 
     Returns
     -------
-    nominal : ndarray  Nominal band centre wavelengths of the reported bands [m].
-    level : ndarray  L_TX [dB re 1 um].
+    nominal : ndarray
+        Nominal band centre wavelengths of the reported bands [m].
+    level : ndarray
+        L_TX [dB re 1 um].
     """
     q, c1 = psd_1d(height, dx, window=window, detrend=detrend)
     dq = q[0]
