@@ -76,6 +76,7 @@ class WavenumberRule:
 
     @property
     def k_max(self) -> float:
+        """The last node [rad m-1]."""
         return float(self.k[-1])
 
 
@@ -86,12 +87,28 @@ def wavenumber_rule(
     relative_width: float | Callable[[float], float],
     order: int = GAUSS_ORDER,
 ) -> WavenumberRule:
-    """Composite Gauss-Legendre rule on [0, k_max] [rad m-1].
+    """Composite Gauss-Legendre rule on [0, k_max].
 
-    Panel widths are ``relative_width * k`` clipped to [min_panel, max_panel] [rad m-1]: uniform
-    near 0, geometric in between (constant relative resolution for wave poles), uniform again at
-    high k (where the Bessel kernel's oscillation, not R, sets the resolution).
-    ``relative_width`` may be a function of k (e.g. narrower where lightly damped poles sit).
+    Panel widths are ``relative_width * k`` clipped to [min_panel, max_panel]: uniform near 0,
+    geometric in between (constant relative resolution for wave poles), uniform again at high k
+    (where the Bessel kernel's oscillation, not R, sets the resolution).
+
+    Parameters
+    ----------
+    k_max : float
+        End of the rule [rad m-1].
+    min_panel, max_panel : float
+        Narrowest and widest panel [rad m-1].
+    relative_width : float or callable
+        Panel width relative to k [-]; a function of k [rad m-1] to make it narrower where
+        lightly damped poles sit.
+    order : int, optional
+        Gauss-Legendre nodes per panel.
+
+    Returns
+    -------
+    WavenumberRule
+        Nodes ``k`` [rad m-1] and weights [rad m-1].
     """
     rel = relative_width if callable(relative_width) else (lambda _k: relative_width)
     if not (k_max > 0 and 0 < min_panel <= max_panel):
@@ -111,9 +128,24 @@ def wavenumber_rule(
 def square_load_harmonics(k: np.ndarray, element_size: float, n_harmonics: int) -> np.ndarray:
     """Angular harmonics p_m(k), m = 0..n_harmonics, of the square element load [1].
 
-    P(k, theta) = sinc(k a cos(theta)/2) sinc(k a sin(theta)/2) = sum_m p_m(k) cos(4 m theta).
-    Returns an array (len(k), n_harmonics + 1). P is even in theta and symmetric about pi/4, so
-    p_m = (8/pi) int_0^{pi/4} P cos(4 m theta) d theta (m >= 1), p_0 = (4/pi) int_0^{pi/4} P.
+    ``P(k, theta) = sinc(k a cos(theta)/2) sinc(k a sin(theta)/2) = sum_m p_m(k) cos(4 m theta)``.
+    P is even in theta and symmetric about pi/4, so
+    ``p_m = (8/pi) int_0^{pi/4} P cos(4 m theta) d theta`` (m >= 1),
+    ``p_0 = (4/pi) int_0^{pi/4} P``.
+
+    Parameters
+    ----------
+    k : ndarray
+        Wavenumbers [rad m-1].
+    element_size : float
+        Edge a of the square element [m].
+    n_harmonics : int
+        Highest harmonic m.
+
+    Returns
+    -------
+    ndarray
+        ``p[len(k), n_harmonics + 1]`` [1].
     """
     k = np.asarray(k, dtype=float)
     # P has at most ~k a / 2 radians of phase over the quadrant: 96 nodes on [0, pi/4] resolve
@@ -132,7 +164,20 @@ def square_load_harmonics(k: np.ndarray, element_size: float, n_harmonics: int) 
 
 
 def harmonics_needed(k_max: float, element_size: float) -> int:
-    """Number of angular harmonics beyond m = 0 that matter up to k_max [rad m-1]."""
+    """Number of angular harmonics beyond m = 0 that matter up to ``k_max``.
+
+    Parameters
+    ----------
+    k_max : float
+        Largest wavenumber [rad m-1].
+    element_size : float
+        Edge of the square element [m].
+
+    Returns
+    -------
+    int
+        Harmonics whose coefficient exceeds the drop tolerance (1e-10) somewhere below ``k_max``.
+    """
     # cos(4 m theta) content of P decays fast once 4 m > k a / 2 (phase range of the sincs).
     return int(np.ceil((0.5 * k_max * element_size + 16) / 4))
 
@@ -179,12 +224,24 @@ def _bessel_miller(x: np.ndarray, n_max: int) -> np.ndarray:
 
 
 def bessel_multiples_of_four(x: np.ndarray, n_max: int) -> np.ndarray:
-    """J_{4m}(x) for m = 0..n_max, shape (n_max + 1,) + x.shape [1].
+    """J_{4m}(x) for m = 0..n_max [1].
 
     Three regimes, each stable and accurate to ~1e-14 (checked against scipy.special.jv in the
     tests): upward recurrence J_{n+1} = (2n/x) J_n - J_{n-1} from scipy's J0, J1 where every
     order is below the argument (x > 4 n_max); Miller's downward recurrence for 1 <= x <= 4 n_max;
     the power series for x < 1. About 20x cheaper than scipy.special.jv per order.
+
+    Parameters
+    ----------
+    x : ndarray
+        Arguments [1], non-negative.
+    n_max : int
+        Highest m.
+
+    Returns
+    -------
+    ndarray
+        Shape ``(n_max + 1,) + x.shape``.
     """
     x = np.asarray(x, dtype=float)
     out = np.empty((n_max + 1,) + x.shape)
@@ -221,8 +278,25 @@ def angular_kernel(
 ) -> np.ndarray:
     """Square average of J0(k |X - x'|) over the source element, Abar(k; X) [1].
 
-    Fast form via angular harmonics and Bessel functions J_{4m}(k R). Shape (len(k), len(x)).
-    Offsets are processed in blocks of ``block`` to bound the temporaries.
+    Fast form via angular harmonics and Bessel functions J_{4m}(k R).
+
+    Parameters
+    ----------
+    k : ndarray
+        Wavenumbers [rad m-1].
+    x, y : ndarray
+        Receiver-minus-source offsets [m].
+    element_size : float
+        Edge of the square element [m].
+    block : int, optional
+        Offsets per block (bounds the temporaries).
+    progress : callable, optional
+        ``progress(done, total, message)``.
+
+    Returns
+    -------
+    ndarray
+        Shape ``(len(k), len(x))`` [1].
     """
     k = np.asarray(k, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -279,10 +353,28 @@ def element_quadrature(
     far_wavenumber: float = np.inf,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> ElementQuadrature:
-    """Build the frequency-independent kernels for offsets ``x``, ``y`` [m].
+    """Build the frequency-independent kernels for a set of offsets.
 
-    Offsets with |X| <= ``near_radius`` [m] integrate to rule.k_max; others up to
-    ``far_wavenumber`` [rad m-1].
+    Parameters
+    ----------
+    x, y : ndarray
+        Receiver-minus-source offsets [m].
+    element_size : float
+        Edge of the square element [m].
+    rule : WavenumberRule
+        The radial quadrature.
+    near_radius : float, optional
+        Offsets with ``|X| <= near_radius`` [m] integrate up to ``rule.k_max``; the others
+        only up to ``far_wavenumber``.
+    far_wavenumber : float, optional
+        Wavenumber limit of the far offsets [rad m-1].
+    progress : callable, optional
+        ``progress(done, total, message)``.
+
+    Returns
+    -------
+    ElementQuadrature
+        Love's coefficients and the weighted angular kernels.
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -312,7 +404,26 @@ def remainder_integrand(
     youngs_modulus: complex,
     poisson_ratio: float,
 ) -> np.ndarray:
-    """k * R(k, omega) = U_z k - 2/E* [m2 N-1], finite at k = 0, decaying like 1/k^2."""
+    """``k * R(k, omega) = U_z k - 2 / E*`` [m2 N-1]: finite at k = 0, decaying like 1/k^2.
+
+    Parameters
+    ----------
+    compliance : callable
+        ``U_z(k, omega, E)`` [m3 N-1] of the layer.
+    k : ndarray
+        Wavenumbers [rad m-1].
+    omega : float
+        Angular frequency [rad s-1].
+    youngs_modulus : complex
+        E at ``omega`` [Pa].
+    poisson_ratio : float
+        nu [-].
+
+    Returns
+    -------
+    ndarray
+        The integrand at ``k`` [m2 N-1].
+    """
     e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     return compliance(k, omega, youngs_modulus) * k - 2.0 / e_star
 
@@ -326,11 +437,32 @@ def element_response(
     progress: Callable[[int, int, str], None] | None = None,
     timings: dict[str, float] | None = None,
 ) -> np.ndarray:
-    """Element frequency response H(omega, X) [m N-1], shape (len(omega), len(quad.x)).
+    """Element frequency response H(omega, X) [m N-1].
 
-    ``youngs_modulus`` [Pa] is E(omega) (complex) at each ``omega`` [rad s-1]. Half-space part:
-    Love's rectangle / E*(omega); remainder: the radial quadrature of :func:`element_quadrature`.
-    ``timings``, if given, receives the seconds spent in the compliance and in the products.
+    Half-space part: Love's rectangle / E*(omega); remainder: the radial quadrature of
+    :func:`element_quadrature`.
+
+    Parameters
+    ----------
+    quad : ElementQuadrature
+        The kernels of the offsets.
+    compliance : callable
+        ``U_z(k, omega, E)`` [m3 N-1] of the layer.
+    omega : ndarray
+        Angular frequencies [rad s-1].
+    youngs_modulus : ndarray
+        Complex E(omega) [Pa] at each ``omega``.
+    poisson_ratio : float
+        nu [-].
+    progress : callable, optional
+        ``progress(done, total, message)``.
+    timings : dict, optional
+        Receives the seconds spent in the compliance and in the products.
+
+    Returns
+    -------
+    ndarray
+        Complex, shape ``(len(omega), len(quad.x))`` [m N-1].
     """
     start = time.perf_counter()
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
@@ -360,7 +492,21 @@ def element_response(
 
 
 def product_flops(quad: ElementQuadrature, n_omega: int) -> int:
-    """Floating-point operations of the kernel products of :func:`element_response`."""
+    """Floating-point operations of the kernel products of :func:`element_response`.
+
+    Parameters
+    ----------
+    quad : ElementQuadrature
+        The kernels.
+    n_omega : int
+        Number of frequencies.
+
+    Returns
+    -------
+    int
+        Flops: a real kernel times complex values, multiplications and additions counted
+        separately.
+    """
     near = quad.kernel_near.shape[0] * quad.kernel_near.shape[1]
     far = quad.kernel_far.shape[0] * quad.kernel_far.shape[1]
     return 2 * (2 * n_omega) * (near + far)

@@ -31,17 +31,40 @@ BASES = ("bonded", "sliding", "halfspace")
 
 
 def check_base(base: str) -> None:
-    """Raise ValueError unless ``base`` is one of :data:`BASES`."""
+    """Refuse an unknown base.
+
+    Parameters
+    ----------
+    base : str
+        One of :data:`BASES` (``"bonded"``, ``"sliding"``, ``"halfspace"``).
+
+    Raises
+    ------
+    ValueError
+        For another value.
+    """
     if base not in BASES:
         raise ValueError(f"base must be one of {BASES}, not {base!r}")
 
 
 def plane_strain_modulus(youngs_modulus: ArrayLike, poisson_ratio: float) -> np.ndarray | float:
-    """Plane-strain modulus E* = E / (1 - nu^2) [Pa] (real or complex E [Pa], nu [1]).
+    """Plane-strain modulus ``E* = E / (1 - nu^2)``.
 
     The one place this formula is written: the layer compliances, Love's rectangle, the element
     response, the punch stiffness and ``tyreroad inspect`` all call it (through
     :class:`tyreroad.tread_model.tread.Tread` where a tread is at hand).
+
+    Parameters
+    ----------
+    youngs_modulus : array_like
+        E [Pa], real or complex.
+    poisson_ratio : float
+        nu [-].
+
+    Returns
+    -------
+    ndarray or float
+        E* [Pa].
     """
     return youngs_modulus / (1.0 - poisson_ratio**2)
 
@@ -126,7 +149,24 @@ def static_surface_compliance(
 def constrained_compliance(
     thickness: float, youngs_modulus: float, poisson_ratio: float, base: str = "bonded"
 ) -> float:
-    """k -> 0 limit of U_z [m Pa-1]: h(1+nu)(1-2nu)/(E(1-nu)) (bonded), h/E* (sliding)."""
+    """The k -> 0 limit of U_z: ``h (1 + nu)(1 - 2 nu) / (E (1 - nu))`` bonded, ``h / E*`` sliding.
+
+    Parameters
+    ----------
+    thickness : float
+        h [m].
+    youngs_modulus : float
+        E [Pa].
+    poisson_ratio : float
+        nu [-].
+    base : {"bonded", "sliding"}, optional
+        The layer/base interface.
+
+    Returns
+    -------
+    float
+        The compliance [m Pa-1].
+    """
     check_base(base)
     if base == "bonded":
         nu = poisson_ratio

@@ -31,8 +31,20 @@ def _corner(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def inverse_distance_integral(
     x: ArrayLike, y: ArrayLike, half_width_x: float, half_width_y: float
 ) -> np.ndarray:
-    """Integral of 1/|r - r'| [m] over the rectangle |x'| <= half_width_x, |y'| <= half_width_y,
-    seen from the point (x, y) [m]."""
+    """Integral of ``1 / |r - r'|`` over a centred rectangle, seen from the point (x, y).
+
+    Parameters
+    ----------
+    x, y : array_like
+        Field point [m].
+    half_width_x, half_width_y : float
+        Half sides of the rectangle ``|x'| <= half_width_x``, ``|y'| <= half_width_y`` [m].
+
+    Returns
+    -------
+    ndarray
+        The integral [m].
+    """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     x1, x2 = x - half_width_x, x + half_width_x
@@ -49,12 +61,29 @@ def rectangle_displacement(
     poisson_ratio: float,
     force: float = 1.0,
 ) -> np.ndarray:
-    """Half-space surface displacement [m] at (x, y) [m] under a total ``force`` [N] spread
-    uniformly over a rectangle of sides ``side_x`` x ``side_y`` [m] centred on the origin.
+    """Half-space surface displacement under a force spread uniformly over a rectangle (Love 1929).
 
     For a unit force on a square element of side a, the displacement at its centre is
     4 ln(1 + sqrt 2) / (pi E* a) = 1.1222 / (E* a), at the neighbour's centre 0.33042 / (E* a),
     at the diagonal neighbour 0.23068 / (E* a) and two elements away 0.16078 / (E* a).
+
+    Parameters
+    ----------
+    x, y : array_like
+        Field point [m].
+    side_x, side_y : float
+        Sides of the rectangle, centred on the origin [m].
+    youngs_modulus : float
+        E [Pa].
+    poisson_ratio : float
+        nu [-].
+    force : float, optional
+        Total force [N], compressive positive.
+
+    Returns
+    -------
+    ndarray
+        Displacement [m], positive into the half-space.
     """
     e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     pressure = force / (side_x * side_y)
@@ -68,10 +97,24 @@ def element_influence(
     youngs_modulus: float,
     poisson_ratio: float,
 ) -> np.ndarray:
-    """Static half-space element influence coefficients [m N-1] on an offset grid.
+    """Static half-space element influence coefficients on an offset grid.
 
-    Returns an array indexed ``[iy, ix]`` over ``offsets_y`` x ``offsets_x`` [m] (element centre
-    to element centre): the displacement at the receiver's centre per unit force on the source.
+    Parameters
+    ----------
+    offsets_x, offsets_y : array_like
+        Receiver-centre-minus-source-centre offsets [m].
+    element_size : float
+        Edge of the square element [m].
+    youngs_modulus : float
+        E [Pa].
+    poisson_ratio : float
+        nu [-].
+
+    Returns
+    -------
+    ndarray
+        ``[iy, ix]`` over ``offsets_y`` x ``offsets_x`` [m N-1]: the displacement at the
+        receiver's centre per unit force on the source.
     """
     ox, oy = np.meshgrid(np.asarray(offsets_x, float), np.asarray(offsets_y, float))
     return rectangle_displacement(ox, oy, element_size, element_size, youngs_modulus, poisson_ratio)

@@ -116,6 +116,7 @@ class ConstantModulus(Modulus):
         return np.full(omega.shape, self.youngs_modulus, dtype=complex)
 
     def describe(self) -> str:
+        """One line: the model and its parameters."""
         return f"constant (elastic): E = {_mpa(self.youngs_modulus)}"
 
 
@@ -149,6 +150,7 @@ class FractionalZenerModulus(Modulus):
         return self.relaxed + (self.unrelaxed - self.relaxed) * z / (1.0 + z)
 
     def describe(self) -> str:
+        """One line: the model and its parameters."""
         return (
             f"fractional_zener: E0 = {_mpa(self.relaxed)}, Einf = {_mpa(self.unrelaxed)}, "
             f"tau = {self.relaxation_time:.4g} s, alpha = {self.alpha:g}"
@@ -168,6 +170,7 @@ class ZenerModulus(FractionalZenerModulus):
         return self.relaxed + (self.unrelaxed - self.relaxed) * z / (1.0 + z)
 
     def describe(self) -> str:
+        """One line: the model and its parameters."""
         return (
             f"zener: E0 = {_mpa(self.relaxed)}, Einf = {_mpa(self.unrelaxed)}, "
             f"tau = {self.relaxation_time:.4g} s"
@@ -205,6 +208,7 @@ class PronyModulus(Modulus):
         return self.relaxed + np.sum(self.moduli * z / (1.0 + z), axis=-1)
 
     def describe(self) -> str:
+        """One line: the model and its parameters."""
         return (
             f"prony: E_r = {_mpa(self.relaxed)}, {self.moduli.size} terms, "
             f"sum E_i = {_mpa(float(self.moduli.sum()))}, "
@@ -218,10 +222,26 @@ class PronyModulus(Modulus):
 
 
 def wlf_shift(temperature: float, reference_temperature: float, c1: float, c2: float) -> float:
-    """WLF shift factor a_T [1]: log10 a_T = -C1 (T - Tref) / (C2 + T - Tref).
+    """WLF shift factor a_T [1]: ``log10 a_T = -C1 (T - Tref) / (C2 + T - Tref)``.
 
-    E(f, T) = E(f a_T, Tref): above Tref (a_T < 1) the compound behaves as at a lower frequency,
-    i.e. it is softer. ``c2`` [K]; temperatures [K].
+    ``E(f, T) = E(f a_T, Tref)``: above Tref (a_T < 1) the compound behaves as at a lower
+    frequency, i.e. it is softer.
+
+    Parameters
+    ----------
+    temperature : float
+        T [K].
+    reference_temperature : float
+        Tref of the master curve [K].
+    c1 : float
+        C1 [-].
+    c2 : float
+        C2 [K].
+
+    Returns
+    -------
+    float
+        a_T [1].
     """
     dt = temperature - reference_temperature
     if c2 + dt <= 0:
@@ -240,6 +260,21 @@ def read_table(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     Separators: commas, whitespace, or semicolons (then a comma is a decimal comma, as in
     European spreadsheets). Header lines (non-numeric) before the data and ``#`` comments are
     skipped; columns beyond the third (e.g. tan delta) are ignored.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+
+    Returns
+    -------
+    frequency, storage, loss : ndarray
+        [Hz], [Pa], [Pa].
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        For a missing or unreadable file, or rows that are not numbers.
     """
     path = Path(path)
     if not path.is_file():
@@ -333,12 +368,31 @@ def _check_table(freq: np.ndarray, storage: np.ndarray, loss: np.ndarray, where:
 def prony_fit(
     freq: np.ndarray, storage: np.ndarray, loss: np.ndarray, per_decade: int = 8
 ) -> tuple[float, np.ndarray, np.ndarray, float]:
-    """Non-negative Prony series fitted to E', E'' together (Kramers-Kronig check).
+    """Non-negative Prony series fitted to E', E'' together (the Kramers-Kronig check).
 
     Relaxation times log-spaced ``per_decade`` per decade from 1.5 decades above the highest to
-    1.5 decades below the lowest angular frequency; the residuals are weighted by 1/|E*| so
-    every point counts relatively. Returns (E_r [Pa], E_i [Pa], tau_i [s], discrepancy [1]), the
-    discrepancy being max over points of |E_fit - E_data| / |E_data| for E' and E'' separately.
+    1.5 decades below the lowest angular frequency; the residuals are weighted by 1/|E*| so every
+    point counts relatively.
+
+    Parameters
+    ----------
+    freq : ndarray
+        Frequencies [Hz].
+    storage, loss : ndarray
+        E', E'' at ``freq`` [Pa].
+    per_decade : int, optional
+        Relaxation times per decade.
+
+    Returns
+    -------
+    relaxed : float
+        E_r [Pa].
+    moduli : ndarray
+        E_i [Pa], non-negative.
+    times : ndarray
+        tau_i [s].
+    discrepancy : float
+        Max over points of ``|E_fit - E_data| / |E_data|`` for E' and E'' separately [-].
     """
     w = TWO_PI * freq
     lo = math.log10(1.0 / w.max()) - 1.5
@@ -475,11 +529,15 @@ class TableModulus(Modulus):
 
     @property
     def static(self) -> float:
+        """E at 0 Hz [Pa]: E' at the lowest tabulated frequency (held constant below it), or the
+        fitted series' relaxed modulus with ``prony_fit``.
+        """
         if self.representation == "prony_fit":
             return self.fitted.relaxed
         return float(self.storage[0])
 
     def describe(self) -> str:
+        """One line: the model and its parameters."""
         return (
             f"table: {self.source}, {self.frequency.size} points "
             f"{self.frequency[0]:.4g}..{self.frequency[-1]:.4g} Hz at Tref = "
@@ -495,6 +553,23 @@ def modulus_from_config(cfg: ModulusConfig) -> Modulus:
     ``table_file`` is read as given: a config read by ``tyreroad.pipeline.config.load_config``
     holds it absolute (``~`` expanded, relative to the config file's folder); a section built in
     Python with a relative path reads it relative to the current folder.
+
+    Parameters
+    ----------
+    cfg : ModulusConfig
+        The section.
+
+    Returns
+    -------
+    Modulus
+        The model: ``E(omega [rad s-1]) -> complex [Pa]``.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For parameters the model cannot take.
+    tyreroad.errors.InputError
+        For an unreadable table file.
     """
     if cfg.model == "constant":
         return ConstantModulus(cfg.youngs_modulus)

@@ -51,13 +51,41 @@ FFT_THREADS = 2  # the test machine's core count; FFTW results do not depend on 
 
 
 def internal_frequencies(sampling_frequency: float, samples: int, oversampling: int) -> np.ndarray:
-    """Internal frequency grid [Hz]: 0 .. f_s/2 in steps df = f_s / (oversampling * samples)."""
+    """Internal frequency grid: 0 .. f_s/2 in steps ``df = f_s / (oversampling * samples)``.
+
+    Parameters
+    ----------
+    sampling_frequency : float
+        f_s [Hz].
+    samples : int
+        Ng, the length of the Green's functions.
+    oversampling : int
+        Frequency oversampling [-].
+
+    Returns
+    -------
+    ndarray
+        Frequencies [Hz].
+    """
     n = fft_length(samples, oversampling)
     return np.arange(n // 2 + 1) * (sampling_frequency / n)
 
 
 def fft_length(samples: int, oversampling: int) -> int:
-    """Length N = oversampling * samples of the transform (even for oversampling >= 2)."""
+    """Length ``N = oversampling * samples`` of the transform (even for oversampling >= 2).
+
+    Parameters
+    ----------
+    samples : int
+        Ng.
+    oversampling : int
+        Frequency oversampling [-].
+
+    Returns
+    -------
+    int
+        N.
+    """
     n = int(oversampling) * int(samples)
     if oversampling < 2 or n % 2:
         raise ValueError("oversampling must be an integer >= 2 so that N is even and T < 1/(2 df)")
@@ -67,7 +95,22 @@ def fft_length(samples: int, oversampling: int) -> int:
 def lowpass_taper(
     frequency: np.ndarray, sampling_frequency: float, start: float, end: float
 ) -> np.ndarray:
-    """Smooth low-pass W(f) [1]: 1 below start*f_s, cos^2 to 0 at end*f_s, 0 above."""
+    """Smooth low-pass W(f) [1]: 1 below ``start * f_s``, cos^2 to 0 at ``end * f_s``, 0 above.
+
+    Parameters
+    ----------
+    frequency : ndarray
+        Frequencies [Hz].
+    sampling_frequency : float
+        f_s [Hz].
+    start, end : float
+        Edges of the transition as fractions of f_s [-].
+
+    Returns
+    -------
+    ndarray
+        W at ``frequency`` [1].
+    """
     f = np.asarray(frequency, dtype=float) / sampling_frequency
     if not 0 < start < end:
         raise ValueError("taper needs 0 < start < end")
@@ -117,10 +160,26 @@ def _trapezoid_weights(n_freq: int) -> np.ndarray:
 def step_response(
     real_response: np.ndarray, frequency: np.ndarray, sampling_frequency: float, taper: np.ndarray
 ) -> np.ndarray:
-    """Step response s(t_j) [m N-1] at t_j = j/f_s, j = 0..N/2 (the whole alias-free window
-    t <= 1/(2 df)), from Re H on the grid of :func:`internal_frequencies`.
+    """Step response s(t_j) at t_j = j / f_s, j = 0..N/2, from Re H alone (causality).
 
-    ``real_response`` has shape (N/2 + 1, ...) (frequency first); the result (N/2 + 1, ...).
+    The whole alias-free window ``t <= 1 / (2 df)``.
+
+    Parameters
+    ----------
+    real_response : ndarray
+        Re H [m N-1] on the grid of :func:`internal_frequencies`, frequency first:
+        ``(N/2 + 1, ...)``.
+    frequency : ndarray
+        That grid [Hz].
+    sampling_frequency : float
+        f_s [Hz].
+    taper : ndarray
+        W on that grid [1] (:func:`lowpass_taper`).
+
+    Returns
+    -------
+    ndarray
+        ``s`` [m N-1], shape ``(N/2 + 1, ...)``; ``s[0] = 0``.
     """
     re = np.asarray(real_response, dtype=float)
     n_freq = re.shape[0]
@@ -145,15 +204,46 @@ def step_response(
 
 
 def greens_from_step(step: np.ndarray, sampling_frequency: float, samples: int) -> np.ndarray:
-    """g[j] = (s_{j+1} - s_j) f_s, j = 0..samples-1 [m N-1 s-1] (g[0]: paper's g(1))."""
+    """``g[j] = (s_{j+1} - s_j) f_s``, j = 0..samples-1; g[0] is the paper's g(1).
+
+    Parameters
+    ----------
+    step : ndarray
+        Step response ``s(j / f_s)`` [m N-1], time first.
+    sampling_frequency : float
+        f_s [Hz].
+    samples : int
+        Ng.
+
+    Returns
+    -------
+    ndarray
+        ``g`` [m N-1 s-1], shape ``(samples, ...)``.
+    """
     return np.diff(step[: samples + 1], axis=0) * sampling_frequency
 
 
 def static_sum_error(
     step: np.ndarray, static: np.ndarray, samples: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Relative misses of the static sum: |s(T) - H(0)| / |H(0)| with T = Ng dt, and the largest
-    change of s over [T, 2T] relative to |H(0)| (how much the response still moves after T)."""
+    """Relative misses of the static sum, and how much the response still moves after the record.
+
+    Parameters
+    ----------
+    step : ndarray
+        Step response [m N-1], time first, at least ``2 * samples + 1`` long.
+    static : ndarray
+        H(0) [m N-1], the static compliance.
+    samples : int
+        Ng; ``T = Ng dt``.
+
+    Returns
+    -------
+    miss : ndarray
+        ``|s(T) - H(0)| / |H(0)|`` [-].
+    drift : ndarray
+        Largest change of s over [T, 2T] relative to ``|H(0)|`` [-].
+    """
     s_t = step[samples]
     scale = np.maximum(np.abs(static), np.finfo(float).tiny)
     miss = np.abs(s_t - static) / scale
@@ -165,11 +255,29 @@ def static_sum_error(
 def impulse_response_full(
     response: np.ndarray, frequency: np.ndarray, sampling_frequency: float, taper: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Band-limited impulse response from the full complex H, without assuming causality:
-    h(t) = (1/pi) Re int_0^inf W H e^{i omega t} d omega, at t_j = j/f_s for j = -N/2..N/2-1.
+    """Band-limited impulse response from the full complex H, without assuming causality.
 
-    Returns (t [s], h [m N-1 s-1]) with shapes (N,), (N, ...). A causal H gives h ~ 0 for t < 0
-    (up to the taper's smoothing of any jump at t = 0).
+    ``h(t) = (1/pi) Re int_0^inf W H e^{i omega t} d omega`` at ``t_j = j / f_s`` for
+    j = -N/2..N/2-1. A causal H gives h ~ 0 for t < 0 (up to the taper's smoothing of any jump at
+    t = 0).
+
+    Parameters
+    ----------
+    response : ndarray
+        Complex H [m N-1] on the grid of :func:`internal_frequencies`, frequency first.
+    frequency : ndarray
+        That grid [Hz].
+    sampling_frequency : float
+        f_s [Hz].
+    taper : ndarray
+        W on that grid [1].
+
+    Returns
+    -------
+    t : ndarray
+        Times, shape (N,) [s].
+    h : ndarray
+        Impulse response, shape (N, ...) [m N-1 s-1].
     """
     h = np.asarray(response, dtype=complex)
     n_freq = h.shape[0]
@@ -192,10 +300,28 @@ def acausal_fraction(
     taper: np.ndarray,
     guard_samples: int = 32,
 ) -> np.ndarray:
-    """max |h(t)| over -N/2 dt <= t <= -guard dt relative to max |h| over all t [1], per column.
+    """Largest impulse response before t = 0 relative to its peak, per column [1].
 
-    ``guard_samples`` excludes the few samples before t = 0 into which the taper smears a jump of h
-    at t = 0+ (its time scale is 1 / ((taper_end - taper_start) f_s)).
+    ``max |h(t)|`` over ``-N/2 dt <= t <= -guard dt`` relative to ``max |h|`` over all t.
+
+    Parameters
+    ----------
+    response : ndarray
+        Complex H [m N-1], frequency first.
+    frequency : ndarray
+        Its grid [Hz].
+    sampling_frequency : float
+        f_s [Hz].
+    taper : ndarray
+        W on the grid [1].
+    guard_samples : int, optional
+        Samples before t = 0 left out: the taper smears a jump of h at t = 0+ over
+        ``1 / ((taper_end - taper_start) f_s)``.
+
+    Returns
+    -------
+    ndarray
+        The fraction per column [1].
     """
     t, h = impulse_response_full(response, frequency, sampling_frequency, taper)
     flat = np.abs(h.reshape(h.shape[0], -1))
