@@ -94,6 +94,25 @@ class ModulusConfig(Section):
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, where: str | None = None) -> ModulusConfig:
+        """The section from its TOML table; warns about keys the chosen model ignores.
+
+        Parameters
+        ----------
+        data : Mapping or None
+            The ``[tread.modulus]`` table.
+        where : str, optional
+            Where the table came from, for messages.
+
+        Returns
+        -------
+        ModulusConfig
+            The validated section.
+
+        Raises
+        ------
+        tyreroad.errors.ConfigError
+            For unknown keys or invalid values.
+        """
         section = super().from_dict(data, where)
         # Only values that differ from the defaults: a config written back in full (as datasets
         # record it) repeats every key and must read silently.
@@ -176,10 +195,12 @@ class GridConfig(Section):
 
     @property
     def nx(self) -> int:
+        """Elements along x."""
         return self.elements[0]
 
     @property
     def ny(self) -> int:
+        """Elements along y."""
         return self.elements[1]
 
 

@@ -75,6 +75,18 @@ class Numerics:
 
     @classmethod
     def from_config(cls, cfg: GreensConfig) -> Numerics:
+        """The numerics of a ``[greens]`` section.
+
+        Parameters
+        ----------
+        cfg : GreensConfig
+            The section.
+
+        Returns
+        -------
+        Numerics
+            Its values, one field per key.
+        """
         return cls(
             cfg.sampling_frequency,
             cfg.samples,
@@ -88,7 +100,19 @@ class Numerics:
 
 
 def unique_offsets(nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unordered element offset pairs (u >= v >= 0) covering |ix| < nx, |iy| < ny [elements]."""
+    """Unordered element offset pairs ``u >= v >= 0`` covering ``|ix| < nx``, ``|iy| < ny``.
+
+    Parameters
+    ----------
+    nx, ny : int
+        Elements of the grid along x and y.
+
+    Returns
+    -------
+    u, v : ndarray of int
+        The pairs [elements]; by the symmetry of square elements on an axisymmetric layer they
+        carry every offset of the grid.
+    """
     big, small = max(nx, ny), min(nx, ny)
     u, v = np.meshgrid(np.arange(big), np.arange(small), indexing="ij")
     keep = u >= v
@@ -98,8 +122,22 @@ def unique_offsets(nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
 def expand_offsets(
     values: np.ndarray, u: np.ndarray, v: np.ndarray, nx: int, ny: int
 ) -> np.ndarray:
-    """Copy values (..., len(u)) on unordered pairs to the full offset grid (..., 2ny-1, 2nx-1)
-    of offsets -(n-1)..(n-1) per axis (pass smaller nx, ny for a central window)."""
+    """Copy values on unordered pairs to the full offset grid of offsets -(n-1)..(n-1) per axis.
+
+    Parameters
+    ----------
+    values : ndarray
+        Shape ``(..., len(u))``, one value per pair.
+    u, v : ndarray of int
+        The pairs (:func:`unique_offsets`).
+    nx, ny : int
+        Elements of the grid (smaller values give a central window).
+
+    Returns
+    -------
+    ndarray
+        Shape ``(..., 2 ny - 1, 2 nx - 1)``, indexed ``[offset_y, offset_x]``.
+    """
     size = int(max(u.max(), v.max())) + 1
     lookup = np.zeros((size, size), dtype=int)
     lookup[u, v] = np.arange(u.size)
@@ -112,7 +150,7 @@ def expand_offsets(
 def wavenumber_rule_for(
     layer: Tread, numerics: Numerics, element_size: float, max_radius: float
 ) -> tuple[el.WavenumberRule, float]:
-    """The radial quadrature for one problem, and the far-offset cut-off wavenumber [rad m-1].
+    """The radial quadrature for one problem, and the far-offset cut-off wavenumber.
 
     Wave poles sit at k = omega / c with c >= ~0.9 c_s (Rayleigh waves, the layer's modes) and
     have a relative width ~ eta(omega)/2, eta = E''/E' the loss factor. Panels are at most
@@ -121,6 +159,24 @@ def wavenumber_rule_for(
     undamped-at-zero-frequency Rayleigh / plate waves), only above the first thickness resonance
     for the bonded layer (below it every mode is evanescent). At high k the width is capped at one
     period of J0(k R_max).
+
+    Parameters
+    ----------
+    layer : Tread
+        The tread (layer, modulus, base).
+    numerics : Numerics
+        The sampling and quadrature settings.
+    element_size : float
+        Edge of the square element [m].
+    max_radius : float
+        Largest receiver-source distance [m].
+
+    Returns
+    -------
+    rule : WavenumberRule
+        Nodes and weights [rad m-1].
+    far_wavenumber : float
+        Wavenumber limit of the far offsets [rad m-1].
     """
     df = numerics.sampling_frequency / (numerics.oversampling * numerics.samples)
     c_min = 0.9 * layer.shear_speed(layer.static_modulus)  # slowest wave: Rayleigh ~ 0.9 c_s
@@ -153,8 +209,23 @@ def wavenumber_rule_for(
 
 
 def check_damping(layer: Tread, numerics: Numerics) -> None:
-    """Refuse a (nearly) lossless tread: its waves never decay, the wave poles sit on the real
-    wavenumber axis and g would not reach the static compliance."""
+    """Refuse a (nearly) lossless tread.
+
+    Its waves never decay: the wave poles sit on the real wavenumber axis and g would not reach
+    the static compliance within the record.
+
+    Parameters
+    ----------
+    layer : Tread
+        The tread (layer, modulus, base).
+    numerics : Numerics
+        The sampling and quadrature settings.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        Naming the loss factor and what to give instead.
+    """
     f = td.internal_frequencies(
         numerics.sampling_frequency, numerics.samples, numerics.oversampling
     )
@@ -171,7 +242,20 @@ def check_damping(layer: Tread, numerics: Numerics) -> None:
 
 
 def check_sampling(layer: Tread, numerics: Numerics) -> None:
-    """Refuse a sampling frequency whose pass band misses the layer's first thickness resonance."""
+    """Refuse a sampling frequency whose pass band misses the layer's first thickness resonance.
+
+    Parameters
+    ----------
+    layer : Tread
+        The tread (layer, modulus, base).
+    numerics : Numerics
+        The sampling and quadrature settings.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        With the resonance frequency and the sampling frequency that would carry it.
+    """
     f1 = layer.first_resonance()
     band = numerics.taper_start * numerics.sampling_frequency
     if f1 is not None and f1 > band:
@@ -213,7 +297,29 @@ def element_greens(
 ) -> ElementGreens:
     """Green's functions of all element offsets of an nx x ny grid (pure numerics, no dataset).
 
-    Raises ConfigError when the sampling cannot carry the layer's response (see module doc).
+    Parameters
+    ----------
+    layer : Tread
+        The tread (layer, modulus, base).
+    element_size : float
+        Edge of the square element [m].
+    nx, ny : int
+        Elements along x and y.
+    numerics : Numerics
+        The sampling and quadrature settings.
+    progress : callable, optional
+        ``progress(done, total, message)``.
+
+    Returns
+    -------
+    ElementGreens
+        ``g`` [m N-1 s-1] and ``g_static`` [m N-1] per unordered offset pair, the frequency
+        response, the step responses, checks and timings.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        When the sampling cannot carry the layer's response (see the module doc).
     """
     check_sampling(layer, numerics)
     check_damping(layer, numerics)
@@ -267,8 +373,26 @@ def static_greens(
     ny: int,
     numerics: Numerics | None = None,
 ) -> np.ndarray:
-    """Static element compliances g_static [m N-1] on the full (2ny-1, 2nx-1) offset grid
-    (omega = 0 only: the same quadrature as :func:`element_greens`, without the time domain)."""
+    """Static element compliances on the full offset grid.
+
+    omega = 0 only: the same quadrature as :func:`element_greens`, without the time domain.
+
+    Parameters
+    ----------
+    layer : Tread
+        The tread (layer, modulus, base).
+    element_size : float
+        Edge of the square element [m].
+    nx, ny : int
+        Elements along x and y.
+    numerics : Numerics, optional
+        Quadrature settings (default: the standard ones at 51.2 kHz, 256 samples).
+
+    Returns
+    -------
+    ndarray
+        ``g_static[offset_y, offset_x]`` [m N-1], shape ``(2 ny - 1, 2 nx - 1)``.
+    """
     numerics = numerics or Numerics(51200.0, 256)
     u, v = unique_offsets(nx, ny)
     x, y = u * element_size, v * element_size
@@ -281,12 +405,23 @@ def static_greens(
 
 
 def flat_block_stiffness(g_static: np.ndarray, nx: int, ny: int) -> float:
-    """Static stiffness [N m-1] of a rigid flat block in full, direct contact of the bulk over all
-    nx x ny elements (the paper's "above 4 MN/m", sec. 4.2): solve G F = 1 (unit uniform
-    displacement) with G[e, m] = g_static[offset(e - m)], return K = 1^T G^-1 1 = sum F.
+    """Static stiffness of a rigid flat block in full, direct contact of the bulk over all elements.
 
-    ``g_static`` [m N-1] is indexed [offset_y, offset_x] centred on zero offset and holds at least
-    the offsets (2 ny - 1) x (2 nx - 1).
+    The paper's "above 4 MN/m" (sec. 4.2): solve ``G F = 1`` (unit uniform displacement) with
+    ``G[e, m] = g_static[offset(e - m)]`` and return ``K = 1^T G^-1 1 = sum F``.
+
+    Parameters
+    ----------
+    g_static : ndarray
+        ``[offset_y, offset_x]`` [m N-1], centred on zero offset, at least
+        ``(2 ny - 1) x (2 nx - 1)``.
+    nx, ny : int
+        Elements of the block along x and y.
+
+    Returns
+    -------
+    float
+        K [N m-1].
     """
     cy, cx = (g_static.shape[0] - 1) // 2, (g_static.shape[1] - 1) // 2
     if cy < ny - 1 or cx < nx - 1:
@@ -329,7 +464,20 @@ def _check_record(res: ElementGreens, numerics: Numerics) -> None:
 
 
 def layer_from_config(tread: TreadConfig) -> tuple[Tread, Modulus]:
-    """The :class:`Tread` of a ``[tread]`` config and its modulus model."""
+    """The :class:`Tread` of a ``[tread]`` config and its modulus model.
+
+    Parameters
+    ----------
+    tread : TreadConfig
+        The ``[tread]`` section.
+
+    Returns
+    -------
+    tread : Tread
+        The layer.
+    modulus : Modulus
+        Its modulus model.
+    """
     layer = Tread.from_config(tread)
     return layer, layer.modulus
 
@@ -343,14 +491,40 @@ def compute_greens(
 ) -> xr.Dataset:
     """The greens.nc dataset of a tread on an element grid.
 
-    ``base_dir``, if given, is the folder that relative path keys of ``tread`` (the modulus
-    ``table_file``) are taken from (:meth:`tyreroad.config.Section.resolve_paths`; a config read
-    by ``load_config`` is resolved already). Raises ConfigError when the
-    sampling cannot carry the tread's response: ``sampling_frequency`` whose pass band
-    (taper_start x f_s) misses the first thickness resonance, ``samples`` too few for the
-    response to decay (dt*sum(g) would miss g_static by more than static_sum_tolerance where
-    |g_static| > 1 % of the self term), or a lossless modulus. Warns (GreensWarning) when the
-    self term's impulse response is acausal beyond 1e-3 of its peak.
+    Parameters
+    ----------
+    tread : TreadConfig
+        The ``[tread]`` section.
+    grid : GridConfig
+        The ``[grid]`` section.
+    greens : GreensConfig
+        The ``[greens]`` section.
+    progress : callable, optional
+        ``progress(done, total, message)``.
+    base_dir : Path, optional
+        Folder that relative path keys of ``tread`` (the modulus ``table_file``) are taken from
+        (:meth:`tyreroad.config.Section.resolve_paths`; a config read by ``load_config`` is
+        resolved already).
+
+    Returns
+    -------
+    xarray.Dataset
+        greens.nc: ``g(time, offset_y, offset_x)`` [m N-1 s-1] (0-based: ``g[0]`` is the paper's
+        g(1)), ``g_static`` [m N-1], the frequency response and the modulus.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        When the sampling cannot carry the tread's response: a pass band
+        (``taper_start * sampling_frequency``) below the first thickness resonance, ``samples``
+        too few for the response to decay (``dt * sum(g)`` would miss ``g_static`` by more than
+        ``static_sum_tolerance`` where ``|g_static|`` > 1 % of the self term), or a lossless
+        modulus.
+
+    Warns
+    -----
+    GreensWarning
+        When the self term's impulse response is acausal beyond 1e-3 of its peak.
     """
     return compute_greens_with_details(tread, grid, greens, progress, base_dir)[0]
 
@@ -362,7 +536,29 @@ def compute_greens_with_details(
     progress: ProgressCallback | None = None,
     base_dir: Path | None = None,
 ) -> tuple[xr.Dataset, ElementGreens]:
-    """:func:`compute_greens` and the :class:`ElementGreens` behind it (timings, step responses)."""
+    """:func:`compute_greens` and the :class:`ElementGreens` behind it (timings, step responses).
+
+    Parameters
+    ----------
+    tread, grid, greens : TreadConfig, GridConfig, GreensConfig
+        The ``[tread]``, ``[grid]`` and ``[greens]`` sections.
+    progress : callable, optional
+        ``progress(done, total, message)``.
+    base_dir : Path, optional
+        Folder that relative paths in ``tread`` are taken from.
+
+    Returns
+    -------
+    dataset : xarray.Dataset
+        greens.nc.
+    details : ElementGreens
+        The computation behind it.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        As :func:`compute_greens`.
+    """
     if base_dir is not None:
         tread = tread.resolve_paths(base_dir)
     layer = Tread.from_config(tread)
@@ -397,7 +593,26 @@ def build_dataset(
     inputs: dict[str, str],
     modulus_description: str,
 ) -> xr.Dataset:
-    """Assemble greens.nc from the computed pairs (full offset grid by symmetry)."""
+    """Assemble greens.nc from the computed pairs (the full offset grid by symmetry).
+
+    Parameters
+    ----------
+    res : ElementGreens
+        The computed Green's functions.
+    tread, grid, greens : TreadConfig, GridConfig, GreensConfig
+        The sections they were computed for.
+    config_toml : str
+        Those sections as TOML (the ``config`` attribute).
+    inputs : dict
+        Input name -> sha256 (the modulus table file, if any).
+    modulus_description : str
+        One line on the modulus model.
+
+    Returns
+    -------
+    xarray.Dataset
+        greens.nc.
+    """
     nx, ny, a = grid.nx, grid.ny, grid.element_size
     fs, ng = greens.sampling_frequency, greens.samples
     ox = np.arange(-(nx - 1), nx) * a
@@ -464,11 +679,26 @@ def build_dataset(
 
 
 def read_greens(path: str | Path) -> xr.Dataset:
-    """Read and validate a greens.nc; DatasetError for a foreign, damaged or inconsistent file.
+    """Read and validate a greens.nc.
 
     A file written by another tread model needs no ``tyreroad_kind`` attribute: holding the
     required variables and attributes of :data:`tyreroad.schema.GREENS` is enough (README, "Bring
     your own Green's functions"). Dims and units are checked here, where the data enter.
+
+    Parameters
+    ----------
+    path : str or Path
+        The netCDF file.
+
+    Returns
+    -------
+    xarray.Dataset
+        The Green's functions.
+
+    Raises
+    ------
+    tyreroad.errors.DatasetError
+        For a foreign, damaged or inconsistent file, wrong units or a non-positive self term.
     """
     ds = read_dataset(path, GREENS)
     if not float(ds["g_static"].values[ds.sizes["offset_y"] // 2, ds.sizes["offset_x"] // 2]) > 0:
