@@ -14,7 +14,8 @@ from tyreroad.contact.solver.dataset import (
     read_contact,
 )
 from tyreroad.errors import DatasetError, SolverError
-from tyreroad.ncio import global_attrs, var_attrs, write_dataset
+from tyreroad.ncio import global_attrs, write_dataset
+from tyreroad.schema import GREENS, SPRINGS
 from tyreroad.tread_model.love import element_influence
 
 A, E, NU, FS = 1e-3, 25e6, 0.48, 51200.0
@@ -27,14 +28,11 @@ def greens_like(n: int, ng: int = 8, q: float = 0.1) -> xr.Dataset:
     h = q ** np.arange(ng)
     g = (h / h.sum())[:, None, None] * static[None] * FS
     ds = xr.Dataset(
-        {
-            "g": (("time", "offset_y", "offset_x"), g, var_attrs("m N-1 s-1", "Green's function")),
-            "g_static": (("offset_y", "offset_x"), static, var_attrs("m N-1", "static")),
-        },
+        {"g": GREENS.variable("g", g), "g_static": GREENS.variable("g_static", static)},
         coords={
-            "time": ("time", np.arange(1, ng + 1) / FS, var_attrs("s", "time")),
-            "offset_y": ("offset_y", off, var_attrs("m", "offset y")),
-            "offset_x": ("offset_x", off, var_attrs("m", "offset x")),
+            "time": GREENS.variable("time", np.arange(1, ng + 1) / FS),
+            "offset_y": GREENS.variable("offset_y", off),
+            "offset_x": GREENS.variable("offset_x", off),
         },
     )
     ds.attrs.update(global_attrs("greens", "[tread]\n"))
@@ -51,28 +49,23 @@ def greens_like(n: int, ng: int = 8, q: float = 0.1) -> xr.Dataset:
 
 
 def springs_like(n: int, seed: int = 0, k: float | None = None) -> xr.Dataset:
-    """Matching-point heights of a rough window and, with ``k``, linear laws in table form."""
+    """Matching-point heights of a rough window and, with ``k``, linear laws in table form
+    (a full springs.nc); without ``k`` only what the rigid formulation reads."""
     rng = np.random.default_rng(seed)
     z = 5e-5 * rng.standard_normal((n, n))
     x = A * (np.arange(n) + 0.5)
-    data = {"z_max": (("y", "x"), z, var_attrs("m", "highest road height in the element"))}
+    data = {"z_max": SPRINGS.variable("z_max", z)}
     if k is not None:
         s = np.linspace(0, 2e-4, 16)
-        data["z_min"] = (("y", "x"), z - 3e-4, var_attrs("m", "lowest height"))
-        for name, values, unit in (
-            ("law_compression", s, "m"),
-            ("law_force", k * s, "N"),
-            ("law_stiffness", np.full(16, k), "N m-1"),
-            ("law_area", s, "m2"),
+        data["z_min"] = SPRINGS.variable("z_min", z - 3e-4)
+        for name, values in (
+            ("law_compression", s),
+            ("law_force", k * s),
+            ("law_stiffness", np.full(16, k)),
+            ("law_area", A * A * s / s[-1]),
         ):
-            data[name] = (
-                ("y", "x", "law_sample"),
-                np.broadcast_to(values, (n, n, 16)).copy(),
-                var_attrs(unit, name),
-            )
-    ds = xr.Dataset(
-        data, coords={"y": ("y", x, var_attrs("m", "y")), "x": ("x", x, var_attrs("m", "x"))}
-    )
+            data[name] = SPRINGS.variable(name, np.broadcast_to(values, (n, n, 16)).copy())
+    ds = xr.Dataset(data, coords={"y": SPRINGS.variable("y", x), "x": SPRINGS.variable("x", x)})
     ds.attrs.update(global_attrs("springs", "[springs]\nmodulus_frequency = 0.0\n"))
     ds.attrs.update(
         element_size=A,
@@ -88,6 +81,20 @@ def springs_like(n: int, seed: int = 0, k: float | None = None) -> xr.Dataset:
 
 
 LAW = PowerLawSprings(5e8)
+
+
+def test_stand_in_datasets_pass_the_real_readers(tmp_path):
+    """The stand-ins above are real greens.nc / springs.nc as far as the readers can tell, so the
+    tests built on them exercise the files the stages write; a window without laws is not."""
+    from tyreroad.contact.interface.springs import read_springs
+    from tyreroad.tread_model.greens import read_greens
+
+    write_dataset(greens_like(4), tmp_path / "greens.nc")
+    write_dataset(springs_like(4, k=1e6), tmp_path / "springs.nc")
+    write_dataset(springs_like(4), tmp_path / "heights.nc")
+    check_compatible(read_greens(tmp_path / "greens.nc"), read_springs(tmp_path / "springs.nc"))
+    with pytest.raises(DatasetError, match="lacks z_min, law_compression"):
+        read_springs(tmp_path / "heights.nc")
 
 
 def test_static_springs_dataset_and_round_trip(tmp_path):
