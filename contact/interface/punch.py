@@ -76,7 +76,22 @@ def _check(poisson_ratio: float, base: str) -> None:
 
 
 def deficit(u: ArrayLike, poisson_ratio: float, base: str) -> np.ndarray:
-    """``1 - H(u)``: the layer's compliance deficit relative to the half-space [1]."""
+    """``1 - H(u)``: the layer's static compliance deficit relative to the half-space [1].
+
+    Parameters
+    ----------
+    u : array_like
+        ``k h`` [1], wavenumber times layer thickness.
+    poisson_ratio : float
+        nu [-] of the layer.
+    base : {"bonded", "sliding", "halfspace"}
+        The layer/base interface (``halfspace``: no layer).
+
+    Returns
+    -------
+    ndarray
+        ``1 - H(u)`` [1], decaying like ``u^2 e^(-2u)``.
+    """
     return 1.0 - static_compliance_ratio(np.asarray(u, dtype=float), poisson_ratio, base)
 
 
@@ -136,9 +151,22 @@ PANEL_ORDER = 16
 
 
 def panels_for(lam: float) -> int:
-    """Panels of the composite rule for ``lam``: the kernel has width ~1 in ``x = lam tau``, so
-    the panel count grows like ``lam`` (one 16-point panel per 3 units of ``x``, converged to
-    < 1e-6 for nu < 0.5 and < 1e-4 for nu = 0.5 at ``lam = 100``; tests/test_punch.py refines)."""
+    """Panels of the composite rule for ``lam``.
+
+    The kernel has width ~1 in ``x = lam tau``, so the panel count grows like ``lam`` (one
+    16-point panel per 3 units of ``x``, converged to < 1e-6 for nu < 0.5 and < 1e-4 for nu = 0.5
+    at ``lam = 100``; tests/test_punch.py refines).
+
+    Parameters
+    ----------
+    lam : float
+        ``a / h`` [1].
+
+    Returns
+    -------
+    int
+        Number of panels.
+    """
     return int(np.ceil(lam / 3.0)) + 1
 
 
@@ -212,8 +240,22 @@ def solve_kappa(
 
 
 def small_lambda_slope(poisson_ratio: float, base: str = "bonded") -> float:
-    """``c`` in ``kappa = 1 + c a/h + O((a/h)^2)``: ``(2/pi) int_0^inf (1 - H(u)) du`` [1]
-    (trapezoid with the kink at ``u = 0`` subtracted, as in :class:`KernelTransform`)."""
+    """``c`` in ``kappa = 1 + c a/h + O((a/h)^2)``: ``(2/pi) int_0^inf (1 - H(u)) du`` [1].
+
+    Trapezoid rule with the kink at ``u = 0`` subtracted, as in :class:`KernelTransform`.
+
+    Parameters
+    ----------
+    poisson_ratio : float
+        nu [-] of the layer.
+    base : {"bonded", "sliding", "halfspace"}, optional
+        The layer/base interface (``halfspace``: no layer).
+
+    Returns
+    -------
+    float
+        c [1].
+    """
     _check(poisson_ratio, base)
     if base == "halfspace":
         return 0.0
@@ -234,6 +276,20 @@ def thin_layer_limit(a_over_h: ArrayLike, poisson_ratio: float, base: str = "bon
       ``k = pi a^2 E (1-nu) / ((1+nu)(1-2nu) h)`` -> ``(pi/2) (1-nu)^2/(1-2nu) a/h``;
     - bonded, incompressible (nu = 0.5): squeeze flow between a frictionless punch and a bonded
       base, ``k = 3 pi G a^4 / (8 h^3)`` -> ``(3 pi/64) (a/h)^3``.
+
+    Parameters
+    ----------
+    a_over_h : array_like
+        Punch radius over layer thickness [1].
+    poisson_ratio : float
+        nu [-] of the layer.
+    base : {"bonded", "sliding", "halfspace"}, optional
+        The layer/base interface (``halfspace``: no layer).
+
+    Returns
+    -------
+    ndarray
+        The asymptote of kappa [1].
     """
     lam = np.asarray(a_over_h, dtype=float)
     if base == "halfspace":
@@ -258,10 +314,24 @@ def lubrication_kappa(
         kappa = (pi/2) (M/E*) lam (1 - 2 I1(z) / (z I0(z))),  z = lam sqrt(3G/M).
 
     For ``z -> 0`` this is squeeze flow, ``(3 pi/32)(1-nu) lam^3`` (``(3 pi/64) lam^3`` at
-    nu = 0.5), for ``z -> inf`` the oedometric
-    ``(pi/2)(1-nu)^2/(1-2nu) lam``: the crossover between them (at ``lam ~ 8`` for nu = 0.48,
-    far beyond the table for nu -> 0.5) is what the table's extension above ``TABLE_MAX`` needs.
-    The sliding base has no such crossover: ``(pi/2) lam``.
+    nu = 0.5), for ``z -> inf`` the oedometric ``(pi/2)(1-nu)^2/(1-2nu) lam``: the crossover
+    between them (at ``lam ~ 8`` for nu = 0.48, far beyond the table for nu -> 0.5) is what the
+    table's extension above ``TABLE_MAX`` needs. The sliding base has no such crossover:
+    ``(pi/2) lam``.
+
+    Parameters
+    ----------
+    a_over_h : array_like
+        ``lam = a / h`` [1].
+    poisson_ratio : float
+        nu [-] of the layer.
+    base : {"bonded", "sliding", "halfspace"}, optional
+        The layer/base interface (``halfspace``: no layer).
+
+    Returns
+    -------
+    ndarray
+        kappa [1].
     """
     lam = np.asarray(a_over_h, dtype=float)
     if base == "halfspace":

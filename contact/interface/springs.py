@@ -105,10 +105,12 @@ class ElementSamples:
 
     @property
     def z_max(self) -> np.ndarray:
+        """Matching point of each element: its highest sample [m]."""
         return self.heights[:, 0]
 
     @property
     def z_min(self) -> np.ndarray:
+        """Lowest sample of each element [m]."""
         return self.heights[np.arange(self.counts.size), self.counts - 1]
 
     @property
@@ -282,12 +284,38 @@ class PunchIntegral:
         self._spline = scipy.interpolate.CubicSpline(t, r)
 
     def R(self, lam: np.ndarray) -> np.ndarray:
-        """``R(lam)`` [1]; 0 below ``punch.TABLE_MIN``."""
+        """Remainder ``R(lam)`` of the universal integral, tabulated; 0 below ``punch.TABLE_MIN``.
+
+        Parameters
+        ----------
+        lam : ndarray
+            ``a / h`` [1].
+
+        Returns
+        -------
+        ndarray
+            R [1].
+        """
         t = np.log(np.clip(lam, punch.TABLE_MIN, self.LAM_MAX))
         return self._spline(t)
 
     def force(self, radius: np.ndarray, h0: np.ndarray, h1: np.ndarray, e_star: float):
-        """``int k dzeta`` [N] for punch radius ``radius`` [m] as the layer thins h0 -> h1 [m]."""
+        """``int k dzeta`` as the layer under a punch of fixed radius thins from h0 to h1.
+
+        Parameters
+        ----------
+        radius : ndarray
+            Punch radius ``r_eq`` [m].
+        h0, h1 : ndarray
+            Layer thickness at the start and the end of the interval [m], ``h1 <= h0``.
+        e_star : float
+            Plane-strain modulus E* [Pa].
+
+        Returns
+        -------
+        ndarray
+            The force increment [N].
+        """
         r2 = radius * radius
         with np.errstate(divide="ignore", invalid="ignore"):
             log_term = np.where(r2 > 0, self.slope * r2 * np.log(h0 / h1), 0.0)
@@ -297,6 +325,20 @@ class PunchIntegral:
 
 @functools.lru_cache(maxsize=8)
 def punch_integral(poisson_ratio: float, base: str) -> PunchIntegral:
+    """The :class:`PunchIntegral` of one layer (cached per ``(nu, base)``).
+
+    Parameters
+    ----------
+    poisson_ratio : float
+        nu [-] of the layer.
+    base : {"bonded", "sliding", "halfspace"}
+        The layer/base interface (``halfspace``: no layer).
+
+    Returns
+    -------
+    PunchIntegral
+        Its table.
+    """
     return PunchIntegral(float(poisson_ratio), base)
 
 
@@ -320,9 +362,21 @@ def contact_area(depths: np.ndarray, zeta: np.ndarray, sample_area: float | np.n
 
 
 def compression_grid(samples: int) -> np.ndarray:
-    """Normalised law compressions ``s_j = zeta_j / zeta_end`` in [0, 1]: the smoothstep
-    ``3u^2 - 2u^3`` of uniform ``u``, dense at the first contact (where A(zeta) starts) and at the
-    end (where ``k ~ 1/h`` rises steeply)."""
+    """Normalised law compressions ``s_j = zeta_j / zeta_end`` in [0, 1].
+
+    The smoothstep ``3u^2 - 2u^3`` of uniform ``u``: dense at the first contact (where A(zeta)
+    starts) and at the end (where ``k ~ 1/h`` rises steeply).
+
+    Parameters
+    ----------
+    samples : int
+        Number of law samples.
+
+    Returns
+    -------
+    ndarray
+        ``s`` [-], increasing from 0 to 1.
+    """
     u = np.linspace(0.0, 1.0, samples)
     return u * u * (3.0 - 2.0 * u)
 
@@ -355,11 +409,30 @@ def element_laws(
     poisson_ratio: float,
     base: str,
 ) -> ElementLaws:
-    """A, k and F (eqs. 34-36) of every element at compressions ``zeta`` (n_el, M) [m].
+    """A, k and F (eqs. 34-36) of every element at the given compressions.
 
-    ``zeta`` must lie in ``[0, zeta_sat)`` (``zeta_sat`` with the ``FLAT_DEPTH`` floor). Exact for
-    the sampled surface: F is summed interval by interval between the steps of A. Elements are
-    processed in chunks of ``CHUNK`` to bound memory at footprint scale.
+    Exact for the sampled surface: F is summed interval by interval between the steps of A.
+    Elements are processed in chunks of ``CHUNK`` to bound memory at footprint scale.
+
+    Parameters
+    ----------
+    samples : ElementSamples
+        The road samples of each element (:func:`discretise`).
+    zeta : ndarray
+        Compressions ``(n_el, M)`` [m] in ``[0, zeta_sat)`` (``zeta_sat`` with the
+        ``FLAT_DEPTH`` floor).
+    youngs_modulus : float
+        E of the tread [Pa].
+    poisson_ratio : float
+        nu [-].
+    base : {"bonded", "sliding", "halfspace"}
+        The tread's base.
+
+    Returns
+    -------
+    ElementLaws
+        ``compression`` [m], ``area`` [m2], ``stiffness`` [N m-1], ``force`` [N], each
+        ``(n_el, M)``.
     """
     n_el = samples.counts.size
     if n_el > CHUNK:
@@ -422,8 +495,22 @@ def _saturation(samples: ElementSamples) -> np.ndarray:
 
 # --- springs.nc ----------
 def springs_modulus(tread: Tread, springs_cfg: SpringsConfig) -> float:
-    """Young's modulus [Pa] of the springs: |E| of the tread at ``modulus_frequency`` [Hz]
-    (0 Hz: the static modulus), so springs and Green's functions describe one tread."""
+    """Young's modulus of the springs: |E| of the tread at ``modulus_frequency``.
+
+    At 0 Hz the static modulus, so that springs and Green's functions describe one tread.
+
+    Parameters
+    ----------
+    tread : Tread
+        The tread.
+    springs_cfg : SpringsConfig
+        The ``[springs]`` section (``modulus_frequency`` [Hz]).
+
+    Returns
+    -------
+    float
+        E [Pa].
+    """
     if springs_cfg.modulus_frequency == 0.0:
         return tread.static_modulus
     omega = 2.0 * np.pi * springs_cfg.modulus_frequency
