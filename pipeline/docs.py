@@ -1,9 +1,11 @@
-"""The README's config reference, generated from the config sections' declarations.
+"""The README's generated references: the config keys and the dataset schemas.
 
-``python -m pipeline.docs`` prints one Markdown table per TOML table (key, default, units, meaning),
-from :meth:`tyreroad.config.Section.keys_doc`, so the reference cannot drift from the code;
-``python -m pipeline.docs --update README.md`` rewrites the part of the README between the
-``<!-- config-reference:start -->`` and ``<!-- config-reference:end -->`` markers.
+``python -m tyreroad.pipeline.docs`` prints one Markdown table per TOML table (key, default, units,
+meaning), from :meth:`tyreroad.config.Section.keys_doc`, so the reference cannot drift from the
+code; ``python -m tyreroad.pipeline.docs --update README.md`` rewrites the parts of the README
+between the ``<!-- config-reference:start -->`` / ``<!-- config-reference:end -->`` markers and
+the ``<!-- dataset-reference:start -->`` / ``<!-- dataset-reference:end -->`` markers (the
+latter from :func:`tyreroad.schema.reference`, the schema every reader and writer uses).
 """
 
 from __future__ import annotations
@@ -88,16 +90,42 @@ def reference() -> str:
 
 
 START, END = "<!-- config-reference:start -->", "<!-- config-reference:end -->"
+DATASET_START, DATASET_END = "<!-- dataset-reference:start -->", "<!-- dataset-reference:end -->"
+
+
+def generated_blocks() -> dict[tuple[str, str], str]:
+    """Each generated README block by its (start, end) markers."""
+    from tyreroad.schema import reference as dataset_reference
+
+    return {(START, END): reference(), (DATASET_START, DATASET_END): dataset_reference()}
+
+
+def updated(text: str) -> str:
+    """``text`` with every generated block between its markers replaced by the current one.
+
+    Raises
+    ------
+    SystemExit
+        A pair of markers is missing.
+    """
+    for (start, end), body in generated_blocks().items():
+        if start not in text or end not in text:
+            raise SystemExit(f"no {start} ... {end} markers")
+        head, rest = text.split(start, 1)
+        _, tail = rest.split(end, 1)
+        text = f"{head}{start}\n\n{body}\n{end}{tail}"
+    return text
 
 
 def update(path: Path) -> None:
-    """Replace the reference between the markers in ``path``."""
+    """Rewrite the generated blocks of the README ``path`` (atomically)."""
     text = path.read_text()
-    if START not in text or END not in text:
-        raise SystemExit(f"{path}: no {START} ... {END} markers")
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    write_text(path, f"{head}{START}\n\n{reference()}\n{END}{tail}")
+    try:
+        new = updated(text)
+    except SystemExit as exc:
+        raise SystemExit(f"{path}: {exc}") from None
+    if new != text:
+        write_text(path, new)
 
 
 if __name__ == "__main__":

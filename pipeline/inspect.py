@@ -23,6 +23,8 @@ import xarray as xr
 
 from tyreroad.errors import DatasetError
 from tyreroad.ncio import input_hashes, open_dataset, sha256_file
+from tyreroad.schema import SCHEMAS, Schema
+from tyreroad.tread_model.layer import plane_strain_modulus
 
 LOVE_SELF = 4.0 * np.log(1.0 + np.sqrt(2.0)) / np.pi  # centre of a unit-loaded square, x 1/(E* a)
 
@@ -49,7 +51,7 @@ def greens_numbers(ds: xr.Dataset) -> list[str]:
     nu = ds.attrs.get("poisson_ratio")
     a = ds.attrs.get("element_size")
     if e0 and nu is not None and a:
-        half = LOVE_SELF * (1.0 - float(nu) ** 2) / (float(e0) * float(a))
+        half = LOVE_SELF / (plane_strain_modulus(float(e0), float(nu)) * float(a))
         lines.append(
             f"  half-space (Love) value {_fmt(half, 'm/N')}; ratio layer/half-space "
             f"{self_term / half:.4f} (base {ds.attrs.get('base', '?')}, "
@@ -135,6 +137,20 @@ def contact_numbers(ds: xr.Dataset) -> list[str]:
     return lines + _contact_curve(ds)
 
 
+def schema_summary(ds: xr.Dataset, schema: Schema, path: str | os.PathLike) -> str:
+    """One line on how ``ds`` meets its declared schema (:mod:`tyreroad.schema`): ``ok`` or the
+    first problem the reader would raise, plus variables the schema does not declare."""
+    try:
+        schema.check(ds, path)
+        verdict = f"ok ({schema.file}: required variables, dims, units and attributes)"
+    except DatasetError as err:
+        verdict = f"NOT a valid {schema.file}: {err.problem.removeprefix(f'{path}: ')}"
+    extra = schema.undeclared(ds)
+    if extra:
+        verdict += "; not in the schema: " + ", ".join(extra)
+    return verdict
+
+
 _MULTILINE_ARRAY = re.compile(r"\[\n((?:[ \t]+[^\n]*,\n)+)\]")
 
 
@@ -173,6 +189,8 @@ def describe(path: str | os.PathLike) -> str:
         "vars     "
         + ", ".join(f"{name} [{ds[name].attrs.get('units', '?')}]" for name in ds.data_vars)
     )
+    if kind in SCHEMAS:
+        lines.append("schema   " + schema_summary(ds, SCHEMAS[kind], path))
     numbers = {"greens": greens_numbers, "springs": springs_numbers, "contact": contact_numbers}
     if kind in numbers:
         try:
