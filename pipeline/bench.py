@@ -35,8 +35,20 @@ KEY_METRICS = 4  # metrics per row in the table; the JSON has them all
 
 
 def collect(modules: tuple[str, ...] | None = None) -> tuple[list[BenchCase], list[str]]:
-    """All cases of the stage modules (default :data:`MODULES`) that exist, and notes about
-    those that do not."""
+    """All cases of the stage modules that exist, and notes about those that do not.
+
+    Parameters
+    ----------
+    modules : tuple of str, optional
+        Module names holding ``CASES`` (default :data:`MODULES`).
+
+    Returns
+    -------
+    cases : list of BenchCase
+        The cases.
+    notes : list of str
+        One line per module that could not be imported.
+    """
     cases, notes = [], []
     for name in MODULES if modules is None else modules:
         try:
@@ -107,7 +119,23 @@ def machine_info() -> dict[str, Any]:
 
 
 def run_cases(cases: list[BenchCase], quick: bool = False, only: str | None = None) -> list[dict]:
-    """Run the selected cases; a case that raises is reported and the others still run."""
+    """Run the selected cases; a case that raises is reported and the others still run.
+
+    Parameters
+    ----------
+    cases : list of BenchCase
+        The cases.
+    quick : bool, optional
+        Skip the slow (footprint-scale) ones.
+    only : str, optional
+        Run only cases whose name contains this.
+
+    Returns
+    -------
+    list of dict
+        One row per case: name, seconds (median of the repeats), target, floor, metrics, or why
+        it was skipped or failed.
+    """
     rows = []
     for case in cases:
         if only and only not in case.name:
@@ -156,7 +184,18 @@ def _num(value: Any) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    """A plain-text table: case, seconds, target, floor, ratio to target, key metrics."""
+    """A plain-text table: case, seconds, target, floor, ratio to target, key metrics.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of :func:`run_cases`.
+
+    Returns
+    -------
+    str
+        The table.
+    """
     fixed = {
         "name",
         "description",
@@ -191,7 +230,18 @@ def table(rows: list[dict]) -> str:
 
 
 def main_bench(args: argparse.Namespace) -> int:
-    """``tyreroad bench [--quick] [--only NAME] [--json FILE]``."""
+    """``tyreroad bench [--quick] [--only NAME] [--json FILE]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 1 when a case failed.
+    """
     cases, notes = collect()
     for note in notes:
         print(f"note: {note}", file=sys.stderr)

@@ -53,8 +53,25 @@ def resolve_directory(
     config_dir: str | None = None,
     base_dir: Path | None = None,
 ) -> Path:
-    """The cache folder: ``--cache-dir``, else ``[cache] directory`` (relative to the config
-    file's folder), else ``$TYREROAD_CACHE``, else ``~/.cache/tyreroad``."""
+    """The cache folder.
+
+    ``--cache-dir``, else ``[cache] directory`` (relative to the config file's folder), else
+    ``$TYREROAD_CACHE``, else ``~/.cache/tyreroad``.
+
+    Parameters
+    ----------
+    cli_dir : str or os.PathLike, optional
+        ``--cache-dir``.
+    config_dir : str, optional
+        ``[cache] directory``.
+    base_dir : Path, optional
+        The config file's folder.
+
+    Returns
+    -------
+    Path
+        The folder (not created).
+    """
     if cli_dir is not None:
         return Path(cli_dir).expanduser().resolve()
     if config_dir:
@@ -66,7 +83,22 @@ def resolve_directory(
 
 
 def stage_key(stage: str, config_toml: str, inputs: Mapping[str, str] | None = None) -> str:
-    """Cache key of a stage run: sha256 over name, config TOML, input hashes and version."""
+    """Cache key of a stage run: sha256 over the stage name, config TOML, input hashes and version.
+
+    Parameters
+    ----------
+    stage : str
+        The stage name.
+    config_toml : str
+        The TOML of exactly the config sections the stage reads (defaults filled in).
+    inputs : Mapping, optional
+        Input name -> sha256 (files, or the keys of earlier stages).
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
     payload = {
         "stage": stage,
         "config": config_toml,
@@ -150,7 +182,20 @@ class Cache:
         self.log(f"cache: {stage} entry {key[:12]} was damaged ({reason}); deleted, recomputing")
 
     def lookup(self, stage: str, key: str) -> Path | None:
-        """The path of a verified entry, or None (absent, or damaged and now deleted)."""
+        """The path of a verified entry, or None (absent, or damaged and now deleted).
+
+        Parameters
+        ----------
+        stage : str
+            The stage name.
+        key : str
+            Its cache key (:func:`stage_key`).
+
+        Returns
+        -------
+        Path or None
+            The dataset file, its sha256 checked against the manifest and opened once.
+        """
         data, manifest = self._paths(stage, key)
         if not manifest.exists():
             return None  # absent, or an orphan .nc of an interrupted store: not an entry
@@ -188,7 +233,26 @@ class Cache:
         config_toml: str = "",
         inputs: Mapping[str, str] | None = None,
     ) -> Path:
-        """Write ``ds`` as the entry ``stage/key`` (dataset, then manifest; both atomic)."""
+        """Write a dataset as the entry ``stage/key`` (dataset, then manifest; both atomic).
+
+        Parameters
+        ----------
+        stage : str
+            The stage name.
+        key : str
+            Its cache key.
+        ds : xarray.Dataset
+            The dataset.
+        config_toml : str, optional
+            The config the key hashes, kept in the manifest.
+        inputs : Mapping, optional
+            Input name -> sha256, kept in the manifest.
+
+        Returns
+        -------
+        Path
+            The dataset file.
+        """
         data, manifest = self._paths(stage, key)
         data.parent.mkdir(parents=True, exist_ok=True)
         if manifest.exists():  # a stale entry being replaced must not vouch for the new file

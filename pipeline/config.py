@@ -72,12 +72,35 @@ class Config:
     base_dir: Path = field(default_factory=Path.cwd)
 
     def section_toml(self, *names: str) -> str:
-        """TOML text of the named sections (with every default filled in)."""
+        """TOML text of the named sections (with every default filled in).
+
+        Parameters
+        ----------
+        *names : str
+            Section names (``"tread"``, ``"grid"``, ...).
+
+        Returns
+        -------
+        str
+            The TOML document.
+        """
         return dumps_toml({name: getattr(self, name).to_dict() for name in names})
 
     def resolve(self, path: str | Path) -> Path:
-        """A path relative to the config file's folder (``~`` expanded); the config's own path
-        keys are already absolute, so this returns them unchanged."""
+        """A path relative to the config file's folder (``~`` expanded).
+
+        The config's own path keys are already absolute, so this returns them unchanged.
+
+        Parameters
+        ----------
+        path : str or Path
+            The path.
+
+        Returns
+        -------
+        Path
+            The absolute path.
+        """
         return resolve_path(path, self.base_dir)
 
 
@@ -117,7 +140,23 @@ def parse_config(data: dict[str, Any], base_dir: Path | None = None) -> Config:
 
 
 def load_config(path: str | Path | None) -> Config:
-    """Read and validate a TOML config file; ``None`` gives the paper's standard case."""
+    """Read and validate a TOML config file; ``None`` gives the paper's standard case.
+
+    Parameters
+    ----------
+    path : str, Path or None
+        The TOML file.
+
+    Returns
+    -------
+    Config
+        Every section typed and its paths resolved against the file's folder.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For a missing file, a directory, invalid TOML or invalid keys and values.
+    """
     if path is None:
         return Config()
     path = Path(path)
@@ -137,5 +176,23 @@ def load_config(path: str | Path | None) -> Config:
 
 
 def config_from_toml_text(text: str, base_dir: Path | None = None) -> Config:
-    """Parse TOML text (as stored in a dataset's ``config`` attribute)."""
+    """Parse TOML text (as stored in a dataset's ``config`` attribute).
+
+    Parameters
+    ----------
+    text : str
+        The TOML.
+    base_dir : Path, optional
+        Folder for relative paths (default: the current folder).
+
+    Returns
+    -------
+    Config
+        The config.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        For invalid keys or values.
+    """
     return parse_config(tomllib.loads(text), base_dir=base_dir)

@@ -118,7 +118,18 @@ def updated(text: str) -> str:
 
 
 def update(path: Path) -> None:
-    """Rewrite the generated blocks of the README ``path`` (atomically)."""
+    """Rewrite the generated blocks of the README (atomically).
+
+    Parameters
+    ----------
+    path : Path
+        The README.
+
+    Raises
+    ------
+    SystemExit
+        When a pair of markers is missing.
+    """
     text = path.read_text()
     try:
         new = updated(text)

@@ -43,6 +43,18 @@ def _interp_at(x: np.ndarray, y: np.ndarray, at: float) -> float | None:
 
 
 def greens_numbers(ds: xr.Dataset) -> list[str]:
+    """Key numbers of a greens.nc: self term against the half-space, static sum, record length.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        greens.nc.
+
+    Returns
+    -------
+    list of str
+        One line per number.
+    """
     lines = []
     gs = ds["g_static"]
     self_term = float(gs.sel(offset_x=0.0, offset_y=0.0, method="nearest"))
@@ -71,6 +83,18 @@ def greens_numbers(ds: xr.Dataset) -> list[str]:
 
 
 def springs_numbers(ds: xr.Dataset) -> list[str]:
+    """Key numbers of a springs.nc: heights, saturation compressions, the laws' largest values.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        springs.nc.
+
+    Returns
+    -------
+    list of str
+        One line per number.
+    """
     zmax, zmin = ds["z_max"].values, ds["z_min"].values
     sat = zmax - zmin
     lines = [
@@ -119,6 +143,18 @@ def _contact_curve(ds: xr.Dataset, label: str = "") -> list[str]:
 
 
 def contact_numbers(ds: xr.Dataset) -> list[str]:
+    """Key numbers of a contact.nc: largest force, the stiffness there, active elements.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        contact.nc.
+
+    Returns
+    -------
+    list of str
+        One line per number.
+    """
     lines = [f"formulation {ds.attrs.get('formulation', '?')}"]
     if "case" in ds.dims:
         lines.append(f"sweep of {ds.sizes['case']} cases: {', '.join(map(str, ds['case'].values))}")
@@ -138,8 +174,23 @@ def contact_numbers(ds: xr.Dataset) -> list[str]:
 
 
 def schema_summary(ds: xr.Dataset, schema: Schema, path: str | os.PathLike) -> str:
-    """One line on how ``ds`` meets its declared schema (:mod:`tyreroad.schema`): ``ok`` or the
-    first problem the reader would raise, plus variables the schema does not declare."""
+    """One line on how a dataset meets its declared schema (:mod:`tyreroad.schema`).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset.
+    schema : Schema
+        Its declared schema.
+    path : str or os.PathLike
+        The file, for the message.
+
+    Returns
+    -------
+    str
+        ``ok`` or the first problem the reader would raise, plus the variables the schema does
+        not declare.
+    """
     try:
         schema.check(ds, path)
         verdict = f"ok ({schema.file}: required variables, dims, units and attributes)"
@@ -155,7 +206,18 @@ _MULTILINE_ARRAY = re.compile(r"\[\n((?:[ \t]+[^\n]*,\n)+)\]")
 
 
 def compact_toml(text: str) -> str:
-    """TOML with its one-value-per-line arrays (as tomli_w writes them) on one line."""
+    """TOML with its one-value-per-line arrays (as tomli_w writes them) on one line.
+
+    Parameters
+    ----------
+    text : str
+        TOML.
+
+    Returns
+    -------
+    str
+        The same TOML, compact.
+    """
 
     def join(match: re.Match) -> str:
         items = [line.strip().rstrip(",") for line in match.group(1).splitlines()]
@@ -165,7 +227,23 @@ def compact_toml(text: str) -> str:
 
 
 def describe(path: str | os.PathLike) -> str:
-    """A human-readable summary of a greens, springs, contact (or sweep) dataset."""
+    """A human-readable summary of a greens, springs, contact (or sweep) dataset.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The netCDF file.
+
+    Returns
+    -------
+    str
+        Which stage made it, from what (config, input sha256), dims and key numbers.
+
+    Raises
+    ------
+    tyreroad.errors.DatasetError
+        For a file that is not a tyreroad dataset.
+    """
     path = Path(path)
     ds = open_dataset(path)
     kind = ds.attrs.get("tyreroad_kind")

@@ -41,8 +41,30 @@ def option(
 ) -> Any:
     """Declare a config key: its default, doc, SI unit, bounds and allowed values.
 
-    ``path=True`` marks a file or folder name: :meth:`Section.resolve_paths` (called once, when a
-    config is read) expands ``~`` and makes it absolute, relative to the config file's folder.
+    Parameters
+    ----------
+    default : Any, optional
+        The default value (the paper's standard case).
+    doc : str
+        One line on the key's meaning (the README's config reference shows it).
+    units : str, optional
+        SI unit of the value (``"m"``, ``"Pa"``, ``"Hz"``; ``"1"`` for a ratio).
+    gt, ge, lt, le : float, optional
+        Bounds: greater than, greater or equal, less than, less or equal.
+    choices : tuple, optional
+        The allowed values.
+    length : int, optional
+        Required length of a list value.
+    path : bool, optional
+        The value names a file or folder: :meth:`Section.resolve_paths` (called once, when a
+        config is read) expands ``~`` and makes it absolute, relative to the config file's folder.
+    default_factory : callable, optional
+        A default made per instance (for mutable values).
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, its declaration in ``metadata``.
     """
     meta = dict(
         doc=doc, units=units, gt=gt, ge=ge, lt=lt, le=le, choices=choices, length=length, path=path
@@ -53,7 +75,20 @@ def option(
 
 
 def nearest(key: str, valid: typing.Iterable[str]) -> str | None:
-    """The valid key closest to a misspelt one, or None."""
+    """The valid key closest to a misspelt one, or None.
+
+    Parameters
+    ----------
+    key : str
+        The key as given.
+    valid : iterable of str
+        The keys that exist.
+
+    Returns
+    -------
+    str or None
+        A close match (difflib), for "did you mean" hints.
+    """
     match = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
     return match[0] if match else None
 
@@ -82,6 +117,26 @@ class Section:
     # --- parsing ---------------------------------------------------------------------------
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, where: str | None = None) -> Self:
+        """The section from its TOML table, every value coerced and checked.
+
+        Parameters
+        ----------
+        data : Mapping or None
+            The table; None or empty gives the defaults.
+        where : str, optional
+            The table's name in messages (default :attr:`NAME`).
+
+        Returns
+        -------
+        Section
+            The validated section.
+
+        Raises
+        ------
+        tyreroad.errors.ConfigError
+            For an unknown key (with the nearest valid one), a value of the wrong type, out of range
+            or not among the choices.
+        """
         where = where or cls.NAME
         data = dict(data or {})
         if not isinstance(data, dict):
@@ -105,12 +160,22 @@ class Section:
             raise ConfigError(f"[{where}]: {exc}", "check the section against the README") from None
 
     def resolve_paths(self, base_dir: str | os.PathLike) -> Self:
-        """This section with every path key (``option(path=True)``, nested tables included)
-        expanded (``~``) and made absolute relative to ``base_dir`` [a folder].
+        """This section with every path key expanded (``~``) and made absolute.
 
         The one place where config paths are resolved: a config read from a file gets its paths
         resolved against the file's folder once, so every stage, the cache keys and the recorded
-        config see the same absolute path. Resolving twice changes nothing.
+        config see the same absolute path. Resolving twice changes nothing. Path keys are those
+        declared ``option(path=True)``, nested tables included.
+
+        Parameters
+        ----------
+        base_dir : str or os.PathLike
+            The folder relative paths are taken from (the config file's folder).
+
+        Returns
+        -------
+        Section
+            The resolved section (``self`` when nothing changes).
         """
         changes: dict[str, Any] = {}
         for f in dataclasses.fields(self):
@@ -143,6 +208,18 @@ class Section:
         return dumps_toml(_nest(self.NAME, self.to_dict()))
 
     def replace(self, **changes: Any) -> Self:
+        """A copy with some keys changed (not re-validated across fields).
+
+        Parameters
+        ----------
+        **changes
+            Key -> new value.
+
+        Returns
+        -------
+        Section
+            The new section.
+        """
         return dataclasses.replace(self, **changes)
 
     @classmethod
@@ -160,7 +237,20 @@ class Section:
 
 
 def resolve_path(path: str | os.PathLike, base_dir: str | os.PathLike) -> Path:
-    """``path`` with ``~`` expanded, made absolute relative to the folder ``base_dir``."""
+    """A path with ``~`` expanded, made absolute relative to a folder.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The path as written in a config.
+    base_dir : str or os.PathLike
+        The folder relative paths are taken from.
+
+    Returns
+    -------
+    Path
+        The absolute path.
+    """
     resolved = Path(path).expanduser()
     if not resolved.is_absolute():
         resolved = Path(base_dir).expanduser().absolute() / resolved
@@ -174,7 +264,18 @@ def _nest(path: str, table: dict[str, Any]) -> dict[str, Any]:
 
 
 def dumps_toml(data: Mapping[str, Any]) -> str:
-    """TOML text of a nested dict (multi-line arrays kept short)."""
+    """TOML text of a nested dict (multi-line arrays kept short).
+
+    Parameters
+    ----------
+    data : Mapping
+        Tables and values, TOML-ready (no None).
+
+    Returns
+    -------
+    str
+        The TOML document.
+    """
     return tomli_w.dumps(dict(data), multiline_strings=False)
 
 
@@ -269,6 +370,23 @@ def _check_bounds(value: Any, field: dataclasses.Field, where: str) -> None:
 
 
 def check(condition: bool, where: str, problem: str, fix: str) -> None:
-    """Cross-field validation helper for ``__post_init__``."""
+    """Cross-field validation helper for ``__post_init__``.
+
+    Parameters
+    ----------
+    condition : bool
+        What must hold.
+    where : str
+        The key at fault (``"grid.element_size"``).
+    problem : str
+        What is wrong.
+    fix : str
+        What to do.
+
+    Raises
+    ------
+    tyreroad.errors.ConfigError
+        When ``condition`` is false.
+    """
     if not condition:
         raise ConfigError(f"{where}: {problem}", fix)

@@ -29,7 +29,20 @@ KINDS = ("greens", "springs", "contact", "road")
 
 
 def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
-    """Hex sha256 of a file's bytes."""
+    """Hex sha256 of a file's bytes.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    chunk : int, optional
+        Bytes read at a time.
+
+    Returns
+    -------
+    str
+        The digest.
+    """
     digest = hashlib.sha256()
     with open(path, "rb") as fh:
         while block := fh.read(chunk):
@@ -44,9 +57,26 @@ def global_attrs(
     references: Iterable[str] = (),
     title: str | None = None,
 ) -> dict[str, str]:
-    """Global attributes for a dataset made by stage ``kind``.
+    """Global attributes for a dataset made by a stage.
 
-    ``inputs`` maps an input's name to its sha256 (use :func:`sha256_file`).
+    Parameters
+    ----------
+    kind : str
+        The stage's dataset kind (``"greens"``, ``"springs"``, ``"contact"``, ...).
+    config_toml : str
+        The TOML of the config sections the stage read.
+    inputs : Mapping, optional
+        Input name -> sha256 (use :func:`sha256_file`).
+    references : iterable of str, optional
+        Literature beyond the paper.
+    title : str, optional
+        The dataset's title.
+
+    Returns
+    -------
+    dict
+        ``Conventions``, ``title``, ``tyreroad_kind``, ``source``, ``history``, ``config``,
+        ``input_sha256``, ``references``.
     """
     if kind not in KINDS:
         raise ValueError(f"unknown dataset kind {kind!r}")
@@ -66,7 +96,18 @@ def global_attrs(
 
 
 def input_hashes(ds: xr.Dataset) -> dict[str, str]:
-    """The ``input_sha256`` attribute of a dataset as a dict."""
+    """The ``input_sha256`` attribute of a dataset as a dict.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A tyreroad dataset.
+
+    Returns
+    -------
+    dict
+        Input name -> sha256; empty when the attribute is absent.
+    """
     text = ds.attrs.get("input_sha256", "")
     return dict(tomllib.loads(text)) if text else {}
 
@@ -84,8 +125,20 @@ def _check_cf(ds: xr.Dataset) -> None:
 def check_output_path(path: str | os.PathLike) -> Path:
     """Fail early, before any computation, when ``path`` cannot be written as a file.
 
-    Raises :class:`InputError` when ``path`` is a directory or its folder cannot be created or
-    written to.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        When ``path`` is a directory or its folder cannot be created or written to.
     """
     path = Path(path)
     if path.is_dir():
@@ -113,6 +166,16 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
 
     On any exception (including KeyboardInterrupt) the temporary file is removed and an existing
     ``path`` is left untouched, so readers never see a half-written file under the final name.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The final file.
+
+    Yields
+    ------
+    Path
+        The temporary file to write.
     """
     path = check_output_path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -148,16 +211,48 @@ def _fsync_folder(folder: Path) -> None:
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write a text file atomically (see :func:`atomic_output`)."""
+    """Write a text file atomically (see :func:`atomic_output`).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    text : str
+        Its content (UTF-8).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     with atomic_output(path) as tmp:
         tmp.write_text(text)
     return Path(path)
 
 
 def write_dataset(ds: xr.Dataset, path: str | os.PathLike) -> Path:
-    """Write ``ds`` to ``path`` atomically (see :func:`atomic_output`).
+    """Write a dataset to netCDF atomically (see :func:`atomic_output`).
 
-    Checks first that every variable has ``units`` and ``long_name``. Returns the final path.
+    Checks first that every variable has ``units`` and ``long_name``.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset.
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    Path
+        The final path.
+
+    Raises
+    ------
+    ValueError
+        For a variable without ``units`` or ``long_name``.
+    OSError
+        When the file cannot be written (nothing is left under ``path`` then).
     """
     _check_cf(ds)
     encoding = {
@@ -178,9 +273,29 @@ def open_dataset(
 ) -> xr.Dataset:
     """Read a tyreroad dataset fully into memory and check its kind and required variables.
 
-    With ``allow_undeclared`` a file without a ``tyreroad_kind`` attribute (written by another
-    program) is accepted when it holds the ``required`` variables. Raises :class:`DatasetError`
-    with a clear message for a missing, foreign or damaged file.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The netCDF file.
+    kind : str, optional
+        The expected ``tyreroad_kind``.
+    required : iterable of str, optional
+        Variables that must be present.
+    allow_undeclared : bool, optional
+        Accept a file without a ``tyreroad_kind`` attribute (written by another program) when
+        it holds the ``required`` variables.
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset, loaded (the file is closed).
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        For a missing file.
+    tyreroad.errors.DatasetError
+        For a foreign or damaged file, another kind, or missing variables.
     """
     path = Path(path)
     if not path.exists():
@@ -221,5 +336,20 @@ def _stage_command(kind: str) -> str:
 
 
 def var_attrs(units: str, long_name: str, **extra: str) -> dict[str, str]:
-    """Attributes of one CF variable."""
+    """Attributes of one CF variable.
+
+    Parameters
+    ----------
+    units : str
+        UDUNITS-style unit (``"m N-1 s-1"``; ``"1"`` for a ratio).
+    long_name : str
+        What the variable is.
+    **extra : str
+        Further attributes.
+
+    Returns
+    -------
+    dict
+        ``units``, ``long_name`` and ``extra``.
+    """
     return {"units": units, "long_name": long_name, **extra}

@@ -15,7 +15,15 @@ ProgressCallback = Callable[[int, int, str], None]
 
 
 def silent(done: int, total: int, message: str = "") -> None:
-    """The do-nothing progress callback."""
+    """The do-nothing progress callback.
+
+    Parameters
+    ----------
+    done, total : int
+        Work done and in all.
+    message : str, optional
+        What is being done.
+    """
 
 
 class TerminalProgress:
