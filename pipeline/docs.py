@@ -101,7 +101,17 @@ def generated_blocks() -> dict[tuple[str, str], str]:
 
 
 def updated(text: str) -> str:
-    """``text`` with every generated block between its markers replaced by the current one.
+    """The text with every generated block between its markers replaced by the current one.
+
+    Parameters
+    ----------
+    text : str
+        The README's text.
+
+    Returns
+    -------
+    str
+        The text with the config reference (and the other generated blocks) regenerated.
 
     Raises
     ------

@@ -14,6 +14,21 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class BenchCase:
+    """One standard performance case of a stage, listed in that stage's ``bench.py`` ``CASES``.
+
+    Attributes
+    ----------
+    name : str
+        Short unique name (``tyreroad bench --only`` matches it).
+    description : str
+        What is measured, in one line.
+    run : callable
+        ``run() -> dict`` of metrics: at least ``seconds`` [s]; where known ``floor_seconds`` [s].
+    target_seconds : float, optional
+        The time the case should stay under [s].
+    slow : bool
+        A footprint-scale case, skipped by ``tyreroad bench --quick``.
+    """
     name: str
     description: str
     run: Callable[[], dict]
