@@ -1,4 +1,4 @@
-"""Content-addressed cache of stage outputs (greens.nc, springs.nc, contact.nc).
+"""Content-addressed cache of stage outputs (greens.nc, springs.nc, contact.nc, ...).
 
 A stage's output is stored under ``<cache>/<stage>/<key>.nc`` with a JSON manifest
 ``<key>.json`` beside it. The key is the sha256 of the stage's name, the TOML text of exactly the
@@ -21,11 +21,9 @@ import hashlib
 import json
 import os
 import re
-import shutil
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import netCDF4
 import xarray as xr
@@ -33,7 +31,6 @@ import xarray as xr
 from tyreroad import __version__
 from tyreroad.ncio import sha256_file, write_dataset, write_text
 
-STAGES = ("greens", "springs", "contact")
 MANIFEST_VERSION = 1
 ENV_VAR = "TYREROAD_CACHE"
 
@@ -126,26 +123,6 @@ def _opens_as(path: Path, kind: str) -> str | None:
     return None
 
 
-def place_file(source: Path, target: Path) -> Path:
-    """Put a copy of ``source`` at ``target`` atomically: a hard link when both are on one
-    filesystem (no bytes copied), else a copy; an existing ``target`` is replaced."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.{os.getpid()}.link.tmp"
-    if tmp.exists():
-        tmp.unlink()
-    try:
-        try:
-            os.link(source, tmp)
-        except OSError:
-            shutil.copy2(source, tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        if tmp.exists():
-            tmp.unlink()
-        raise
-    return target
-
-
 @dataclass(frozen=True)
 class Entry:
     """One cache entry as listed by ``tyreroad cache list``."""
@@ -161,12 +138,33 @@ class Entry:
 class Cache:
     """A content-addressed store of stage datasets in ``directory``.
 
-    ``log`` receives one-line messages (damaged entries, orphans removed).
+    Parameters
+    ----------
+    directory : str or PathLike
+        The cache folder (one subfolder per stage).
+    log : callable, optional
+        Receives one-line messages (damaged entries, orphans removed).
+    stages : iterable of str, optional
+        The stage folders that :meth:`entries` lists and :meth:`clear` empties, in this order
+        (``tyreroad cache`` passes the registry's stages); default: every subfolder present.
     """
 
-    def __init__(self, directory: str | os.PathLike, log: Callable[[str], None] | None = None):
+    def __init__(
+        self,
+        directory: str | os.PathLike,
+        log: Callable[[str], None] | None = None,
+        stages: Iterable[str] | None = None,
+    ):
         self.directory = Path(directory)
         self.log = log or (lambda message: None)
+        self.stages = tuple(stages) if stages is not None else None
+
+    def _stage_folders(self) -> list[Path]:
+        if self.stages is not None:
+            return [self.directory / stage for stage in self.stages]
+        if not self.directory.is_dir():
+            return []
+        return sorted(p for p in self.directory.iterdir() if p.is_dir())
 
     def _paths(self, stage: str, key: str) -> tuple[Path, Path]:
         folder = self.directory / stage
@@ -275,8 +273,8 @@ class Cache:
     def entries(self) -> list[Entry]:
         """All entries (manifest present), with a cheap validity check (size only)."""
         out = []
-        for stage in STAGES:
-            folder = self.directory / stage
+        for folder in self._stage_folders():
+            stage = folder.name
             if not folder.is_dir():
                 continue
             for manifest in sorted(folder.glob("*.json")):
@@ -293,8 +291,7 @@ class Cache:
     def clear(self) -> int:
         """Delete every entry and orphan in the cache folder; return the number of files removed."""
         removed = 0
-        for stage in STAGES:
-            folder = self.directory / stage
+        for folder in self._stage_folders():
             if not folder.is_dir():
                 continue
             for path in folder.iterdir():
@@ -314,39 +311,6 @@ def _is_cache_file(name: str) -> bool:
     return _KEY.fullmatch(name) is not None
 
 
-def recorded_outputs(
-    out_dir: Path, name: str, stamp: Mapping[str, Any] | None
-) -> list[Path] | None:
-    """The files (figures) recorded under ``name`` in ``out_dir`` if they were made from results
-    with the same ``stamp`` (e.g. the cache keys) and all still exist; else None. This is how a
-    warm rerun knows it need not redraw anything."""
-    if stamp is None:
-        return None
-    path = Path(out_dir) / f"figures-{name}.json"
-    try:
-        old = json.loads(path.read_text())
-        same = old["stamp"] == dict(stamp) and old.get("tyreroad_version") == __version__
-        if same and all(Path(p).exists() for p in old["figures"]):
-            return [Path(p) for p in old["figures"]]
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    return None
-
-
-def record_outputs(
-    out_dir: Path, name: str, stamp: Mapping[str, Any] | None, figures: list[Path]
-) -> list[Path]:
-    """Note which results ``figures`` were made from (see :func:`recorded_outputs`)."""
-    if stamp is not None:
-        record = {
-            "stamp": dict(stamp),
-            "tyreroad_version": __version__,  # new code may draw other figures
-            "figures": [str(p) for p in figures],
-        }
-        write_text(Path(out_dir) / f"figures-{name}.json", json.dumps(record, indent=1))
-    return figures
-
-
 def _size(n: float) -> str:
     for unit in ("B", "kB", "MB", "GB"):
         if n < 1024 or unit == "GB":
@@ -355,9 +319,22 @@ def _size(n: float) -> str:
     return f"{n:.1f} GB"
 
 
-def main_cache(args: argparse.Namespace) -> int:
-    """``tyreroad cache list|clear [--cache-dir DIR]``."""
-    cache = Cache(resolve_directory(getattr(args, "cache_dir", None)))
+def main_cache(args: argparse.Namespace, stages: Iterable[str] | None = None) -> int:
+    """``tyreroad cache list|clear [--cache-dir DIR]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``action`` (``list`` or ``clear``) and ``cache_dir``.
+    stages : iterable of str, optional
+        The stage folders to list or clear (the CLI passes the registry's stages).
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
+    cache = Cache(resolve_directory(getattr(args, "cache_dir", None)), stages=stages)
     if args.action == "clear":
         removed = cache.clear()
         print(f"cache {cache.directory}: removed {removed} files")

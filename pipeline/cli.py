@@ -1,4 +1,10 @@
-"""The ``tyreroad`` command (DESIGN.md, "Command line").
+"""The ``tyreroad`` command.
+
+The stage subcommands (``green``, ``springs``, ``contact``, and every stage registered later) are
+built from :data:`tyreroad.pipeline.stages.REGISTRY`: ``tyreroad NAME CONFIG [--UPSTREAM FILE ...]
+[options] -o OUTPUT``, one implementation for all (:func:`_cmd_stage`). ``run`` executes the
+registry's stages through the cache; ``inspect``, ``road``, ``demo``, ``bench``, ``plot`` and
+``cache`` are the tools around them.
 
 Every subcommand turns a :class:`TyreroadError` into a two-line message (problem, fix) and exit
 status 2; other exceptions are bugs and keep their traceback.
@@ -14,121 +20,42 @@ import warnings
 from pathlib import Path
 
 from tyreroad import __version__
-from tyreroad.errors import DatasetError, SolverError, TyreroadError
+from tyreroad.errors import TyreroadError
 from tyreroad.progress import TerminalProgress
 
 
-def _cmd_green(args: argparse.Namespace) -> int:
+def _registry():
+    # Looked up at call time, so a test can substitute the registry (stand-in or extra stages).
+    from tyreroad.pipeline import stages
+
+    return stages.REGISTRY
+
+
+def _cmd_stage(args: argparse.Namespace) -> int:
+    """``tyreroad NAME CONFIG [--UPSTREAM FILE ...] -o OUTPUT``: one stage of the registry."""
     from tyreroad.ncio import check_output_path, write_dataset
     from tyreroad.pipeline.config import load_config
-    from tyreroad.tread_model.greens import compute_greens
+    from tyreroad.pipeline.stages import print_notes, run_stage
 
+    registry = _registry()
+    stage = registry[args.stage]
+    command = stage.command
     check_output_path(args.output)
-    cfg = load_config(args.config)
-    ds = compute_greens(
-        cfg.tread, cfg.grid, cfg.greens, progress=TerminalProgress(), base_dir=cfg.base_dir
-    )
+    config = load_config(args.config)
+    if command.prepare is not None:
+        config = command.prepare(args, config)
+    upstream = {}
+    for name in stage.upstream:
+        path = getattr(args, name, None)
+        upstream[name] = registry[name].read(path) if path is not None else None
+    if command.check is not None:
+        for note in command.check(args, config, upstream):
+            print(f"tyreroad {args.command}: warning: {note}", file=sys.stderr)
+    ds = run_stage(stage, config, upstream, TerminalProgress(), output=args.output)
     write_dataset(ds, args.output)
     print(f"wrote {args.output}")
+    print_notes(stage, ds, f"tyreroad {args.command}")
     return 0
-
-
-def _cmd_springs(args: argparse.Namespace) -> int:
-    from tyreroad.contact.interface.springs import compute_springs
-    from tyreroad.contact.road.windows import load_road
-    from tyreroad.ncio import check_output_path, write_dataset
-    from tyreroad.pipeline.config import config_from_toml_text, load_config
-    from tyreroad.tread_model.greens import read_greens
-
-    check_output_path(args.output)
-    cfg = load_config(args.config)
-    tread = cfg.tread
-    if args.greens:
-        greens = read_greens(args.greens)
-        if "config" not in greens.attrs:
-            raise DatasetError(
-                f"{args.greens} does not record the tread config it was made for",
-                "give the tread in [tread] of the config instead of --greens",
-            )
-        tread = config_from_toml_text(greens.attrs["config"]).tread
-    road = load_road(cfg.road, cfg.base_dir)
-    ds = compute_springs(
-        road,
-        cfg.road,
-        cfg.grid,
-        tread,
-        cfg.springs,
-        progress=TerminalProgress(),
-        base_dir=cfg.base_dir,
-    )
-    write_dataset(ds, args.output)
-    print(f"wrote {args.output}")
-    return 0
-
-
-def _cmd_contact(args: argparse.Namespace) -> int:
-    from tyreroad.contact.interface.springs import read_springs
-    from tyreroad.contact.solver.dataset import compute_contact, saturation_note
-    from tyreroad.ncio import check_output_path, write_dataset
-    from tyreroad.pipeline.config import load_config
-    from tyreroad.tread_model.greens import read_greens
-
-    check_output_path(args.output)
-    cfg = load_config(args.config)
-    greens = read_greens(args.greens)
-    springs = read_springs(args.springs)
-    for note in _ignored_sections(args.config, cfg, greens, springs):
-        print(f"tyreroad contact: warning: {note}", file=sys.stderr)
-    try:
-        ds = compute_contact(
-            greens, springs, cfg.contact, progress=TerminalProgress(), base_dir=cfg.base_dir
-        )
-    except SolverError as err:
-        if err.partial is not None:
-            partial = Path(args.output).with_suffix(".partial.nc")
-            write_dataset(err.partial, partial)
-            err.fix = (err.fix or "") + f" (what was computed is in {partial})"
-        raise
-    write_dataset(ds, args.output)
-    print(f"wrote {args.output}")
-    if note := saturation_note(ds):
-        print(f"tyreroad contact: warning: {note}", file=sys.stderr)
-    return 0
-
-
-def _ignored_sections(config_path: Path, cfg, greens, springs) -> list[str]:
-    """``contact`` takes the tread and grid from the datasets (DESIGN.md); name every [tread] or
-    [grid] value the config file sets that disagrees with them, so it is not silently ignored."""
-    import tomllib
-
-    given = tomllib.loads(Path(config_path).read_text())
-    pairs = []
-    if "tread" in given:
-        for key in ("thickness", "poisson_ratio", "base"):
-            if key in given["tread"]:
-                used = greens.attrs.get(key)
-                used = used.item() if hasattr(used, "item") else used
-                pairs.append((f"tread.{key}", getattr(cfg.tread, key), used))
-    if "grid" in given:
-        if "element_size" in given["grid"]:
-            used = float(greens.attrs["element_size"])
-            pairs.append(("grid.element_size", cfg.grid.element_size, used))
-        if "elements" in given["grid"]:
-            found = [int(springs.attrs.get("nx", -1)), int(springs.attrs.get("ny", -1))]
-            pairs.append(("grid.elements", list(cfg.grid.elements), found))
-    notes = []
-    for key, value, used in pairs:
-        same = (
-            value == used
-            if isinstance(value, str | list)
-            else used is not None and abs(float(value) - float(used)) <= 1e-9 * abs(float(used))
-        )
-        if not same:
-            notes.append(
-                f"{key} = {value!r} in {config_path} is ignored: the datasets were made with "
-                f"{used!r} (rebuild greens.nc/springs.nc to change it)"
-            )
-    return notes
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
@@ -189,7 +116,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         use_cache=use_cache,
     )
     figures = len(result["figures"])
-    print(f"wrote {args.out}/ (greens.nc, springs.nc, contact.nc, {figures} figures)")
+    registry = _registry()
+    names = ", ".join(registry[stage].output_name for stage in result["stages"])
+    print(f"wrote {args.out}/ ({names}, {figures} figures)")
     return 0
 
 
@@ -206,18 +135,56 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from tyreroad.pipeline.plots import main_plot
+    from tyreroad.ncio import open_dataset
 
-    return main_plot(args)
+    path = Path(args.file)
+    kind = open_dataset(path).attrs.get("tyreroad_kind")
+    stage = _registry().get(kind)
+    if stage is None or stage.figures is None or kind in _PLOTS_KINDS:
+        from tyreroad.pipeline.plots import main_plot
+
+        return main_plot(args)
+    out = Path(args.out) if args.out else path.parent / f"{path.stem}_figures"
+    for figure in stage.figures(open_dataset(path, kind), out, None):
+        print(figure)
+    return 0
+
+
+# Kinds tyreroad.pipeline.plots draws itself (also as a sweep along ``case``); other registered
+# stages are drawn by their registry entry's figures.
+_PLOTS_KINDS = ("greens", "springs", "contact")
 
 
 def _cmd_cache(args: argparse.Namespace) -> int:
     from tyreroad.pipeline.cache import main_cache
 
-    return main_cache(args)
+    return main_cache(args, stages=tuple(_registry()))
+
+
+def _add_stage_command(sub, stage) -> None:
+    """The subcommand of a registered stage: CONFIG, ``--<upstream>`` files, its options, -o."""
+    command = stage.command
+    if command is None:
+        return
+    p = sub.add_parser(command.name, help=command.help)
+    p.add_argument("config", type=Path, help=command.config_help)
+    for name in stage.upstream:
+        optional = name in stage.optional_upstream
+        p.add_argument(
+            f"--{name}",
+            type=Path,
+            required=not optional,
+            help=f"the {name} dataset ({_registry()[name].output_name})"
+            + (" (optional)" if optional else ""),
+        )
+    for option in command.options:
+        p.add_argument(*option.flags, **dict(option.kwargs))
+    p.add_argument("-o", "--output", type=Path, default=Path(stage.output_name))
+    p.set_defaults(func=_cmd_stage, stage=stage.name)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``tyreroad`` (stage subcommands from the registry)."""
     parser = argparse.ArgumentParser(
         prog="tyreroad",
         description="Tyre/road contact with nonlinear interfacial springs (Andersson & Kropp 2008)",
@@ -225,23 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tyreroad {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("green", help="tread Green's functions -> greens.nc")
-    p.add_argument("config", type=Path, help="TOML config ([tread], [grid], [greens])")
-    p.add_argument("-o", "--output", type=Path, default=Path("greens.nc"))
-    p.set_defaults(func=_cmd_green)
-
-    p = sub.add_parser("springs", help="interfacial springs of a road window -> springs.nc")
-    p.add_argument("config", type=Path, help="TOML config ([tread], [grid], [road], [springs])")
-    p.add_argument("-o", "--output", type=Path, default=Path("springs.nc"))
-    p.add_argument("--greens", type=Path, help="take the tread from this greens.nc")
-    p.set_defaults(func=_cmd_springs)
-
-    p = sub.add_parser("contact", help="contact solution -> contact.nc")
-    p.add_argument("config", type=Path, help="TOML config ([contact])")
-    p.add_argument("--greens", type=Path, required=True)
-    p.add_argument("--springs", type=Path, required=True)
-    p.add_argument("-o", "--output", type=Path, default=Path("contact.nc"))
-    p.set_defaults(func=_cmd_contact)
+    for stage in _registry().values():
+        _add_stage_command(sub, stage)
 
     p = sub.add_parser("run", help="all stages, cached, with figures")
     p.add_argument("config", type=Path)
@@ -301,6 +253,7 @@ def _format_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``tyreroad`` with ``argv`` (default: the command line); return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.formatwarning = _format_warning

@@ -28,9 +28,12 @@ import numpy as np
 import xarray as xr
 
 from tyreroad.ncio import write_text
-from tyreroad.pipeline.cache import record_outputs, recorded_outputs, resolve_directory
+from tyreroad.pipeline import stages as stages_module
+from tyreroad.pipeline.cache import resolve_directory
 from tyreroad.pipeline.config import Config, parse_config
-from tyreroad.pipeline.run import REAL_STAGES, Stages, run_pipeline
+from tyreroad.pipeline.results import figures_once, sweep_cases
+from tyreroad.pipeline.run import run_pipeline
+from tyreroad.pipeline.stages import Registry, draw_figures
 from tyreroad.pipeline.sweep import Workers, config_dict, run_sweep
 from tyreroad.tread_model.greens import flat_block_stiffness
 
@@ -104,14 +107,34 @@ def demo_configs(base: Config) -> dict[str, Config]:
 
 
 def _cases(path: Path) -> dict[str, xr.Dataset]:
-    from tyreroad.pipeline.plots import sweep_cases
-
     with xr.open_dataset(path) as handle:
         return sweep_cases(handle.load())
 
 
-def write_figures(out: Path, results: dict[str, Any], road: xr.DataArray | None) -> list[Path]:
-    """The demo's comparison figures (Figs. 8-12) and force maps; the run figures of A."""
+def write_figures(
+    out: Path,
+    results: dict[str, Any],
+    config: Config | None = None,
+    stages: Registry | None = None,
+) -> list[Path]:
+    """The demo's comparison figures (Figs. 8-12) and force maps; the run figures of A.
+
+    Parameters
+    ----------
+    out : Path
+        The demo folder (figures go to ``out/figures``).
+    results : dict
+        The results of the three jobs (:func:`run_demo`).
+    config : Config, optional
+        The config of position A (its road is drawn under the springs window).
+    stages : Registry, optional
+        The stages that made the results (their figure functions draw the run figures of A).
+
+    Returns
+    -------
+    list of Path
+        The figure files (PNG and PDF).
+    """
     from tyreroad.pipeline import plots
 
     fig_dir = out / "figures"
@@ -156,7 +179,8 @@ def write_figures(out: Path, results: dict[str, Any], road: xr.DataArray | None)
         pos[first], fig_dir, loads=(30.0, 60.0, LOAD_BLOCK), name=f"force_maps_{first}"
     )
     a = results["positions"]["results"][first]["paths"]
-    paths += plots.run_figures({s: Path(a[s]) for s in ("greens", "springs")}, fig_dir, road=road)
+    upstream = {s: Path(a[s]) for s in ("greens", "springs")}
+    paths += draw_figures(upstream, fig_dir, config, registry=stages)
     return paths
 
 
@@ -253,14 +277,14 @@ def run_demo(
     out: str | Path = "tyreroad-demo",
     cache_dir: str | Path | None = None,
     workers: int = 2,
-    stages: Stages | None = None,
+    stages: Registry | None = None,
     log: Callable[[str], None] = print,
     figures: bool = True,
     base: Config | None = None,
 ) -> dict[str, Any]:
     """Run the demo into ``out``; returns the results of the three jobs and the report path."""
     start = time.perf_counter()
-    stages = stages or REAL_STAGES
+    stages = stages_module.REGISTRY if stages is None else stages
     out = Path(out)
     if base is None:
         default = Config()
@@ -321,27 +345,18 @@ def run_demo(
     return results
 
 
-def _figures_once(out: Path, results, configs, stages: Stages, log) -> list[Path]:
+def _figures_once(out: Path, results, configs, stages: Registry, log) -> list[Path]:
     """Draw the demo figures unless the same results were drawn before (warm reruns)."""
     stamp = {
         job: [v["stages"]["contact"]["key"] for v in results[job]["results"].values()]
         for job in ("positions", "discretisation")
     }
     stamp["rigid"] = results["rigid"]["stages"]["contact"]["key"]
-    fig_dir = out / "figures"
-    previous = recorded_outputs(fig_dir, "demo", stamp)
-    if previous is not None:
-        log("figures  up to date")
-        return previous
-    start = time.perf_counter()
-    road = None
-    if stages.real_road:
-        from tyreroad.contact.road.windows import load_road
 
-        road = load_road(configs["rigid"].road, configs["rigid"].base_dir)
-    paths = write_figures(out, results, road)
-    log(f"figures  drew {len(paths) // 2} in {time.perf_counter() - start:.1f} s ({fig_dir})")
-    return record_outputs(fig_dir, "demo", stamp, paths)
+    def draw() -> list[Path]:
+        return write_figures(out, results, configs["rigid"], stages)
+
+    return figures_once(out / "figures", "demo", stamp, draw, log)
 
 
 def main_demo(args: argparse.Namespace) -> int:

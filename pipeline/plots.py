@@ -18,7 +18,6 @@ Figure numbers refer to Andersson & Kropp (2008), doi:10.1016/j.jsv.2008.04.013:
 from __future__ import annotations
 
 import argparse
-import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -33,7 +32,7 @@ import xarray as xr  # noqa: E402
 
 from tyreroad.errors import DatasetError  # noqa: E402
 from tyreroad.ncio import atomic_output, open_dataset  # noqa: E402
-from tyreroad.pipeline.cache import record_outputs, recorded_outputs  # noqa: E402
+from tyreroad.pipeline.results import figures_once, sweep_cases  # noqa: E402
 
 FORMATS = ("png", "pdf")
 LINESTYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)))
@@ -394,18 +393,77 @@ def plot_road(ds: xr.Dataset, out_dir: Path) -> list[Path]:
 
 
 # --- whole files --------------------------------------------------------------------------------
+def greens_figures(ds: xr.Dataset, out_dir: Path) -> list[Path]:
+    """Figures of a greens.nc: the modulus, the Green's functions in time, the static map.
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A greens.nc.
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files.
+    """
+    out_dir = Path(out_dir)
+    return (
+        plot_modulus(ds, out_dir) + plot_greens_time(ds, out_dir) + plot_greens_static(ds, out_dir)
+    )
+
+
+def springs_figures(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None) -> list[Path]:
+    """Figures of a springs.nc: the road window with its grid, the stiffness functions (Fig. 7).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A springs.nc.
+    out_dir : Path
+        The figure folder.
+    road : xr.DataArray, optional
+        The road heights [m] the window was cut from (drawn under the grid).
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files.
+    """
+    out_dir = Path(out_dir)
+    return plot_road_window(ds, out_dir, road) + plot_stiffness_functions(ds, out_dir)
+
+
+def contact_figures(ds: xr.Dataset, out_dir: Path) -> list[Path]:
+    """Figures of a contact.nc: the three relations, force maps, the time history if any.
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A contact.nc.
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files.
+    """
+    out_dir = Path(out_dir)
+    label = ds.attrs.get("formulation", "")
+    paths = plot_relations({label: ds}, out_dir, "contact", "Contact")
+    return paths + plot_force_maps(ds, out_dir) + plot_time_history(ds, out_dir)
+
+
 def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None) -> list[Path]:
     """All figures that fit ``ds`` (by its ``tyreroad_kind``)."""
     kind = ds.attrs.get("tyreroad_kind")
     out_dir = Path(out_dir)
     if kind == "greens":
-        return (
-            plot_modulus(ds, out_dir)
-            + plot_greens_time(ds, out_dir)
-            + plot_greens_static(ds, out_dir)
-        )
+        return greens_figures(ds, out_dir)
     if kind == "springs":
-        return plot_road_window(ds, out_dir, road) + plot_stiffness_functions(ds, out_dir)
+        return springs_figures(ds, out_dir, road)
     if kind == "contact" and "case" in ds.dims:
         cases = sweep_cases(ds)
         paths = plot_relations(cases, out_dir, "sweep", "Sweep")
@@ -414,37 +472,13 @@ def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
             paths += plot_force_maps(cases[first], out_dir, name=f"force_maps_{first}")
         return paths
     if kind == "contact":
-        label = ds.attrs.get("formulation", "")
-        paths = plot_relations({label: ds}, out_dir, "contact", "Contact")
-        return paths + plot_force_maps(ds, out_dir) + plot_time_history(ds, out_dir)
+        return contact_figures(ds, out_dir)
     if kind == "road" and "height" in ds:
         return plot_road(ds, out_dir)
     what = f"a tyreroad {kind} dataset" if kind else "not a tyreroad dataset"
     raise DatasetError(
         f"nothing to plot: this is {what}", "pass a greens.nc, springs.nc, contact.nc or sweep.nc"
     )
-
-
-def sweep_cases(ds: xr.Dataset) -> dict[str, xr.Dataset]:
-    """The cases of a combined sweep dataset (dim ``case``), each without its NaN padding.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A sweep's contact dataset: the contact.nc variables with a leading ``case`` dim, the
-        shorter cases padded with NaN steps.
-
-    Returns
-    -------
-    dict of str to xarray.Dataset
-        One contact dataset per case name, only the computed steps.
-    """
-    out = {}
-    for name in ds["case"].values:
-        case = ds.sel(case=name)
-        good = np.isfinite(case["total_force"].values)
-        out[str(name)] = case.isel(step=np.nonzero(good)[0])
-    return out
 
 
 def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[Path]:
@@ -466,24 +500,37 @@ def run_figures(
     log: Callable[[str], None] | None = None,
     road: xr.DataArray | None = None,
 ) -> list[Path]:
-    """Figures of a run's datasets; skipped when ``stamp`` (the stage keys) is unchanged and
-    every figure is still there, so that a warm rerun draws nothing."""
+    """Figures of several dataset files (by kind), skipped when ``stamp`` is unchanged.
+
+    Parameters
+    ----------
+    paths : mapping
+        ``{name: dataset file}``, drawn in this order.
+    out_dir : Path
+        The figure folder.
+    stamp : mapping, optional
+        What the figures are made from (e.g. the stage keys); when it and every figure are
+        unchanged since the last call, nothing is drawn (a warm rerun).
+    log : callable, optional
+        One-line messages.
+    road : xr.DataArray, optional
+        The road under a springs.nc window.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files.
+    """
     out_dir = Path(out_dir)
-    previous = recorded_outputs(out_dir, "run", stamp)
-    if previous is not None:
-        if log:
-            log("figures  up to date")
-        return previous
-    start = time.perf_counter()
-    figures = []
-    for stage in ("greens", "springs", "contact"):
-        if stage in paths:
-            ds = open_dataset(paths[stage], stage)
-            figures += plot_dataset(ds, out_dir, road if stage == "springs" else None)
-    if log:
-        seconds = time.perf_counter() - start
-        log(f"figures  drew {len(figures) // len(FORMATS)} in {seconds:.1f} s ({out_dir})")
-    return record_outputs(out_dir, "run", stamp, figures)
+
+    def draw() -> list[Path]:
+        figures = []
+        for path in paths.values():
+            ds = open_dataset(path)
+            figures += plot_dataset(ds, out_dir, road)
+        return figures
+
+    return figures_once(out_dir, "run", stamp, draw, log)
 
 
 def main_plot(args: argparse.Namespace) -> int:

@@ -41,18 +41,17 @@ import xarray as xr
 from tyreroad.config import Section, dumps_toml, nearest
 from tyreroad.errors import ConfigError, InputError, TyreroadError
 from tyreroad.ncio import write_dataset
-from tyreroad.pipeline.cache import (
-    Cache,
-    place_file,
-    record_outputs,
-    recorded_outputs,
-    resolve_directory,
-)
+from tyreroad.pipeline import stages as stages_module
+from tyreroad.pipeline.cache import Cache, resolve_directory
 from tyreroad.pipeline.config import SECTIONS, Config, parse_config
-from tyreroad.pipeline.run import REAL_STAGES, Stages, run_pipeline, stage_keys
+from tyreroad.pipeline.results import figures_once, place_file
+from tyreroad.pipeline.run import run_pipeline
+from tyreroad.pipeline.stages import Registry, run_stage, stage_keys
 from tyreroad.progress import ProgressCallback
 
 SWEEPABLE = ("tread", "grid", "greens", "road", "springs", "contact")
+SHARED = "greens"  # the stage many cases share: computed first, one task per distinct key
+TARGET = "contact"  # the stage whose datasets are combined along ``case``
 CONNECT_TIMEOUT = 5.0  # [s] an unreachable scheduler fails after this long
 
 
@@ -197,21 +196,21 @@ def expand_sweep(config: Config) -> list[SweepCase]:
 
 
 # --- tasks (run on the workers) --------------------------------------------------------------
-def _greens_task(config: Config, cache_dir: str, stages: Stages) -> str:
+def _greens_task(config: Config, cache_dir: str, stages: Registry) -> str:
     """Compute (or find) one Green's function set in the shared cache; return what happened."""
-    key, toml, inputs = stage_keys(config, stages)["greens"]
+    key, toml, inputs = stage_keys(config, stages)[SHARED]
     cache = Cache(cache_dir)
-    if cache.lookup("greens", key) is None:
+    if cache.lookup(SHARED, key) is None:
         start = time.perf_counter()
-        ds = stages.greens(config, None)
+        ds = run_stage(stages[SHARED], config, {})
         seconds = time.perf_counter() - start
-        cache.store("greens", key, ds, toml, inputs)
+        cache.store(SHARED, key, ds, toml, inputs)
         return f"computed ({seconds:.1f} s)"
     return "cached"
 
 
 def _case_task(
-    config: Config, cache_dir: str | None, use_cache: bool, stages: Stages, _after: Any = None
+    config: Config, cache_dir: str | None, use_cache: bool, stages: Registry, _after: Any = None
 ) -> dict[str, Any]:
     """Run one case; return its contact dataset (in memory) and the stage statuses."""
     messages: list[str] = []
@@ -228,16 +227,16 @@ def _case_task(
             use_cache=use_cache,
             log=messages.append,
         )
-        contact = stages.read("contact", result["contact"]).load()
+        contact = stages[TARGET].read(result[TARGET]).load()
     return {
         "contact": contact,
         "stages": result["stages"],
-        "paths": {s: str(result[s]) for s in ("greens", "springs", "contact")},
+        "paths": {s: str(result[s]) for s in result["stages"]},
         "messages": messages,
     }
 
 
-def _all_cached(config: Config, cache_dir: Path, stages: Stages) -> bool:
+def _all_cached(config: Config, cache_dir: Path, stages: Registry) -> bool:
     try:
         keys = stage_keys(config, stages)
     except TyreroadError:
@@ -319,7 +318,7 @@ def run_cases(
     scheduler: str | None = None,
     workers: int | Workers = 2,
     use_cache: bool = True,
-    stages: Stages = REAL_STAGES,
+    stages: Registry | None = None,
     progress: ProgressCallback | None = None,
     log: Callable[[str], None] = print,
 ) -> tuple[dict[str, dict], dict[str, str]]:
@@ -337,6 +336,7 @@ def run_cases(
                 log=log,
             )
     pool = workers
+    stages = stages_module.REGISTRY if stages is None else stages
     done: dict[str, dict] = {}
     failed: dict[str, str] = {}
     total = len(cases)
@@ -393,7 +393,7 @@ def run_cases(
         dep = None
         if use_cache:
             try:
-                key = stage_keys(case.config, stages)["greens"][0]
+                key = stage_keys(case.config, stages)[SHARED][0]
             except TyreroadError as exc:
                 finish(case.name, None, exc)
                 continue
@@ -513,17 +513,17 @@ def combine(cases: list[SweepCase], done: dict[str, dict], failed: dict[str, str
     return combined
 
 
-def _sweep_stamp(cases: list[SweepCase], stages: Stages) -> str | None:
+def _sweep_stamp(cases: list[SweepCase], stages: Registry) -> str | None:
     """sha256 over the case names and their contact keys (None if a key cannot be made)."""
     try:
-        keys = [(c.name, stage_keys(c.config, stages)["contact"][0]) for c in cases]
+        keys = [(c.name, stage_keys(c.config, stages)[TARGET][0]) for c in cases]
     except TyreroadError:
         return None
     return hashlib.sha256(json.dumps(keys).encode()).hexdigest()
 
 
 def _reuse(
-    path: Path, stamp: str, cases: list[SweepCase], cache_dir: Path, stages: Stages
+    path: Path, stamp: str, cases: list[SweepCase], cache_dir: Path, stages: Registry
 ) -> dict[str, dict] | None:
     """The outcomes of a complete earlier sweep with the same stamp whose cache entries are all
     still valid, without reading any dataset; None when anything must run or be combined."""
@@ -560,7 +560,7 @@ def run_sweep(
     figures: bool = True,
     use_cache: bool | None = None,
     progress: ProgressCallback | None = None,
-    stages: Stages | None = None,
+    stages: Registry | None = None,
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Run the [sweep] of ``config``; write ``sweep.nc``, ``cases/<name>/*.nc`` and figures.
@@ -569,7 +569,7 @@ def run_sweep(
     "results": {name: outcome}, "seconds": s}``.
     """
     start = time.perf_counter()
-    stages = stages or REAL_STAGES
+    stages = stages_module.REGISTRY if stages is None else stages
     use_cache = config.cache.enabled if use_cache is None else use_cache
     out = Path(out_dir)
     cases = expand_sweep(config)
@@ -585,7 +585,7 @@ def run_sweep(
     if reused is not None:
         done, failed = reused, {}
         for name in done:
-            log(f"case {name}: greens cached, springs cached, contact cached")
+            log(f"case {name}: " + ", ".join(f"{s} cached" for s in done[name]["stages"]))
     else:
         done, failed = run_cases(
             cases,
@@ -603,8 +603,8 @@ def run_sweep(
             path = Path(path)
             if use_cache and path.exists():  # the cache is local: link, do not copy bytes
                 place_file(path, folder / f"{stage}.nc")
-            elif stage == "contact":
-                write_dataset(outcome["contact"], folder / "contact.nc")
+            elif stage == TARGET:
+                write_dataset(outcome["contact"], folder / stages[TARGET].output_name)
     if reused is not None:
         dataset = out / "sweep.nc"
     else:
@@ -621,13 +621,14 @@ def run_sweep(
         "figures": [],
     }
     if figures:
-        from tyreroad.pipeline.plots import plot_file
 
-        fig_dir = out / "figures"
+        def draw() -> list[Path]:
+            from tyreroad.pipeline.plots import plot_file
+
+            return plot_file(dataset, out / "figures")
+
         key = {"sweep": stamp} if stamp and not failed else None
-        summary["figures"] = recorded_outputs(fig_dir, "sweep", key) or record_outputs(
-            fig_dir, "sweep", key, plot_file(dataset, fig_dir)
-        )
+        summary["figures"] = figures_once(out / "figures", "sweep", key, draw)
     if failed:
         log(
             f"sweep: {len(failed)} of {len(cases)} cases failed: {', '.join(failed)}; "

@@ -11,7 +11,7 @@ import test_pipeline_fakes as fakes
 import xarray as xr
 
 from tyreroad.bench import BenchCase
-from tyreroad.pipeline import bench, run, sweep
+from tyreroad.pipeline import bench, stages, sweep
 from tyreroad.pipeline.cli import main
 from tyreroad.pipeline.inspect import describe
 
@@ -20,7 +20,7 @@ TINY = fakes.TINY_CONFIG
 
 @pytest.fixture
 def work(tmp_path, monkeypatch):
-    monkeypatch.setattr(run, "REAL_STAGES", fakes.FAKE_STAGES)  # the CLI's default stages
+    monkeypatch.setattr(stages, "REGISTRY", fakes.FAKE_STAGES)  # the CLI's default stages
     monkeypatch.chdir(tmp_path)
     (tmp_path / "road.txt").write_text("0 1\n1 0\n")
     (tmp_path / "run.toml").write_text(TINY)

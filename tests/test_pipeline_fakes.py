@@ -22,7 +22,7 @@ import xarray as xr
 from tyreroad.errors import SolverError
 from tyreroad.ncio import global_attrs, sha256_file, var_attrs, write_dataset
 from tyreroad.pipeline.config import Config
-from tyreroad.pipeline.run import Stages, generic_read
+from tyreroad.pipeline.stages import REGISTRY, generic_reader, modulus_table_hash
 from tyreroad.tread_model.love import rectangle_displacement
 
 CALLS: Counter = Counter()
@@ -196,12 +196,24 @@ file = "road.txt"
 approach_steps = 10
 """
 
-FAKE_STAGES = Stages(
-    greens=fake_greens,
-    springs=fake_springs,
-    contact=fake_contact,
-    read=generic_read,
-    road_hashes=fake_road_hashes,
+
+def _springs_figures_without_road(ds: xr.Dataset, out_dir: Path, config=None) -> list[Path]:
+    # The fake springs do not come from the config's road: the window figure draws no scan.
+    return REGISTRY["springs"].figures(ds, out_dir, None)
+
+
+#: The real registry with each stage's computation (and reader) replaced by a stand-in; sections,
+#: keys, upstream wiring, notes and the CLI are the real ones.
+FAKE_STAGES = (
+    REGISTRY.replace("greens", compute=fake_greens, read=generic_reader("greens"))
+    .replace(
+        "springs",
+        compute=fake_springs,
+        read=generic_reader("springs"),
+        hashes=(modulus_table_hash, fake_road_hashes),
+        figures=_springs_figures_without_road,
+    )
+    .replace("contact", compute=fake_contact, read=generic_reader("contact"))
 )
 
 
@@ -222,7 +234,7 @@ def test_fake_datasets_follow_the_schema(tmp_path):
     c = fake_contact(g, s, cfg)
     for kind, ds in (("greens", g), ("springs", s), ("contact", c)):
         write_dataset(ds, tmp_path / f"{kind}.nc")  # raises on missing units/long_name
-        assert generic_read(kind, tmp_path / f"{kind}.nc").attrs["tyreroad_kind"] == kind
+        assert generic_reader(kind)(tmp_path / f"{kind}.nc").attrs["tyreroad_kind"] == kind
     # dt * sum_j g[j] is the static compliance once the response has decayed (0-based g);
     # the creep has decayed to exp(-256/8) ~ 1e-14 of the step at the end of the record.
     dt = 1.0 / cfg.greens.sampling_frequency

@@ -216,11 +216,11 @@ def test_no_cache_writes_straight_to_out(setup):
 
 def test_missing_road_file_is_a_clear_error(setup):
     from tyreroad.errors import InputError
-    from tyreroad.pipeline.run import REAL_STAGES
+    from tyreroad.pipeline.stages import REGISTRY
 
     (setup / "road.txt").unlink()
     with pytest.raises(InputError, match="road.file"):
-        stage_keys(load_config(setup / "run.toml"), REAL_STAGES)
+        stage_keys(load_config(setup / "run.toml"), REGISTRY)
 
 
 def test_failed_stage_leaves_no_stale_result(setup, monkeypatch):
