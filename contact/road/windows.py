@@ -124,17 +124,33 @@ def check_window(
     element_size: float | None = None,
     max_missing_fraction: float | None = None,
 ) -> tuple[slice, slice]:
-    """Check the contact window and return its sample slices ``(sy, sx)`` (see
-    :func:`window_slices`).
-
-    Raises InputError when the window is outside the scan, when the scan is coarser than the
-    element (fewer than 2 samples per element along an axis: the element's roughness is not
-    resolved), or when the window holds more drop-outs than ``max_missing_fraction`` (default:
-    the road's ``max_missing_fraction`` attr from ``[road]``), or unfilled NaN samples.
+    """Check the contact window and return its sample slices (see :func:`window_slices`).
 
     Parameters
     ----------
-    element_size : float, optional  Edge of one contact element [m] (``grid.element_size``).
+    road : xarray.DataArray
+        ``height(y, x)`` [m], as :func:`load_road` gives it.
+    origin : sequence of float
+        ``(x0, y0)``, the lower-left corner of the window [m] (``[road] origin``).
+    extent : sequence of float
+        ``(Lx, Ly)``, the window's size [m] (elements times element size).
+    element_size : float, optional
+        Edge of one contact element [m] (``grid.element_size``).
+    max_missing_fraction : float, optional
+        Largest fraction of drop-outs allowed in the window [-] (default: the road's
+        ``max_missing_fraction`` attr from ``[road]``).
+
+    Returns
+    -------
+    sy, sx : slice
+        The window's samples along y and x.
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        When the window is outside the scan, when the scan is coarser than the element (fewer
+        than 2 samples per element along an axis: the element's roughness is not resolved), or
+        when the window holds too many drop-outs or unfilled NaN samples.
     """
     sy, sx = window_slices(road, origin, extent)
     where = (
