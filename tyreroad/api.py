@@ -1,11 +1,11 @@
 """The Python API for scripts and notebooks: a config in, the three stages' datasets out.
 
 Each stage is one function returning an :class:`xarray.Dataset` with exactly the variables and
-attributes of the file the command line writes (greens.nc, springs.nc, contact.nc), so a
-dataset computed here can be saved with :func:`tyreroad.ncio.write_dataset` and read back with
-the readers below. The functions are exported from the top-level package
-(``tyreroad.compute_greens`` and so on) and imported only when first used, so ``import
-tyreroad`` stays light.
+attributes of the file the command line writes (greens.nc, springs.nc, contact.nc): both compute
+through the stage registry, :data:`tyreroad.pipeline.stages.REGISTRY`. A dataset computed here
+can be saved with :func:`tyreroad.ncio.write_dataset` and read back with the readers below.
+The functions are exported from the top-level package (``tyreroad.compute_greens`` and so on)
+and imported only when first used, so ``import tyreroad`` stays light.
 
 Every ``config`` argument takes a :class:`~tyreroad.pipeline.config.Config`, the path of a TOML
 file, a nested dict of TOML tables (``{"grid": {"elements": [4, 4]}}``), or None for the paper's
@@ -121,10 +121,9 @@ def compute_greens(
     >>> bool(abs(dt * greens["g"].sum("time") / greens["g_static"] - 1).max() < 0.005)
     True
     """
-    from tyreroad.tread_model.greens import compute_greens as _compute
+    from tyreroad.pipeline.stages import REGISTRY
 
-    cfg = load_config(config)
-    return _compute(cfg.tread, cfg.grid, cfg.greens, progress=progress, base_dir=cfg.base_dir)
+    return REGISTRY["greens"].compute(load_config(config), progress)
 
 
 def _dataset(value: xr.Dataset | str | os.PathLike, reader) -> xr.Dataset:
@@ -186,14 +185,14 @@ def compute_springs(
     >>> bool((springs["law_force"].diff("law_sample") >= 0).all())  # F grows with compression
     True
     """
-    from tyreroad.contact.interface.springs import compute_springs as _compute
-    from tyreroad.contact.road.windows import load_road as _load_road
+    import dataclasses
+
     from tyreroad.errors import DatasetError
     from tyreroad.pipeline.config import config_from_toml_text
+    from tyreroad.pipeline.stages import REGISTRY
     from tyreroad.tread_model.greens import read_greens as _read_greens
 
     cfg = load_config(config)
-    tread = cfg.tread
     if greens is not None:
         greens = _dataset(greens, _read_greens)
         if "config" not in greens.attrs:
@@ -201,12 +200,12 @@ def compute_springs(
                 "the greens dataset does not record the tread config it was made for",
                 "pass greens=None and give the tread in [tread] of the config",
             )
-        tread = config_from_toml_text(greens.attrs["config"]).tread
+        cfg = dataclasses.replace(cfg, tread=config_from_toml_text(greens.attrs["config"]).tread)
     if road is None:
-        road = _load_road(cfg.road, cfg.base_dir)
-    return _compute(
-        road, cfg.road, cfg.grid, tread, cfg.springs, progress=progress, base_dir=cfg.base_dir
-    )
+        return REGISTRY["springs"].compute(cfg, progress)
+    from tyreroad.contact.interface.springs import compute_springs as _compute
+
+    return _compute(road, cfg.road, cfg.grid, cfg.tread, cfg.springs, progress=progress)
 
 
 def compute_contact(
@@ -264,7 +263,7 @@ def compute_contact(
     True
     """
     from tyreroad.contact.interface.springs import read_springs as _read_springs
-    from tyreroad.contact.solver.dataset import compute_contact as _compute
+    from tyreroad.pipeline.stages import REGISTRY
     from tyreroad.tread_model.greens import read_greens as _read_greens
 
     cfg = load_config(config)
@@ -273,7 +272,7 @@ def compute_contact(
         springs = compute_springs(cfg, greens)
     else:
         springs = _dataset(springs, _read_springs)
-    return _compute(greens, springs, cfg.contact, progress=progress, base_dir=cfg.base_dir)
+    return REGISTRY["contact"].compute(greens, springs, cfg, progress)
 
 
 def read_greens(path: str | os.PathLike) -> xr.Dataset:
@@ -409,5 +408,4 @@ def load_road(config: Config | str | os.PathLike | Mapping[str, Any] | None = No
     """
     from tyreroad.contact.road.windows import load_road as _load
 
-    cfg = load_config(config)
-    return _load(cfg.road, cfg.base_dir)
+    return _load(load_config(config).road)
