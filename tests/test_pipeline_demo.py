@@ -82,6 +82,8 @@ def test_demo_run_with_stand_in_stages(tmp_path):
     assert fakes.CALLS["contact"] == 4 + 1 + len(DISCRETISATIONS) - 1  # 20x20 at A is cached
     report = first["report"].read_text()
     assert "| A |" in report and "| D |" in report and "Spread" in report
+    assert _headings(report) == DEMO_HEADINGS
+    assert report.count("Wall time of this demo run") == 1
     figures = {p.name for p in (tmp_path / "demo" / "figures").glob("*.png")}
     for name in (
         "fig08_springs_vs_rigid_stiffness_indentation",
@@ -107,3 +109,39 @@ def test_demo_run_with_stand_in_stages(tmp_path):
     )
     assert dict(fakes.CALLS) == before  # warm: no stage ran, no cluster was needed
     assert "figures  up to date" in messages
+
+
+DEMO_HEADINGS = [
+    "# tyreroad demo: the paper's standard case on the bundled road",
+    "## Positions A-D: contact stiffness at 120 N (paper Fig. 12: 1.5-2.5 MN/m)",
+    "## Springs vs rigid at A (Fig. 8)",
+    "## Discretisation at 100 N (Fig. 9; paper: spread below 5 %)",
+]
+
+
+def _headings(report: str) -> list[str]:
+    return [line for line in report.splitlines() if line.startswith("#")]
+
+
+def test_demo_report_names_each_section_once_also_with_failed_cases(tmp_path, monkeypatch):
+    from tyreroad.pipeline.demo import run_demo
+
+    # the stand-in contact fails for windows at x = 26 mm: positions B and D
+    monkeypatch.setenv("TYREROAD_FAKE_FAIL", "0.026")
+    results = run_demo(
+        tmp_path / "demo",
+        tmp_path / "cache",
+        workers=0,
+        stages=fakes.FAKE_STAGES,
+        log=lambda message: None,
+        figures=False,
+    )
+    assert set(results["positions"]["failed"]) == {"B", "D"}
+    report = results["report"].read_text()
+    headings = _headings(report)
+    assert headings == [*DEMO_HEADINGS, "## Failed cases"]
+    assert len(set(headings)) == len(headings)
+    failed_lines = [line for line in report.splitlines() if line.startswith("- ")]
+    assert [line.split(":")[0] for line in failed_lines] == ["- B", "- D"]
+    assert report.count("Spread (max - min)") == 1
+    assert report.count("Wall time of this demo run") == 1
