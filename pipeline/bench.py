@@ -1,10 +1,10 @@
 """``tyreroad bench``: the stages' standard performance cases in one table and a JSON file.
 
 Each stage lists its cases as ``CASES`` (a list of :class:`tyreroad.bench.BenchCase`) in
-``tread_model.bench``, ``contact.bench_springs`` and ``contact.bench_solver``. A case's ``run()``
-times its own work and returns metrics (at least ``seconds``; ideally ``floor_seconds`` from counted
-flops and bytes). The JSON file records the machine (cpu model, cores, memory, Python, numpy, the
-BLAS in use) so that numbers from different machines can be compared.
+the ``bench`` module beside it (:data:`MODULES`). A case's ``run()`` times its own work and
+returns metrics (at least ``seconds``; ideally ``floor_seconds`` from counted flops and bytes).
+The JSON file records the machine (cpu model, cores, memory, Python, numpy, the BLAS in use)
+so that numbers from different machines can be compared.
 """
 
 from __future__ import annotations

@@ -211,8 +211,8 @@ class GreensConfig(Section):
     NAME = "greens"
     sampling_frequency: float = option(51200.0, doc="sampling frequency f_s", units="Hz", gt=0)
     samples: int = option(256, doc="length Ng of the Green's functions", ge=2)
-    # numerical knobs of the element integral and the time-domain transform (tread_model.element,
-    # tread_model.timedomain); the defaults converge the self term to better than 0.1 %
+    # numerical knobs of the element integral and the time-domain transform (the modules
+    # element and timedomain); the defaults converge the self term to better than 0.1 %
     frequency_oversampling: int = option(
         4,
         doc="internal frequency spacing df = sampling_frequency / (this * samples); the record "

@@ -12,7 +12,7 @@ at angular frequency omega is
 with U_z the layer's surface compliance. U_z = 2/(E* k) + R(k, omega), E* = E(omega)/(1 - nu^2)
 the complex plane-strain modulus at that frequency. The 1/k half-space part converges slowly and is
 added in closed form: its element response is Love's uniformly loaded rectangle
-(:mod:`tread_model.love`) divided by E*(omega). Note that at omega > 0 the dynamic half-space is not
+(:mod:`.love`) divided by E*(omega). Note that at omega > 0 the dynamic half-space is not
 2/(E* k); the difference (inertia) is part of R, which decays like 1/k^3 (and exponentially for the
 layer's own part, like e^{-2 k h}).
 

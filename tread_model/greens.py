@@ -1,10 +1,10 @@
 """The tread stage: element Green's functions of the viscoelastic tread layer -> greens.nc.
 
 ``compute_greens`` chains the physics of this package: the modulus E(omega)
-(:mod:`tread_model.modulus`), the layer's surface compliance U_z(k, omega)
-(:mod:`tread_model.layer`), the element frequency response over all offsets
-(:mod:`tread_model.element`: Love's rectangle for the half-space part, a radial wavenumber
-quadrature for the rest) and the causal time-domain transform (:mod:`tread_model.timedomain`).
+(:mod:`.modulus`), the layer's surface compliance U_z(k, omega)
+(:mod:`.layer`), the element frequency response over all offsets
+(:mod:`.element`: Love's rectangle for the half-space part, a radial wavenumber
+quadrature for the rest) and the causal time-domain transform (:mod:`.timedomain`).
 The result is the greens.nc dataset (docs/design.md, "Datasets").
 
 Symmetry: the response depends on |offset_x|, |offset_y| and is symmetric under x <-> y (square

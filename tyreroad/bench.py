@@ -29,6 +29,7 @@ class BenchCase:
     slow : bool
         A footprint-scale case, skipped by ``tyreroad bench --quick``.
     """
+
     name: str
     description: str
     run: Callable[[], dict]

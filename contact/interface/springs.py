@@ -13,7 +13,7 @@ Interfacial law of one element (eqs. 34-36)
     ``A(zeta) = dA * #{samples with z >= z_max - zeta}`` (Heaviside with H(0) = 1: the top
     sample is in contact from ``zeta = 0`` on), ``r_eq = sqrt(A/pi)``,
     ``h(zeta) = z_max - zeta - z_min`` and ``k(zeta) = 2 E* r_eq kappa(r_eq/h, nu)`` for a rigid
-    flat punch on a layer (:mod:`contact.punch`), ``F(zeta) = int_0^zeta k``. ``A`` is a step
+    flat punch on a layer (:mod:`.punch`), ``F(zeta) = int_0^zeta k``. ``A`` is a step
     function; between steps ``r_eq`` is constant and ``F`` is integrated exactly through the
     universal integral ``int kappa(lam)/lam^2 dlam`` (:class:`PunchIntegral`), so no quadrature
     error depends on how close to saturation the law goes.
@@ -126,7 +126,7 @@ def _groups(
 
     A sample belongs to element ``floor((c - lo)/size)`` (its centre's element); a centre lying
     on an edge up to 1e-6 of the sample ``spacing`` goes to the element on the right, the same
-    tolerance as the road's window slices (``contact.road.window_slices``).
+    tolerance as the road's window slices (``tyreroad.contact.road.windows.window_slices``).
     """
     index = np.floor((coord - lo + 1e-6 * spacing) / size).astype(int)
     starts = np.searchsorted(index, np.arange(n), side="left")
@@ -147,7 +147,7 @@ def discretise(
     ----------
     road : xr.DataArray
         ``height(y, x)`` [m], coords ``x``, ``y`` [m] at sample centres, attrs ``resolution_x``,
-        ``resolution_y`` [m] (``contact.road.load_road``).
+        ``resolution_y`` [m] (``tyreroad.contact.road.windows.load_road``).
     origin : (x0, y0)
         Lower-left corner of the window [m].
     element_size : float
@@ -254,7 +254,8 @@ def _spacing(road: xr.DataArray, axis: str) -> float:
     if c.size < 2:
         raise InputError(
             f"the road has a single sample along {axis} and no {key} attribute",
-            "give an areal road (extrude a profile: contact.road.extrude_profile)",
+            "give an areal road (extrude a profile: "
+            "tyreroad.contact.road.cleaning.extrude_profile)",
         )
     return float(np.median(np.diff(c)))
 
@@ -532,7 +533,7 @@ def compute_springs(
     Parameters
     ----------
     road : xr.DataArray
-        ``height(y, x)`` [m] (``contact.road.load_road``).
+        ``height(y, x)`` [m] (``tyreroad.contact.road.windows.load_road``).
     road_cfg, grid, tread, springs_cfg
         The ``[road]``, ``[grid]``, ``[tread]`` and ``[springs]`` sections.
     progress : callable, optional

@@ -39,9 +39,9 @@ import xarray as xr
 from tyreroad.errors import InputError
 from tyreroad.ncio import sha256_file, var_attrs
 
-#: File name of the bundled road in ``data/roads`` (made by :mod:`contact.roughness`).
+#: File name of the bundled road in ``data/roads`` (made by :mod:`tyreroad.contact.road.synthetic`).
 BUNDLED_ROAD = "dense_asphalt_0_8.nc"
-#: Recipe of the bundled road (also in :data:`contact.roughness.RECIPES`).
+#: Recipe of the bundled road (also in :data:`tyreroad.contact.road.synthetic.RECIPES`).
 BUNDLED_RECIPE = "dense_asphalt_0_8"
 
 _UNITS = {

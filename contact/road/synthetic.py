@@ -10,7 +10,7 @@ areal PSD
 (Persson et al., J. Phys.: Condens. Matter 17 (2005) R1, doi:10.1088/0953-8984/17/1/R01, sec. 2),
 then, optionally, made negatively skewed by a monotone transform (asphalt texture: plateau tops
 of the chips with deep gaps between them), and finally scaled to a target rms height or a target
-mean profile depth (ISO 13473-1, :func:`contact.texture.mpd`). MPD and rms are positively
+mean profile depth (ISO 13473-1, :func:`.texture.mpd`). MPD and rms are positively
 homogeneous in the heights, so one scaling hits either target exactly (no iteration needed).
 The field is periodic over the generated area.
 
@@ -70,7 +70,7 @@ Stones, binder texture and microtexture use three independent random streams of 
 
 Regenerate the bundled road::
 
-    python -m contact.roughness data/roads/dense_asphalt_0_8.toml -o data/roads/dense_asphalt_0_8.nc
+    python -m tyreroad.contact.road.synthetic dense_asphalt_0_8 -o data/roads/dense_asphalt_0_8.nc
 """
 
 from __future__ import annotations
@@ -1056,7 +1056,7 @@ def main(argv: list[str] | None = None) -> int:
         Exit status, 0.
     """
     p = argparse.ArgumentParser(
-        prog="python -m contact.roughness", description=__doc__.split("\n")[0]
+        prog="python -m tyreroad.contact.road.synthetic", description=__doc__.split("\n")[0]
     )
     p.add_argument("recipe", help="recipe TOML file ([road.synthetic]) or a recipe name")
     p.add_argument("-o", "--out", type=Path, required=True, help="netCDF road file to write")

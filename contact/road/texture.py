@@ -144,7 +144,7 @@ def mpd(height: np.ndarray, dx: float, baseline: float = MPD_BASELINE) -> float:
     length (see :func:`baseline_samples`; MPD then tends to be lower than on 100 mm).
     The standard's other steps on measured profiles (drop-out interpolation, spike removal,
     optional low-pass filtering against sampling noise) belong to the road loader
-    (:func:`contact.road.clean_road`) and are not repeated here.
+    (:func:`tyreroad.contact.road.cleaning.clean_road`) and are not repeated here.
 
     Parameters
     ----------
