@@ -103,6 +103,23 @@ class Tread:
 
         Paths in ``cfg`` are used as given: a config read by
         :func:`tyreroad.pipeline.config.load_config` carries them absolute already.
+
+        Parameters
+        ----------
+        cfg : TreadConfig
+            The ``[tread]`` section.
+
+        Returns
+        -------
+        Tread
+            The tread, its modulus model built.
+
+        Raises
+        ------
+        tyreroad.errors.ConfigError
+            For modulus parameters the model cannot take.
+        ValueError
+            For a non-positive thickness or density, or an unknown base.
         """
         table = cfg.modulus.table_file if cfg.modulus.model == "table" else None
         return cls(
@@ -121,17 +138,49 @@ class Tread:
         return float(self.modulus.static)
 
     def youngs_modulus(self, omega: ArrayLike) -> np.ndarray:
-        """Complex Young's modulus E(omega) [Pa] at angular frequencies ``omega`` [rad s-1]."""
+        """Complex Young's modulus E(omega).
+
+        Parameters
+        ----------
+        omega : array_like
+            Angular frequencies [rad s-1]; negative ones give the complex conjugate.
+
+        Returns
+        -------
+        ndarray
+            E [Pa], complex.
+        """
         return np.asarray(self.modulus(omega), dtype=complex)
 
     def plane_strain_modulus(self, youngs_modulus: ArrayLike | None = None) -> np.ndarray | float:
-        """E* = E / (1 - nu^2) [Pa] of ``youngs_modulus`` [Pa] (default: the static E(0))."""
+        """Plane-strain modulus ``E* = E / (1 - nu^2)`` of the tread.
+
+        Parameters
+        ----------
+        youngs_modulus : array_like, optional
+            E [Pa], real or complex (default: the static E(0)).
+
+        Returns
+        -------
+        ndarray or float
+            E* [Pa].
+        """
         e = self.static_modulus if youngs_modulus is None else youngs_modulus
         return plane_strain_modulus(e, self.poisson_ratio)
 
     def shear_speed(self, youngs_modulus: complex | None = None) -> float:
-        """Shear wave speed sqrt(|G| / rho) [m s-1], G = E / (2 (1 + nu)), for a Young's modulus
-        [Pa] (default: the static E(0))."""
+        """Shear wave speed ``sqrt(|G| / rho)``, ``G = E / (2 (1 + nu))``.
+
+        Parameters
+        ----------
+        youngs_modulus : complex, optional
+            E [Pa] (default: the static E(0)).
+
+        Returns
+        -------
+        float
+            c_s [m s-1].
+        """
         e = self.static_modulus if youngs_modulus is None else youngs_modulus
         shear = abs(e) / (2 * (1 + self.poisson_ratio))
         return float(np.sqrt(shear / self.density))
@@ -148,9 +197,24 @@ class Tread:
 
     # --- the layer ---------------------------------------------------------------------------
     def compliance(self, k: np.ndarray, omega: float, youngs_modulus: complex) -> np.ndarray:
-        """Surface compliance U_z(k, omega) [m3 N-1] at wavenumbers ``k`` [rad m-1] and one
-        angular frequency ``omega`` [rad s-1] where E = ``youngs_modulus`` [Pa]; the static
-        closed form (:meth:`static_compliance`, real E) at omega = 0."""
+        """Surface compliance U_z(k, omega) of the layer under normal traction.
+
+        At omega = 0 the static closed form (:meth:`static_compliance`, real E).
+
+        Parameters
+        ----------
+        k : ndarray
+            Wavenumbers [rad m-1].
+        omega : float
+            One angular frequency [rad s-1].
+        youngs_modulus : complex
+            E at ``omega`` [Pa].
+
+        Returns
+        -------
+        ndarray
+            U_z [m3 N-1], positive into the layer for a compressive traction.
+        """
         if omega == 0.0:
             return self.static_compliance(k, float(np.real(youngs_modulus)))
         return surface_compliance(
@@ -164,8 +228,20 @@ class Tread:
         )
 
     def static_compliance(self, k: ArrayLike, youngs_modulus: float | None = None) -> np.ndarray:
-        """Static U_z(k) = 2 H(kh, nu) / (E* k) [m3 N-1] for wavenumbers ``k`` > 0 [rad m-1]
-        (default E: the static E(0) [Pa])."""
+        """Static ``U_z(k) = 2 H(kh, nu) / (E* k)``.
+
+        Parameters
+        ----------
+        k : array_like
+            Wavenumbers [rad m-1], > 0.
+        youngs_modulus : float, optional
+            E [Pa] (default: the static E(0)).
+
+        Returns
+        -------
+        ndarray
+            U_z [m3 N-1].
+        """
         e = self.static_modulus if youngs_modulus is None else youngs_modulus
         return static_surface_compliance(k, self.thickness, e, self.poisson_ratio, self.base)
 

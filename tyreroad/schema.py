@@ -134,18 +134,64 @@ class Schema:
         return tuple(a.name for a in self.attributes if a.required)
 
     def attrs(self, name: str, **extra: str) -> dict[str, str]:
-        """``units`` and ``long_name`` of variable ``name`` (plus ``extra``) for a writer."""
+        """``units`` and ``long_name`` of a declared variable, for a writer.
+
+        Parameters
+        ----------
+        name : str
+            The variable.
+        **extra : str
+            Further attributes.
+
+        Returns
+        -------
+        dict
+            The variable's attributes.
+
+        Raises
+        ------
+        KeyError
+            For a variable the schema does not declare.
+        """
         var = self[name]
         return var_attrs(var.units, var.long_name, **extra)
 
     def variable(self, name: str, values: Any, **extra: str) -> tuple[tuple[str, ...], Any, dict]:
-        """``(dims, values, attrs)`` of variable ``name``, as ``xr.Dataset`` takes it."""
+        """``(dims, values, attrs)`` of a declared variable, as ``xr.Dataset`` takes it.
+
+        Parameters
+        ----------
+        name : str
+            The variable.
+        values : array_like
+            Its values, in the declared dims' order.
+        **extra : str
+            Further attributes.
+
+        Returns
+        -------
+        tuple
+            ``(dims, values, attrs)``.
+        """
         return (self[name].dims, values, self.attrs(name, **extra))
 
     def check(self, ds: xr.Dataset, where: str | os.PathLike) -> None:
-        """Raise :class:`DatasetError` unless ``ds`` holds the required variables with the
-        declared dims (extra leading dims such as a sweep's ``case`` are allowed) and units
-        (where the file gives units), and the required attributes."""
+        """Check a dataset against the schema.
+
+        Parameters
+        ----------
+        ds : xarray.Dataset
+            The dataset.
+        where : str or os.PathLike
+            Its file, for messages.
+
+        Raises
+        ------
+        tyreroad.errors.DatasetError
+            Unless ``ds`` holds the required variables with the declared dims (extra leading dims
+            such as a sweep's ``case`` are allowed) and units (where the file gives units), and the
+            required attributes.
+        """
         absent = [name for name in self.required_variables if name not in ds.variables]
         if absent:
             raise DatasetError(
@@ -178,7 +224,18 @@ class Schema:
             )
 
     def undeclared(self, ds: xr.Dataset) -> list[str]:
-        """Variables of ``ds`` that the schema does not declare (a newer or foreign writer)."""
+        """Variables of a dataset that the schema does not declare (a newer or foreign writer).
+
+        Parameters
+        ----------
+        ds : xarray.Dataset
+            The dataset.
+
+        Returns
+        -------
+        list of str
+            Their names.
+        """
         return [name for name in ds.variables if name not in self]
 
     def markdown(self) -> str:
@@ -215,9 +272,23 @@ def _command(kind: str) -> str:
 
 
 def same_units(given: str, expected: str) -> bool:
-    """Whether two UDUNITS-style unit strings are the same up to spacing (``"m N-1  s-1"`` ==
-    ``"m N-1 s-1"``); ``/`` counts as a separator, so a product written ``"N/m"`` is not taken
-    for ``"N m-1"``: a file must state negative powers explicitly."""
+    """Whether two UDUNITS-style unit strings are the same up to spacing.
+
+    ``"m N-1  s-1"`` equals ``"m N-1 s-1"``; ``/`` counts as a separator, so a product written
+    ``"N/m"`` is not taken for ``"N m-1"``: a file must state negative powers explicitly.
+
+    Parameters
+    ----------
+    given : str
+        The unit in the file.
+    expected : str
+        The declared unit.
+
+    Returns
+    -------
+    bool
+        True when they name the same unit.
+    """
     return given.replace("/", " ").split() == expected.split()
 
 
@@ -488,7 +559,18 @@ def read_dataset(path: str | os.PathLike, schema: Schema) -> xr.Dataset:
 
 
 def reference(schemas: Iterable[Schema] | None = None) -> str:
-    """The Markdown "Datasets" reference of ``schemas`` (default: all of :data:`SCHEMAS`)."""
+    """The Markdown "Datasets" reference (the README's generated section).
+
+    Parameters
+    ----------
+    schemas : iterable of Schema, optional
+        The schemas (default: all of :data:`SCHEMAS`).
+
+    Returns
+    -------
+    str
+        Markdown: the common attributes, then one table per dataset.
+    """
     schemas = list(SCHEMAS.values()) if schemas is None else list(schemas)
     common = "\n".join(f"- `{a.name}`: {a.doc}" for a in COMMON_ATTRIBUTES)
     head = (
@@ -499,7 +581,23 @@ def reference(schemas: Iterable[Schema] | None = None) -> str:
 
 
 def schema_of(path_or_kind: str | Path) -> Schema:
-    """The schema of a dataset kind (``"greens"``, ...) or conventional file name."""
+    """The schema of a dataset kind or conventional file name.
+
+    Parameters
+    ----------
+    path_or_kind : str or Path
+        ``"greens"``, ``"springs"``, ... or a path whose name is ``greens.nc``, ...
+
+    Returns
+    -------
+    Schema
+        The declared schema.
+
+    Raises
+    ------
+    KeyError
+        For an unknown kind.
+    """
     name = Path(str(path_or_kind)).name
     for schema in SCHEMAS.values():
         if name in (schema.kind, schema.file):
