@@ -55,11 +55,11 @@ stage this way and runs it through ``run`` and the CLI.
 
 Module graph
 ------------
-This module imports the config, the cache's key function and :mod:`tyreroad.pipeline.results`;
-the stage implementations (tread model, road, springs, solver) and the figures
-(:mod:`tyreroad.pipeline.plots`) are imported inside the adapters when a stage runs, so reading
-the registry (e.g. to build the CLI, or for ``tyreroad cache list``) imports no numerics, and no
-module below imports this one back.
+Everything this module uses is imported where it is used: the cache's key function, the result
+helpers, the config and the stage implementations (tread model, road, springs, solver) and the
+figures (:mod:`tyreroad.pipeline.plots`) when a stage runs. So reading the registry (building the
+CLI, ``tyreroad --help``, ``tyreroad cache list``) imports neither xarray nor any numerics, and no
+module it imports imports it back (the module graph stays a DAG).
 """
 
 from __future__ import annotations
@@ -71,19 +71,18 @@ import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
-import xarray as xr
+from typing import TYPE_CHECKING, Any
 
 from tyreroad.errors import DatasetError, InputError, SolverError
-from tyreroad.ncio import open_dataset, sha256_file, write_dataset
-from tyreroad.pipeline.cache import stage_key
-from tyreroad.pipeline.config import Config
-from tyreroad.pipeline.results import figures_once
-from tyreroad.progress import ProgressCallback
 
-Hashes = Callable[[Config], dict[str, str]]
-Figures = Callable[[xr.Dataset, Path, "Config | None"], list[Path]]
+if TYPE_CHECKING:  # only for annotations: building the CLI from the registry imports no xarray
+    import xarray as xr
+
+    from tyreroad.pipeline.config import Config
+    from tyreroad.progress import ProgressCallback
+
+Hashes = Callable[["Config"], dict[str, str]]
+Figures = Callable[["xr.Dataset", Path, "Config | None"], list[Path]]
 
 
 @dataclass(frozen=True)
@@ -323,6 +322,8 @@ def stage_keys(
     InputError
         When an input file named by the config does not exist.
     """
+    from tyreroad.pipeline.cache import stage_key
+
     registry = REGISTRY if registry is None else registry
     out: dict[str, tuple[str, str, dict[str, str]]] = {}
     for stage in registry.plan(config):
@@ -345,6 +346,8 @@ def file_hash(config: Config, name: str | None, what: str) -> dict[str, str]:
     """
     if name is None:
         return {}
+    from tyreroad.ncio import sha256_file
+
     path = config.resolve(name)
     if not path.exists():
         raise InputError(f"{what} = {name!r}: {path} does not exist", "check the path")
@@ -363,6 +366,8 @@ def road_hashes(config: Config) -> dict[str, str]:
 
     A synthetic road's recipe is already in the ``[road]`` TOML of the springs key.
     """
+    from tyreroad.ncio import sha256_file
+
     road = config.road
     if road.file is not None:
         path = config.resolve(road.file)
@@ -431,6 +436,8 @@ def run_stage(
         return stage.compute(*args, config, progress)
     except SolverError as err:
         if err.partial is not None and output is not None:
+            from tyreroad.ncio import write_dataset
+
             partial = write_dataset(err.partial, partial_path(output))
             err.fix = (err.fix or "") + f" (what was computed is in {partial})"
         raise
@@ -480,6 +487,9 @@ def draw_figures(
     list of Path
         The figure files (PNG and PDF).
     """
+    from tyreroad.ncio import open_dataset
+    from tyreroad.pipeline.results import figures_once
+
     registry = REGISTRY if registry is None else registry
 
     def draw() -> list[Path]:
@@ -537,6 +547,8 @@ def generic_reader(kind: str) -> Callable[[Path], xr.Dataset]:
     """A schema-free reader that checks only the dataset kind (for stand-in stages in tests)."""
 
     def read(path: Path) -> xr.Dataset:
+        from tyreroad.ncio import open_dataset
+
         return open_dataset(path, kind=kind)
 
     read.__name__ = read.__qualname__ = f"read_{kind}"
