@@ -250,3 +250,17 @@ def test_saturation_note_comes_from_the_contact_entry():
     notes = stages.CONTACT.notes(ds)
     assert len(notes) == 1 and "3 spring(s)" in notes[0] and "10 um" in notes[0]
     assert stages.CONTACT.notes(ds.drop_vars("saturated_elements")) == []
+
+
+def test_building_the_cli_from_the_registry_imports_no_numerics():
+    """``tyreroad --help`` reads the registry; it must not pay for xarray, numpy or the stages."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from tyreroad.pipeline.cli import build_parser; build_parser(); "
+        "heavy = ('xarray', 'numpy', 'netCDF4', 'numba', 'tyreroad.tread_model.greens'); "
+        "print([m for m in heavy if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
