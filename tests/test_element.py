@@ -33,8 +33,9 @@ OFFSETS_Y = np.array([0.0, 0.0, A, 0.0, 3 * A, A, 7 * A])
 
 
 def test_angular_kernel_fast_equals_reference():
-    """Bessel-harmonic form vs 2-D Gauss average of J0 over the source square (40 x 40 points:
-    exact to ~1e-12 for k a <= 30). Both compute the same integral by independent routes."""
+    """Bessel-harmonic form vs 2-D Gauss average of J0 over the source square (40 x 40 points for
+    k a <= 30). Both compute the same integral by independent routes. Measured worst difference
+    1.7e-10 (|J0| <= 1; the Gauss rule's own error at the largest k a): tolerance 1e-9."""
     k = np.linspace(0.5, 30 / A, 41)
     fast = el.angular_kernel(k, OFFSETS_X, OFFSETS_Y, A)
     ref = plain.angular_kernel(k, OFFSETS_X, OFFSETS_Y, A, n_gauss=40)
@@ -43,7 +44,7 @@ def test_angular_kernel_fast_equals_reference():
 
 def test_bessel_recurrences_equal_scipy():
     """Upward recurrence, Miller's downward recurrence and the series (element.py) against
-    scipy.special.jv over all three regimes; 1e-13 absolute (|J| <= 1)."""
+    scipy.special.jv over all three regimes; 1e-13 absolute (|J| <= 1; measured 6.7e-15)."""
     import scipy.special as sp
 
     x = np.concatenate([[0.0, 1e-300, 1e-8, 0.999, 1.0], np.linspace(0, 120, 24001), [3e4]])
@@ -60,7 +61,9 @@ def test_square_load_harmonics_resum_to_the_load():
     resum = p @ np.cos(4 * np.arange(13)[:, None] * theta[None, :])
     half = 0.5 * A * k[:, None]
     exact = np.sinc(half * np.cos(theta) / np.pi) * np.sinc(half * np.sin(theta) / np.pi)
-    assert np.max(np.abs(resum - exact)) < 1e-10
+    # 13 harmonics resolve the sinc product at k a <= 20 to rounding: measured 4.5e-14 of the
+    # peak 1, tolerance 1e-12 (was 1e-10)
+    assert np.max(np.abs(resum - exact)) < 1e-12
 
 
 @pytest.mark.parametrize("height", [0.1 * A, A, 5 * A])
@@ -156,8 +159,12 @@ def test_thick_bonded_layer_tends_to_the_halfspace():
 def test_wavenumber_rule_integrates_exactly():
     rule = el.wavenumber_rule(100.0, 0.1, 5.0, 0.05)
     assert rule.k[0] > 0 and rule.k_max < 100.0
+    # Gauss-Legendre panels integrate 1 exactly and the smooth e^{-k/7} to rounding (measured
+    # 1e-16 and 0): rel 1e-13 (the second was approx's default 1e-6)
     assert np.sum(rule.weights) == pytest.approx(100.0, rel=1e-13)
-    assert np.sum(rule.weights * np.exp(-rule.k / 7)) == pytest.approx(7 * (1 - np.exp(-100 / 7)))
+    assert np.sum(rule.weights * np.exp(-rule.k / 7)) == pytest.approx(
+        7 * (1 - np.exp(-100 / 7)), rel=1e-13
+    )
 
 
 @pytest.mark.parametrize(("base", "frequency"), [("bonded", 2500.0), ("halfspace", 300.0)])
@@ -165,8 +172,8 @@ def test_production_rule_against_adaptive_quadrature(base, frequency):
     """The Gauss-panel rule of greens.wavenumber_rule_for against scipy's adaptive quadrature of
     the same radial integral with the plain angular kernel, at a frequency with wave poles on the
     path: the bonded layer above its 2.2 kHz cut-off, the half-space's lightly damped Rayleigh
-    pole at 300 Hz (loss factor 0.023). Tolerance 1e-8 of the self term (both converge to
-    ~1e-10; measured 1e-10 and 2e-12)."""
+    pole at 300 Hz (loss factor 0.023). Measured worst 1.3e-10 (bonded) and 2.3e-12 (half-space)
+    of the self term: tolerance 2e-9 (was 1e-8), 10x over the bonded value plus QUADPACK's noise."""
     from scipy import integrate
 
     from tyreroad.tread_model import greens as gr
@@ -195,4 +202,4 @@ def test_production_rule_against_adaptive_quadrature(base, frequency):
             for p in (np.real, np.imag)
         ]
         exact = quad.love[j] / e_star + parts[0] + 1j * parts[1]
-        assert abs(fast[j] - exact) < 1e-8 * abs(fast[0])
+        assert abs(fast[j] - exact) < 2e-9 * abs(fast[0])

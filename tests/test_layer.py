@@ -79,8 +79,9 @@ def test_small_k_limits(nu):
         scale = H * (1 - nu**2) / E0
         assert abs(got - expected) <= 1e-8 * scale, (base, got, expected)
     # k = 0 exactly on the omega = 0 path: the limit itself
+    # (abs=0: compliances are ~1e-10 m/Pa, below approx's default absolute tolerance 1e-12)
     assert surface_compliance(0.0, 0.0, H, E0, nu, RHO, "bonded") == pytest.approx(
-        constrained_compliance(H, E0, nu, "bonded"), rel=1e-14
+        constrained_compliance(H, E0, nu, "bonded"), rel=1e-14, abs=0
     )
 
 
@@ -118,7 +119,8 @@ def test_against_mpmath_4x4(base, nu):
     Grid: kh in 1e-3..300, omega h / c_s in 1e-4..30 (the paper's 25.6 kHz is about 14 for the
     default tread), elastic and lossy moduli; includes points on both sides of the internal
     series/closed-form switch (|a|, |b| = _SERIES_RADIUS) and near k = k_s. Measured worst error
-    is about 1e-12; the tolerance 1e-9 is the brief's requirement. Undamped half-space points
+    4.3e-14 (bonded, nu = 0.48): tolerance 1e-12 (was 1e-9, the original requirement; 23x over
+    the measured value). Undamped half-space points
     with k = k_s exactly are excluded: U depends on sqrt(k^2 - k_s^2) there, so rounding of the
     inputs alone changes it by 1e-8.
     """
@@ -138,18 +140,22 @@ def test_against_mpmath_4x4(base, nu):
                     kh[i, 0] / H, wn[0, j] * cs / H, H, e, nu, RHO, base
                 )
                 worst = max(worst, abs(u[i, j] / ref - 1))
-    assert worst < 1e-9
+    assert worst < 1e-12
 
 
 def test_oracle_matches_static_closed_form():
-    """The oracle itself against the static closed form (at omega h / c_s = 1e-5, where the P/S
-    degeneracy costs it ~20 digits of its 60+): guards against an oracle bug shared by both."""
+    """The oracle itself against the static closed form: guards against an oracle bug shared by
+    both. At omega h / c_s = 1e-8 the dynamic correction O((k_s / k)^2) is <= 1e-12 (kh >= 0.01)
+    and the P/S degeneracy costs the oracle ~32 of its 70+ digits. Measured worst 7.4e-13
+    (half-space, kh = 0.01: the dynamic correction itself): tolerance 1e-11. (Before: omega h/c_s
+    = 1e-5 with approx(rel=1e-9), whose default abs=1e-12 on values ~1e-10 m/Pa let through
+    relative errors of 1e-2; the dynamic correction there is 7e-7.)"""
     for base in ("bonded", "sliding", "halfspace"):
         for kh in (0.01, 1.0, 8.0):
-            omega = 1e-5 * shear_speed(E0, 0.48) / H
+            omega = 1e-8 * shear_speed(E0, 0.48) / H
             ref = reference_surface_compliance(kh / H, omega, H, E0, 0.48, RHO, base)
             stat = static_surface_compliance(kh / H, H, E0, 0.48, base)
-            assert ref == pytest.approx(stat, rel=1e-9)
+            assert ref == pytest.approx(stat, rel=1e-11, abs=0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -270,7 +276,7 @@ def test_broadcasting_matches_scalar_calls():
         for j in range(3):
             one = surface_compliance(k[i, 0], omega[0, j], H, e[0, j], 0.48, RHO, "bonded")
             assert one.shape == ()
-            assert one == pytest.approx(u[i, j], rel=1e-15)
+            assert one == pytest.approx(u[i, j], rel=1e-15, abs=0)  # U ~ 1e-10: no abs floor
 
 
 def test_bad_arguments():

@@ -53,8 +53,8 @@ def test_frequency_grid_spacing_gives_the_alias_free_window(grid):
 
 def test_fft_sine_transform_equals_direct_quadrature(grid):
     """The FFTW evaluation is the trapezoid sum of the sine integral; compare it with adaptive
-    quadrature of the same integrand. The two differ by the trapezoid error of
-    a smooth band-limited integrand, far below 1e-6 of the static value."""
+    quadrature of the same integrand. The two differ by the trapezoid error of a smooth
+    band-limited integrand: measured 1.6e-9 of the static value, tolerance 2e-8 (was 1e-6)."""
     f, taper = grid
     step = td.step_response(oscillator(f).real, f, FS, taper)
     for j in (1, 7, 37, 200):
@@ -65,12 +65,13 @@ def test_fft_sine_transform_equals_direct_quadrature(grid):
             return td.lowpass_taper(ff, FS, 0.4, 0.5) * oscillator(ff).real * np.sin(w * t) / ff
 
         direct = integrate.quad(integrand, 0, FS / 2, limit=2000, epsabs=1e-14)[0] * 2 / np.pi
-        assert step[j] == pytest.approx(direct, abs=1e-6 / STIFFNESS)
+        assert step[j] == pytest.approx(direct, abs=2e-8 / STIFFNESS)
 
 
 def test_fft_step_response_equals_plain_reference(grid):
     """The batched FFTW transform against the plain matrix form of the same trapezoid sum, for
-    several columns (more than one FFT batch); rounding only (1e-12 of the static value)."""
+    several columns (more than one FFT batch); rounding only: measured 4e-15 of twice the static
+    value, tolerance 5e-14 (was 1e-12)."""
     f, taper = grid
     rng = np.random.default_rng(1)
     scales = rng.uniform(0.5, 2.0, 300)
@@ -78,7 +79,7 @@ def test_fft_step_response_equals_plain_reference(grid):
     fast = td.step_response(re, f, FS, taper)
     t = np.arange(fast.shape[0]) / FS
     matrix = plain.step_response(re, f, t, taper)
-    assert np.max(np.abs(fast - matrix)) < 1e-12 * 2 / STIFFNESS
+    assert np.max(np.abs(fast - matrix)) < 5e-14 * 2 / STIFFNESS
 
 
 def test_step_response_matches_the_closed_form(grid):
@@ -104,7 +105,9 @@ def test_static_sum_telescopes_and_is_reached(grid):
     # is reached to that accuracy (plus the 3e-3/k taper bound above is not involved at large t)
     miss, drift = td.static_sum_error(step[:, None], np.array([1 / STIFFNESS]), NG)
     assert miss[0] < 2.5e-3
-    assert miss[0] == pytest.approx(abs(oscillator_step(NG / FS) * STIFFNESS - 1), abs=2e-4)
+    # ... and equals the closed form's miss at T: the taper's error has decayed by then (measured
+    # 3.9e-9; tolerance 5e-8, was 2e-4)
+    assert miss[0] == pytest.approx(abs(oscillator_step(NG / FS) * STIFFNESS - 1), abs=5e-8)
     # after T the remaining oscillation swings by up to twice its amplitude 1.9e-3
     assert drift[0] < 4e-3
 
@@ -112,13 +115,15 @@ def test_static_sum_telescopes_and_is_reached(grid):
 def test_causality_measure(grid):
     """The causal oscillator has (almost) nothing before t = 0; its time reverse (conjugate
     response) has everything there. Guard of 32 samples: the taper's smoothing time is
-    1/(0.1 fs) = 10 samples."""
+    1/(0.1 fs) = 10 samples. Measured acausal fractions 5.8e-6 and 0.53: thresholds 6e-5 (was
+    1e-3, the production check's limit) and 0.5 (half the energy of a purely acausal response)."""
     f, taper = grid
     h = oscillator(f)
-    assert td.acausal_fraction(h[:, None], f, FS, taper)[0] < 1e-3
+    assert td.acausal_fraction(h[:, None], f, FS, taper)[0] < 6e-5
     assert td.acausal_fraction(np.conj(h)[:, None], f, FS, taper)[0] > 0.5
     # the full complex transform agrees with the closed-form impulse response for t > 0 to the
-    # taper's effect (H ~ 1/w^2 above 0.4 fs: relative 3 % for the impulse response)
+    # taper's effect (H ~ 1/w^2 above 0.4 fs: relative 3 % for the impulse response, measured
+    # 3.2 %; 5 % tolerance)
     t, imp = td.impulse_response_full(h, f, FS, taper)
     w0 = 2 * np.pi * F0
     wd = w0 * np.sqrt(1 - ZETA**2)
