@@ -606,21 +606,47 @@ def saturation_notes(ds: xr.Dataset) -> list[str]:
     return [note] if note else []
 
 
-def _tread_from_greens(args: Any, config: Config) -> Config:
-    """``tyreroad springs --greens greens.nc``: the tread recorded in that greens.nc."""
-    if not getattr(args, "greens", None):
-        return config
-    from tyreroad.pipeline.config import config_from_toml_text
-    from tyreroad.tread_model.greens import read_greens
+def tread_from_greens(
+    config: Config, greens: xr.Dataset, source: str = "the greens dataset"
+) -> Config:
+    """``config`` with the ``[tread]`` recorded in ``greens`` (springs made for that tread).
 
-    greens = read_greens(args.greens)
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+    greens : xr.Dataset
+        A greens.nc whose ``config`` attribute holds the TOML it was made from.
+    source : str
+        How to name ``greens`` in an error (e.g. its file name).
+
+    Returns
+    -------
+    Config
+
+    Raises
+    ------
+    DatasetError
+        When ``greens`` records no config (e.g. written by another program).
+    """
+    from tyreroad.pipeline.config import config_from_toml_text
+
     if "config" not in greens.attrs:
         raise DatasetError(
-            f"{args.greens} does not record the tread config it was made for",
+            f"{source} does not record the tread config it was made for",
             "give the tread in [tread] of the config instead of --greens",
         )
     tread = config_from_toml_text(greens.attrs["config"]).tread
     return dataclasses.replace(config, tread=tread)
+
+
+def _tread_from_greens(args: Any, config: Config) -> Config:
+    """``tyreroad springs --greens greens.nc``: the tread recorded in that greens.nc."""
+    if not getattr(args, "greens", None):
+        return config
+    from tyreroad.tread_model.greens import read_greens
+
+    return tread_from_greens(config, read_greens(args.greens), str(args.greens))
 
 
 def ignored_sections(
