@@ -20,9 +20,10 @@ import numpy as np
 import xarray as xr
 
 from tyreroad.errors import SolverError
-from tyreroad.ncio import global_attrs, sha256_file, var_attrs, write_dataset
+from tyreroad.ncio import global_attrs, sha256_file, write_dataset
 from tyreroad.pipeline.config import Config
-from tyreroad.pipeline.stages import REGISTRY, generic_reader, modulus_table_hash
+from tyreroad.pipeline.stages import REGISTRY, modulus_table_hash
+from tyreroad.schema import CONTACT, GREENS, SCHEMAS, SPRINGS
 from tyreroad.tread_model.love import rectangle_displacement
 
 CALLS: Counter = Counter()
@@ -58,16 +59,16 @@ def fake_greens(cfg: Config, progress=None) -> xr.Dataset:
     freq = np.linspace(0.0, fs / 2, 9)
     ds = xr.Dataset(
         {
-            "g": (("time", "offset_y", "offset_x"), g, var_attrs("m N-1 s-1", "Green's function")),
-            "g_static": (("offset_y", "offset_x"), static, var_attrs("m N-1", "static compliance")),
-            "modulus_storage": ("frequency", np.full(9, e0), var_attrs("Pa", "storage modulus")),
-            "modulus_loss": ("frequency", np.zeros(9), var_attrs("Pa", "loss modulus")),
+            "g": GREENS.variable("g", g),
+            "g_static": GREENS.variable("g_static", static),
+            "storage_modulus": GREENS.variable("storage_modulus", np.full(9, e0)),
+            "loss_modulus": GREENS.variable("loss_modulus", np.zeros(9)),
         },
         coords={
-            "time": ("time", dt * np.arange(1, ng + 1), var_attrs("s", "time")),
-            "offset_y": ("offset_y", oy, var_attrs("m", "receiver minus source offset y")),
-            "offset_x": ("offset_x", ox, var_attrs("m", "receiver minus source offset x")),
-            "frequency": ("frequency", freq, var_attrs("Hz", "frequency")),
+            "time": GREENS.variable("time", dt * np.arange(1, ng + 1)),
+            "offset_y": GREENS.variable("offset_y", oy),
+            "offset_x": GREENS.variable("offset_x", ox),
+            "frequency": GREENS.variable("frequency", freq),
         },
     )
     ds.attrs = global_attrs("greens", cfg.section_toml("tread", "grid", "greens"))
@@ -105,24 +106,20 @@ def fake_springs(cfg: Config, progress=None) -> xr.Dataset:
     c = 1e9 * a
     x = cfg.road.origin[0] + a * (np.arange(nx) + 0.5)
     y = cfg.road.origin[1] + a * (np.arange(ny) + 0.5)
-    dims = ("y", "x", "law_sample")
     ds = xr.Dataset(
         {
-            "z_max": (("y", "x"), zmax, var_attrs("m", "highest road height in the element")),
-            "z_min": (("y", "x"), zmin, var_attrs("m", "lowest road height in the element")),
-            "law_compression": (dims, comp, var_attrs("m", "spring compression")),
-            "law_force": (dims, c * comp**1.5, var_attrs("N", "spring force")),
-            "law_stiffness": (dims, 1.5 * c * comp**0.5, var_attrs("N m-1", "spring stiffness")),
-            "law_area": (
-                dims,
-                a * a * np.broadcast_to(s**2, comp.shape),
-                var_attrs("m2", "real contact area"),
+            "z_max": SPRINGS.variable("z_max", zmax),
+            "z_min": SPRINGS.variable("z_min", zmin),
+            "law_compression": SPRINGS.variable("law_compression", comp),
+            "law_force": SPRINGS.variable("law_force", c * comp**1.5),
+            "law_stiffness": SPRINGS.variable("law_stiffness", 1.5 * c * comp**0.5),
+            "law_area": SPRINGS.variable(
+                "law_area", a * a * np.broadcast_to(s**2, comp.shape).copy()
             ),
         },
         coords={
-            "x": ("x", x, var_attrs("m", "element centre x")),
-            "y": ("y", y, var_attrs("m", "element centre y")),
-            "law_sample": ("law_sample", np.arange(16), var_attrs("1", "law sample")),
+            "x": SPRINGS.variable("x", x),
+            "y": SPRINGS.variable("y", y),
         },
     )
     inputs = {"road": sha256_file(cfg.resolve(cfg.road.file))} if cfg.road.file else {}
@@ -154,24 +151,19 @@ def fake_contact(greens: xr.Dataset, springs: xr.Dataset, cfg: Config, progress=
     coeff = springs["law_force"].values[..., -1] / cap**1.5
     force = coeff * np.minimum(comp, cap) ** 1.5
     total = force.sum(axis=(1, 2))
-    dims = ("step", "y", "x")
     ds = xr.Dataset(
         {
-            "approach": ("step", delta, var_attrs("m", "approach")),
-            "total_force": ("step", total, var_attrs("N", "total contact force")),
-            "contact_stiffness": (
-                "step",
-                np.gradient(total, delta),
-                var_attrs("N m-1", "contact stiffness"),
-            ),
-            "active_elements": ("step", (force > 0).sum(axis=(1, 2)), var_attrs("1", "active")),
-            "element_force": (dims, force, var_attrs("N", "element force")),
-            "compression": (dims, comp, var_attrs("m", "spring compression")),
+            "approach": CONTACT.variable("approach", delta),
+            "total_force": CONTACT.variable("total_force", total),
+            "contact_stiffness": CONTACT.variable("contact_stiffness", np.gradient(total, delta)),
+            "active_elements": CONTACT.variable("active_elements", (force > 0).sum(axis=(1, 2))),
+            "element_force": CONTACT.variable("element_force", force),
+            "compression": CONTACT.variable("compression", comp),
         },
         coords={
-            "step": ("step", np.arange(delta.size), var_attrs("1", "approach step")),
-            "x": springs["x"],
-            "y": springs["y"],
+            "step": CONTACT.variable("step", np.arange(delta.size)),
+            "x": CONTACT.variable("x", springs["x"].values),
+            "y": CONTACT.variable("y", springs["y"].values),
         },
     )
     ds.attrs = global_attrs("contact", cfg.section_toml("contact"))
@@ -202,18 +194,18 @@ def _springs_figures_without_road(ds: xr.Dataset, out_dir: Path, config=None) ->
     return REGISTRY["springs"].figures(ds, out_dir, None)
 
 
-#: The real registry with each stage's computation (and reader) replaced by a stand-in; sections,
-#: keys, upstream wiring, notes and the CLI are the real ones.
+#: The real registry with each stage's computation replaced by a stand-in; sections, keys,
+#: upstream wiring, notes, the CLI and the readers are the real ones (the stand-ins' datasets are
+#: built from the schemas, so the real readers accept them).
 FAKE_STAGES = (
-    REGISTRY.replace("greens", compute=fake_greens, read=generic_reader("greens"))
+    REGISTRY.replace("greens", compute=fake_greens)
     .replace(
         "springs",
         compute=fake_springs,
-        read=generic_reader("springs"),
         hashes=(modulus_table_hash, fake_road_hashes),
         figures=_springs_figures_without_road,
     )
-    .replace("contact", compute=fake_contact, read=generic_reader("contact"))
+    .replace("contact", compute=fake_contact)
 )
 
 
@@ -228,13 +220,24 @@ def main(argv: list[str]) -> None:
 
 # --- the fakes themselves must keep the schema, or the tests built on them prove nothing ------
 def test_fake_datasets_follow_the_schema(tmp_path):
+    from tyreroad.contact.interface.springs import read_springs
+    from tyreroad.contact.solver.dataset import check_compatible, read_contact
+    from tyreroad.tread_model.greens import read_greens
+
     cfg = Config()
     g = fake_greens(cfg)
     s = fake_springs(cfg)
     c = fake_contact(g, s, cfg)
+    readers = {"greens": read_greens, "springs": read_springs, "contact": read_contact}
     for kind, ds in (("greens", g), ("springs", s), ("contact", c)):
         write_dataset(ds, tmp_path / f"{kind}.nc")  # raises on missing units/long_name
-        assert generic_reader(kind)(tmp_path / f"{kind}.nc").attrs["tyreroad_kind"] == kind
+        # the real readers check variables, dims, units and attributes against the schema
+        back = readers[kind](tmp_path / f"{kind}.nc")
+        assert back.attrs["tyreroad_kind"] == kind
+        # a fake may write less than the real stage, but nothing the schema does not declare
+        assert SCHEMAS[kind].undeclared(back) == []
+    # the contact solver would accept the fake pair: same elements and tread, offsets that fit
+    check_compatible(g, s)
     # dt * sum_j g[j] is the static compliance once the response has decayed (0-based g);
     # the creep has decayed to exp(-256/8) ~ 1e-14 of the step at the end of the record.
     dt = 1.0 / cfg.greens.sampling_frequency
