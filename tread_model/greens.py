@@ -5,7 +5,8 @@
 (:mod:`.layer`), the element frequency response over all offsets
 (:mod:`.element`: Love's rectangle for the half-space part, a radial wavenumber
 quadrature for the rest) and the causal time-domain transform (:mod:`.timedomain`).
-The result is the greens.nc dataset (docs/design.md, "Datasets").
+E(omega), E* and U_z come from one :class:`~tyreroad.tread_model.tread.Tread` built from
+``[tread]``. The result is the greens.nc dataset, its schema :data:`tyreroad.schema.GREENS`.
 
 Symmetry: the response depends on |offset_x|, |offset_y| and is symmetric under x <-> y (square
 elements, axisymmetric layer), so it is computed once per unordered pair (|ix|, |iy|) and copied to
@@ -35,7 +36,6 @@ from tyreroad.schema import GREENS, read_dataset
 from tyreroad.tread_model import element as el
 from tyreroad.tread_model import timedomain as td
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
-from tyreroad.tread_model.modulus import Modulus
 from tyreroad.tread_model.tread import Tread
 
 REFERENCES = (
@@ -461,25 +461,6 @@ def _check_record(res: ElementGreens, numerics: Numerics) -> None:
         "and the exact static compliance would be lost",
         fix,
     )
-
-
-def layer_from_config(tread: TreadConfig) -> tuple[Tread, Modulus]:
-    """The :class:`Tread` of a ``[tread]`` config and its modulus model.
-
-    Parameters
-    ----------
-    tread : TreadConfig
-        The ``[tread]`` section.
-
-    Returns
-    -------
-    tread : Tread
-        The layer.
-    modulus : Modulus
-        Its modulus model.
-    """
-    layer = Tread.from_config(tread)
-    return layer, layer.modulus
 
 
 def compute_greens(
