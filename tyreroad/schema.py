@@ -202,9 +202,7 @@ class Schema:
             if var.name not in ds.variables:
                 continue
             dims = ds[var.name].dims
-            if tuple(d for d in dims if d in var.dims) != var.dims or not set(var.dims) <= set(
-                dims
-            ):
+            if tuple(d for d in dims if d in var.dims) != var.dims:
                 raise DatasetError(
                     f"{where}: {var.name} has dims {dims}, expected {var.dims}",
                     f"recreate the file with 'tyreroad {_command(self.kind)}'",
