@@ -253,7 +253,18 @@ def _format_warning(message, category, filename, lineno, line=None) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``tyreroad`` with ``argv`` (default: the command line); return the exit status."""
+    """Run ``tyreroad`` with ``argv``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``tyreroad`` (default: the command line).
+
+    Returns
+    -------
+    int
+        The exit status: 0, 1 (a sweep with failed cases), 2 (bad input), 130 (interrupted).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.formatwarning = _format_warning

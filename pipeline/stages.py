@@ -186,7 +186,17 @@ class Stage:
         return self.output or f"{self.name}.nc"
 
     def replace(self, **changes: Any) -> Stage:
-        """A copy with ``changes`` (e.g. a stand-in ``compute`` in tests)."""
+        """A copy with ``changes`` (e.g. a stand-in ``compute`` in tests).
+
+        Parameters
+        ----------
+        **changes
+            Fields of :class:`Stage` and their new values.
+
+        Returns
+        -------
+        Stage
+        """
         return dataclasses.replace(self, **changes)
 
 
@@ -265,13 +275,32 @@ class Registry(Mapping[str, Stage]):
         return Registry(s.replace(**changes) if n == name else s for n, s in self._stages.items())
 
     def with_stage(self, stage: Stage) -> Registry:
-        """A new registry with ``stage`` registered after the others; self is kept."""
+        """A new registry with ``stage`` registered after the others; self is kept.
+
+        Parameters
+        ----------
+        stage : Stage
+            The stage to add (see :meth:`register`).
+
+        Returns
+        -------
+        Registry
+        """
         return Registry([*self._stages.values(), stage])
 
     def plan(self, config: Config) -> list[Stage]:
         """The stages ``tyreroad run`` executes for ``config``, upstream first.
 
         A stage runs when its ``when`` allows and all its upstream stages run.
+
+        Parameters
+        ----------
+        config : Config
+            The whole config.
+
+        Returns
+        -------
+        list of Stage
         """
         planned: dict[str, Stage] = {}
         for name, stage in self._stages.items():
@@ -281,14 +310,39 @@ class Registry(Mapping[str, Stage]):
         return list(planned.values())
 
     def sections(self, stages: Iterable[Stage] | None = None) -> tuple[str, ...]:
-        """The config sections that ``stages`` (default: all) read, in registry order."""
+        """The config sections that ``stages`` read, in registry order, each once.
+
+        Parameters
+        ----------
+        stages : iterable of Stage, optional
+            Default: every registered stage.
+
+        Returns
+        -------
+        tuple of str
+        """
         out: dict[str, None] = {}
         for stage in self._stages.values() if stages is None else stages:
             out.update(dict.fromkeys(stage.sections))
         return tuple(out)
 
     def command(self, subcommand: str) -> Stage:
-        """The stage whose subcommand is ``subcommand``."""
+        """The stage whose subcommand is ``subcommand``.
+
+        Parameters
+        ----------
+        subcommand : str
+            E.g. ``"green"``.
+
+        Returns
+        -------
+        Stage
+
+        Raises
+        ------
+        KeyError
+            When no stage has that subcommand.
+        """
         for stage in self._stages.values():
             if stage.command is not None and stage.command.name == subcommand:
                 return stage
@@ -339,6 +393,19 @@ def stage_keys(
 def file_hash(config: Config, name: str | None, what: str) -> dict[str, str]:
     """``{what: sha256}`` of the file ``name`` (relative to the config's folder); ``{}`` for None.
 
+    Parameters
+    ----------
+    config : Config
+        The whole config (resolves relative paths).
+    name : str or None
+        The file as the config names it.
+    what : str
+        The dotted config key naming it (the input's name in the key and in errors).
+
+    Returns
+    -------
+    dict of str to str
+
     Raises
     ------
     InputError
@@ -355,7 +422,18 @@ def file_hash(config: Config, name: str | None, what: str) -> dict[str, str]:
 
 
 def modulus_table_hash(config: Config) -> dict[str, str]:
-    """sha256 of the ``[tread.modulus] table_file`` when the modulus model is ``table``."""
+    """sha256 of the ``[tread.modulus] table_file`` when the modulus model is ``table``.
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+
+    Returns
+    -------
+    dict of str to str
+        ``{"tread.modulus.table_file": sha256}``, or empty.
+    """
     modulus = config.tread.modulus
     table = modulus.table_file if modulus.model == "table" else None
     return file_hash(config, table, "tread.modulus.table_file")
@@ -365,6 +443,21 @@ def road_hashes(config: Config) -> dict[str, str]:
     """sha256 of the road's source: the road file, or the bundled road.
 
     A synthetic road's recipe is already in the ``[road]`` TOML of the springs key.
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+
+    Returns
+    -------
+    dict of str to str
+        ``{"road": sha256}``, or empty for a synthetic road.
+
+    Raises
+    ------
+    InputError
+        When ``[road] file`` does not exist.
     """
     from tyreroad.ncio import sha256_file
 
@@ -391,7 +484,18 @@ def road_hashes(config: Config) -> dict[str, str]:
 
 
 def history_hash(config: Config) -> dict[str, str]:
-    """sha256 of ``[contact] history_file`` when the loading history comes from a file."""
+    """sha256 of ``[contact] history_file`` when the loading history comes from a file.
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+
+    Returns
+    -------
+    dict of str to str
+        ``{"contact.history_file": sha256}``, or empty.
+    """
     contact = config.contact
     uses_file = contact.loading == "history" and contact.history == "file"
     return file_hash(config, contact.history_file if uses_file else None, "contact.history_file")
@@ -399,7 +503,17 @@ def history_hash(config: Config) -> dict[str, str]:
 
 # --- running one stage ---------------------------------------------------------------------------
 def partial_path(output: str | Path) -> Path:
-    """Where the partial result of a failed stage goes: ``contact.nc`` -> ``contact.partial.nc``."""
+    """Where the partial result of a failed stage goes: ``contact.nc`` -> ``contact.partial.nc``.
+
+    Parameters
+    ----------
+    output : str or Path
+        The stage's output file.
+
+    Returns
+    -------
+    Path
+    """
     return Path(output).with_suffix(".partial.nc")
 
 
@@ -445,6 +559,15 @@ def run_stage(
 
 def print_notes(stage: Stage, ds: xr.Dataset, who: str = "tyreroad") -> list[str]:
     """Print the stage's warnings about ``ds`` to stderr as ``<who>: warning: ...``.
+
+    Parameters
+    ----------
+    stage : Stage
+        The stage that made ``ds`` (its ``notes``).
+    ds : xr.Dataset
+        The computed dataset.
+    who : str
+        The prefix (``tyreroad``, or ``tyreroad contact`` for a subcommand).
 
     Returns
     -------
@@ -544,7 +667,18 @@ def _figures(function: str, road: bool = False) -> Figures:
 
 
 def generic_reader(kind: str) -> Callable[[Path], xr.Dataset]:
-    """A schema-free reader that checks only the dataset kind (for stand-in stages in tests)."""
+    """A schema-free reader that checks only the dataset kind (for stand-in stages in tests).
+
+    Parameters
+    ----------
+    kind : str
+        The ``tyreroad_kind`` the file must have.
+
+    Returns
+    -------
+    callable
+        ``read(path) -> xr.Dataset``.
+    """
 
     def read(path: Path) -> xr.Dataset:
         from tyreroad.ncio import open_dataset
@@ -556,7 +690,19 @@ def generic_reader(kind: str) -> Callable[[Path], xr.Dataset]:
 
 
 def compute_greens_stage(config: Config, progress: ProgressCallback | None) -> xr.Dataset:
-    """greens.nc from ``[tread] [grid] [greens]``."""
+    """greens.nc from ``[tread] [grid] [greens]`` (``tyreroad.tread_model.greens``).
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+    progress : callable or None
+        ``progress(done, total, what)``.
+
+    Returns
+    -------
+    xr.Dataset
+    """
     from tyreroad.tread_model.greens import compute_greens
 
     return compute_greens(
@@ -569,7 +715,19 @@ def compute_greens_stage(config: Config, progress: ProgressCallback | None) -> x
 
 
 def compute_springs_stage(config: Config, progress: ProgressCallback | None) -> xr.Dataset:
-    """springs.nc from ``[tread] [grid] [road] [springs]`` and the road."""
+    """springs.nc from ``[tread] [grid] [road] [springs]`` and the road the config names.
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+    progress : callable or None
+        ``progress(done, total, what)``.
+
+    Returns
+    -------
+    xr.Dataset
+    """
     from tyreroad.contact.interface.springs import compute_springs
     from tyreroad.contact.road.windows import load_road
 
@@ -588,7 +746,23 @@ def compute_springs_stage(config: Config, progress: ProgressCallback | None) -> 
 def compute_contact_stage(
     greens: xr.Dataset, springs: xr.Dataset, config: Config, progress: ProgressCallback | None
 ) -> xr.Dataset:
-    """contact.nc from greens.nc, springs.nc and ``[contact]``."""
+    """contact.nc from greens.nc, springs.nc and ``[contact]``.
+
+    Parameters
+    ----------
+    greens : xr.Dataset
+        The tread's Green's functions.
+    springs : xr.Dataset
+        The road window's interfacial laws.
+    config : Config
+        The whole config (only ``[contact]`` is read).
+    progress : callable or None
+        ``progress(done, total, what)``.
+
+    Returns
+    -------
+    xr.Dataset
+    """
     from tyreroad.contact.solver.dataset import compute_contact
 
     return compute_contact(
@@ -597,7 +771,17 @@ def compute_contact_stage(
 
 
 def saturation_notes(ds: xr.Dataset) -> list[str]:
-    """The saturation warning of a contact dataset (springs compressed past their law), if any."""
+    """The saturation warning of a contact dataset (springs compressed past their law), if any.
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A contact dataset (``saturated_elements(step)`` when the solver counted them).
+
+    Returns
+    -------
+    list of str
+    """
     if "saturated_elements" not in ds:  # checked first: no solver import for other datasets
         return []
     from tyreroad.contact.solver.dataset import saturation_note
@@ -652,8 +836,25 @@ def _tread_from_greens(args: Any, config: Config) -> Config:
 def ignored_sections(
     args: Any, config: Config, upstream: Mapping[str, xr.Dataset | None]
 ) -> list[str]:
-    """``contact`` takes the tread and grid from the datasets: name every [tread] or [grid] value
-    the config file sets that disagrees with them, so it is not silently ignored."""
+    """Config values that ``tyreroad contact`` ignores because the datasets fix them.
+
+    ``contact`` takes the tread and grid from greens.nc and springs.nc: every [tread] or [grid]
+    value the config file sets that disagrees with them is named, so it is not silently ignored.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The subcommand's arguments (``config``: the config file).
+    config : Config
+        The config read from it.
+    upstream : mapping
+        ``{"greens": xr.Dataset, "springs": xr.Dataset}``.
+
+    Returns
+    -------
+    list of str
+        One warning per disagreeing value.
+    """
     import tomllib
 
     greens, springs = upstream["greens"], upstream["springs"]
