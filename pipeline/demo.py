@@ -54,8 +54,22 @@ def positions() -> dict[str, tuple[float, float]]:
 
 
 def stiffness_at(ds: xr.Dataset, force: float) -> float | None:
-    """Contact stiffness [N/m] at total force ``force`` [N] (linear interpolation on the loading
-    branch), or None if the load is not reached."""
+    """Contact stiffness [N/m] at total force ``force`` [N], or None if the load is not reached.
+
+    Linear interpolation on the loading branch (up to the largest force).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A contact dataset (``total_force`` [N], ``contact_stiffness`` [N m-1] along ``step``).
+    force : float
+        The total force [N].
+
+    Returns
+    -------
+    float or None
+        The stiffness [N m-1].
+    """
     f = np.asarray(ds["total_force"].values, float)
     k = np.asarray(ds["contact_stiffness"].values, float)
     good = np.isfinite(f) & np.isfinite(k)
@@ -67,7 +81,19 @@ def stiffness_at(ds: xr.Dataset, force: float) -> float | None:
 
 
 def demo_configs(base: Config) -> dict[str, Config]:
-    """The three jobs of the demo as configs: positions, rigid at A, discretisation sweep."""
+    """The three jobs of the demo as configs: positions, rigid at A, discretisation sweep.
+
+    Parameters
+    ----------
+    base : Config
+        The standard case (the demo's approach of 0.6 mm).
+
+    Returns
+    -------
+    dict of str to Config
+        ``positions`` (a zip sweep over the origins A-D), ``rigid`` (the rigid formulation at A)
+        and ``discretisation`` (10 x 10 ... 20 x 20 elements over the 2 cm window at A).
+    """
     pos = positions()
     data = config_dict(base)
     a = pos["A"]
@@ -185,7 +211,22 @@ def write_figures(
 
 
 def report(results: dict[str, Any], k_flat: float, seconds: float) -> str:
-    """report.md: the numbers the paper quotes, from this run."""
+    """report.md: the numbers the paper quotes, from this run; each section once.
+
+    Parameters
+    ----------
+    results : dict
+        The results of the three jobs and ``rigid_config`` (:func:`run_demo`).
+    k_flat : float
+        The flat full-contact stiffness ``1^T G^-1 1`` [N m-1].
+    seconds : float
+        The wall time of the run [s].
+
+    Returns
+    -------
+    str
+        Markdown text.
+    """
     pos = _cases(results["positions"]["dataset"])
     disc = _cases(results["discretisation"]["dataset"])
     with xr.open_dataset(results["rigid"]["contact"]) as handle:
@@ -282,7 +323,31 @@ def run_demo(
     figures: bool = True,
     base: Config | None = None,
 ) -> dict[str, Any]:
-    """Run the demo into ``out``; returns the results of the three jobs and the report path."""
+    """Run the demo into ``out`` through the cache.
+
+    Parameters
+    ----------
+    out : str or Path
+        The demo folder (``report.md``, ``demo.json``, the jobs' results, ``figures/``).
+    cache_dir : str or Path, optional
+        The cache folder (default as for ``tyreroad run``).
+    workers : int
+        dask workers for the two sweeps (0: serial in this process).
+    stages : Registry, optional
+        The stages (default :data:`tyreroad.pipeline.stages.REGISTRY`; tests pass stand-ins).
+    log : callable
+        One-line progress messages.
+    figures : bool
+        Draw the figures (skipped when drawn before from the same results).
+    base : Config, optional
+        The case to run (default: the standard case with a 0.6 mm approach).
+
+    Returns
+    -------
+    dict
+        The results of the three jobs (``positions``, ``rigid``, ``discretisation``), ``report``
+        (the path of report.md), ``seconds`` and ``figures``.
+    """
     start = time.perf_counter()
     stages = stages_module.REGISTRY if stages is None else stages
     out = Path(out)
@@ -360,7 +425,18 @@ def _figures_once(out: Path, results, configs, stages: Registry, log) -> list[Pa
 
 
 def main_demo(args: argparse.Namespace) -> int:
-    """``tyreroad demo [--out DIR] [--cache-dir DIR] [--workers N]``."""
+    """``tyreroad demo [--out DIR] [--cache-dir DIR] [--workers N]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``out``, ``cache_dir``, ``workers``.
+
+    Returns
+    -------
+    int
+        0, or 1 when a case failed.
+    """
     results = run_demo(args.out, args.cache_dir, workers=args.workers)
     print((Path(args.out) / "report.md").read_text())
     return 1 if any(results[j]["failed"] for j in ("positions", "discretisation")) else 0
