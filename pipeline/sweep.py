@@ -57,6 +57,18 @@ CONNECT_TIMEOUT = 5.0  # [s] an unreachable scheduler fails after this long
 
 @dataclass(frozen=True)
 class SweepCase:
+    """One case of a sweep.
+
+    Attributes
+    ----------
+    name : str
+        Its label (``sweep.names``, or the values joined).
+    values : dict
+        The swept dotted config keys and this case's values.
+    config : Config
+        The whole config of the case (without [sweep]).
+    """
+
     name: str
     values: dict[str, Any]
     config: Config
@@ -118,7 +130,18 @@ def _field(dotted: str) -> dataclasses.Field:
 
 
 def field_units(dotted: str) -> str:
-    """Units of a dotted config key as declared by its ``option`` ("1" when none)."""
+    """Units of a dotted config key as declared by its ``option`` ("1" when none).
+
+    Parameters
+    ----------
+    dotted : str
+        E.g. ``"road.origin"``.
+
+    Returns
+    -------
+    str
+        UDUNITS spelling (``"m"``), ``"1"`` for a pure number or an unknown key.
+    """
     try:
         return _field(dotted).metadata.get("units") or "1"
     except ConfigError:
@@ -126,12 +149,39 @@ def field_units(dotted: str) -> str:
 
 
 def config_dict(config: Config) -> dict[str, dict]:
-    """The config as nested TOML-ready dicts (defaults filled in), without [sweep]."""
+    """The config as nested TOML-ready dicts (defaults filled in), without [sweep].
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+
+    Returns
+    -------
+    dict of str to dict
+    """
     return {name: getattr(config, name).to_dict() for name in (*SWEEPABLE, "cache")}
 
 
 def with_values(config: Config, values: dict[str, Any]) -> Config:
-    """``config`` with dotted keys set to ``values``, validated again, and no [sweep]."""
+    """``config`` with dotted keys set to ``values``, validated again, and no [sweep].
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+    values : dict
+        Dotted config key -> value (in the key's config units, e.g. [m]).
+
+    Returns
+    -------
+    Config
+
+    Raises
+    ------
+    ConfigError
+        For an unknown key or a value the key does not accept (naming the case).
+    """
     data = config_dict(config)
     for dotted, value in values.items():
         _field(dotted)
@@ -156,7 +206,23 @@ def _label(value: Any) -> str:
 
 
 def expand_sweep(config: Config) -> list[SweepCase]:
-    """The cases of ``config.sweep`` (product or zip of the parameter lists)."""
+    """The cases of ``config.sweep`` (product or zip of the parameter lists).
+
+    Parameters
+    ----------
+    config : Config
+        A config with a [sweep] table.
+
+    Returns
+    -------
+    list of SweepCase
+
+    Raises
+    ------
+    ConfigError
+        For an empty sweep, unknown keys, lists of unequal length in zip mode, or names that do
+        not match the cases.
+    """
     sweep = config.sweep
     params = dict(sweep.parameters)
     if not params:
@@ -248,7 +314,19 @@ def _all_cached(config: Config, cache_dir: Path, stages: Registry) -> bool:
 # --- the cluster -------------------------------------------------------------------------------
 @contextlib.contextmanager
 def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
-    """A dask.distributed client: to ``scheduler`` (tcp://HOST:PORT) or a new local cluster."""
+    """A dask.distributed client: to ``scheduler`` (tcp://HOST:PORT) or a new local cluster.
+
+    Parameters
+    ----------
+    scheduler : str or None
+        An existing scheduler's address; None starts a ``LocalCluster``.
+    workers : int
+        Worker processes of the local cluster (one thread each).
+
+    Yields
+    ------
+    distributed.Client
+    """
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -281,7 +359,15 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
 class Workers:
     """Where sweep cases run: a dask client made on first use and shared by several sweeps
     (so the demo starts one cluster, and a fully cached sweep starts none). Use as a context
-    manager; ``workers = 0`` without ``scheduler`` means a serial loop in this process."""
+    manager; ``workers = 0`` without ``scheduler`` means a serial loop in this process.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        A dask scheduler address tcp://HOST:PORT.
+    workers : int
+        Local worker processes (0 with no scheduler: serial).
+    """
 
     def __init__(self, scheduler: str | None = None, workers: int = 2):
         self.scheduler = scheduler
@@ -291,14 +377,17 @@ class Workers:
 
     @property
     def serial(self) -> bool:
+        """Whether cases run in this process, one after the other."""
         return self.workers == 0 and not self.scheduler
 
     def describe(self) -> str:
+        """Where cases run, for the log (``serial``, ``local cluster, 2 workers``, an address)."""
         if self.scheduler:
             return self.scheduler
         return "serial" if self.serial else f"local cluster, {self.workers} workers"
 
     def client(self) -> Any:
+        """The dask client, connected or started on first use."""
         if self._client is None:
             self._client = self._stack.enter_context(dask_client(self.scheduler, self.workers))
         return self._client
@@ -322,8 +411,32 @@ def run_cases(
     progress: ProgressCallback | None = None,
     log: Callable[[str], None] = print,
 ) -> tuple[dict[str, dict], dict[str, str]]:
-    """Run ``cases`` (``workers``: a count of local workers, or a shared :class:`Workers`);
-    return (finished results by name, error messages by name)."""
+    """Run ``cases``; a failing case is reported and the others are kept.
+
+    Parameters
+    ----------
+    cases : list of SweepCase
+        The cases.
+    cache_dir : Path
+        The shared cache folder (workers must see it).
+    scheduler : str, optional
+        A dask scheduler address (when ``workers`` is a count).
+    workers : int or Workers
+        A count of local workers, or a shared :class:`Workers`.
+    use_cache : bool
+        Run through the cache (the shared Green's functions are computed first).
+    stages : Registry, optional
+        The stages (default :data:`tyreroad.pipeline.stages.REGISTRY`).
+    progress : callable, optional
+        ``progress(done, total, "sweep cases")``.
+    log : callable
+        One line per finished case.
+
+    Returns
+    -------
+    tuple of dict
+        (finished outcomes by name, error messages by name).
+    """
     if not isinstance(workers, Workers):
         with Workers(scheduler, workers) as pool:
             return run_cases(
@@ -444,6 +557,25 @@ def combine(cases: list[SweepCase], done: dict[str, dict], failed: dict[str, str
     Per-element variables (dims y, x) are kept when every case has the same grid shape; their
     road coordinates then become ``element_x(case, x)`` / ``element_y(case, y)``, since windows at
     different origins cover different parts of the road.
+
+    Parameters
+    ----------
+    cases : list of SweepCase
+        All cases, in order.
+    done : dict
+        Outcomes of the finished cases by name (their ``contact`` datasets).
+    failed : dict
+        Error messages of the failed cases by name (kept in the ``sweep_failed`` attribute).
+
+    Returns
+    -------
+    xr.Dataset
+        The contact variables along ``case``, the swept values as coordinates.
+
+    Raises
+    ------
+    InputError
+        When every case failed.
     """
     finished = [c for c in cases if c.name in done]
     if not finished:
@@ -565,8 +697,34 @@ def run_sweep(
 ) -> dict[str, Any]:
     """Run the [sweep] of ``config``; write ``sweep.nc``, ``cases/<name>/*.nc`` and figures.
 
-    Returns ``{"dataset": Path, "cases": [names finished], "failed": {name: message},
-    "results": {name: outcome}, "seconds": s}``.
+    Parameters
+    ----------
+    config : Config
+        A config with a [sweep] table.
+    out_dir : str or Path
+        The sweep folder.
+    cache_dir : str or Path, optional
+        The cache folder (default as for ``tyreroad run``).
+    scheduler : str, optional
+        A dask scheduler address tcp://HOST:PORT.
+    workers : int or Workers
+        Local dask workers (0: serial), or a shared :class:`Workers`.
+    figures : bool
+        Draw the sweep's figures (skipped when drawn before from the same results).
+    use_cache : bool, optional
+        Default ``[cache] enabled``.
+    progress : callable, optional
+        ``progress(done, total, "sweep cases")``.
+    stages : Registry, optional
+        The stages (default :data:`tyreroad.pipeline.stages.REGISTRY`).
+    log : callable
+        One-line messages.
+
+    Returns
+    -------
+    dict
+        ``{"dataset": Path, "cases": [names finished], "failed": {name: message},
+        "results": {name: outcome}, "seconds": s, "figures": [Path, ...]}``.
     """
     start = time.perf_counter()
     stages = stages_module.REGISTRY if stages is None else stages
