@@ -51,7 +51,22 @@ plt.rcParams.update(
 
 
 def save(fig: plt.Figure, out_dir: Path, name: str) -> list[Path]:
-    """Save ``fig`` as ``name.png`` and ``name.pdf`` in ``out_dir``; close it."""
+    """Save ``fig`` as ``name.png`` and ``name.pdf`` in ``out_dir``; close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    out_dir : Path
+        The folder (created).
+    name : str
+        The file stem.
+
+    Returns
+    -------
+    list of Path
+        The two files.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for fmt in FORMATS:
@@ -79,6 +94,20 @@ def _modulus_parts(ds: xr.Dataset) -> tuple[xr.DataArray, xr.DataArray] | None:
 
 
 def plot_modulus(ds: xr.Dataset, out_dir: Path) -> list[Path]:
+    """The tread modulus: storage E'(f) and loss E''(f) [Pa] against frequency [Hz].
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A greens.nc (its modulus variables on ``frequency``).
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     parts = _modulus_parts(ds)
     if parts is None:
         return []
@@ -96,7 +125,20 @@ def plot_modulus(ds: xr.Dataset, out_dir: Path) -> list[Path]:
 
 
 def plot_greens_time(ds: xr.Dataset, out_dir: Path) -> list[Path]:
-    """Self term and neighbours of g against time, and the step responses dt*cumsum(g)."""
+    """Self term and neighbours of g against time, and the step responses dt*cumsum(g).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A greens.nc (``g`` [m N-1 s-1] on ``time``, ``offset_y``, ``offset_x``).
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     g = ds["g"]
     a = float(ds.attrs.get("element_size", abs(float(ds["offset_x"][1] - ds["offset_x"][0]))))
     t = ds["time"].values
@@ -135,7 +177,20 @@ def plot_greens_time(ds: xr.Dataset, out_dir: Path) -> list[Path]:
 
 def plot_greens_static(ds: xr.Dataset, out_dir: Path) -> list[Path]:
     """The static compliance map (symmetric-log colours: the far field is orders of magnitude
-    below the self term and may change sign on a bonded layer) and its cut along x."""
+    below the self term and may change sign on a bonded layer) and its cut along x.
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A greens.nc (``g_static`` [m N-1]).
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     gs = ds["g_static"]
     values = gs.values * UM
     peak = float(np.abs(values).max())
@@ -168,7 +223,22 @@ def _edges(centres: np.ndarray, size: float) -> np.ndarray:
 def plot_road_window(
     springs: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
 ) -> list[Path]:
-    """The road heights in the window (if given) with the element grid, and z_max per element."""
+    """The road heights in the window (if given) with the element grid, and z_max per element.
+
+    Parameters
+    ----------
+    springs : xr.Dataset
+        A springs.nc (``z_max`` [m] on the element centres ``x``, ``y`` [m]).
+    out_dir : Path
+        The figure folder.
+    road : xr.DataArray, optional
+        The road heights [m] the window was cut from.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     x, y = springs["x"].values, springs["y"].values
     a = float(springs.attrs.get("element_size", x[1] - x[0] if x.size > 1 else 1e-3))
     xe, ye = _edges(x, a), _edges(y, a)
@@ -218,7 +288,20 @@ def plot_road_window(
 
 
 def selected_elements(springs: xr.Dataset, count: int = 5) -> list[tuple[int, int]]:
-    """``count`` elements spread over the range of z_max (highest first), as (iy, ix)."""
+    """``count`` elements spread over the range of z_max (highest first), as (iy, ix).
+
+    Parameters
+    ----------
+    springs : xr.Dataset
+        A springs.nc.
+    count : int
+        How many elements.
+
+    Returns
+    -------
+    list of tuple of int
+        (iy, ix) of each element.
+    """
     zmax = springs["z_max"].values
     order = np.argsort(zmax, axis=None)[::-1]
     picks = order[np.linspace(0, order.size - 1, min(count, order.size)).round().astype(int)]
@@ -227,7 +310,20 @@ def selected_elements(springs: xr.Dataset, count: int = 5) -> list[tuple[int, in
 
 def plot_stiffness_functions(springs: xr.Dataset, out_dir: Path) -> list[Path]:
     """Stiffness k(zeta) and force F(zeta) of five elements spread over the peak heights (paper
-    Fig. 7). k rises by orders of magnitude towards saturation, so its axis is logarithmic."""
+    Fig. 7). k rises by orders of magnitude towards saturation, so its axis is logarithmic.
+
+    Parameters
+    ----------
+    springs : xr.Dataset
+        A springs.nc (``law_compression`` [m], ``law_stiffness`` [N m-1], ``law_force`` [N]).
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 4.0), layout="constrained")
     for (iy, ix), style in zip(selected_elements(springs), LINESTYLES, strict=False):
         comp = springs["law_compression"].values[iy, ix]
@@ -261,7 +357,29 @@ def plot_relations(
     force_marks: Mapping[float, str] | None = None,
 ) -> list[Path]:
     """One figure per relation with one line per labelled contact result; ``force_marks``
-    ({force [N]: label}) draws reference loads on the force axes."""
+    ({force [N]: label}) draws reference loads on the force axes.
+
+    Parameters
+    ----------
+    curves : mapping
+        Label -> contact dataset (``approach`` [m], ``total_force`` [N],
+        ``contact_stiffness`` [N m-1] along ``step``).
+    out_dir : Path
+        The figure folder.
+    name : str
+        File stem; each relation is appended (``<name>_stiffness_force``).
+    title : str
+        Figure title prefix.
+    which : sequence of str
+        Relations to draw: ``force-indentation``, ``stiffness-indentation``, ``stiffness-force``.
+    force_marks : mapping, optional
+        Reference loads {force [N]: label}.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     axes_spec = {
         "force-indentation": (
             "indentation (approach) δ [µm]",
@@ -300,7 +418,20 @@ def plot_relations(
 
 
 def step_at_force(ds: xr.Dataset, force: float) -> int | None:
-    """The first step whose total force reaches ``force`` [N], or None."""
+    """The first step whose total force reaches ``force`` [N], or None.
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A contact dataset.
+    force : float
+        The total force [N].
+
+    Returns
+    -------
+    int or None
+        The step index.
+    """
     reached = np.nonzero(ds["total_force"].values >= force)[0]
     return int(reached[0]) if reached.size else None
 
@@ -308,7 +439,24 @@ def step_at_force(ds: xr.Dataset, force: float) -> int | None:
 def plot_force_maps(
     ds: xr.Dataset, out_dir: Path, loads: Sequence[float] | None = None, name: str = "force_maps"
 ) -> list[Path]:
-    """Element force maps at chosen total loads [N] (default: 1/4, 1/2 and all of the maximum)."""
+    """Element force maps at chosen total loads [N] (default: 1/4, 1/2 and all of the maximum).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A contact dataset with ``element_force`` [N] on (``step``, ``y``, ``x``).
+    out_dir : Path
+        The figure folder.
+    loads : sequence of float, optional
+        Total loads [N] of the maps.
+    name : str
+        The file stem.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     if "element_force" not in ds:
         return []
     fmax = float(ds["total_force"].max())
@@ -350,7 +498,20 @@ def plot_force_maps(
 
 
 def plot_time_history(ds: xr.Dataset, out_dir: Path) -> list[Path]:
-    """Approach, total force and active elements against time (``method = "time"``)."""
+    """Approach, total force and active elements against time (``method = "time"``).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A contact dataset with ``time`` [s] (time stepping).
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     if "time" not in ds:
         return []
     t = ds["time"].values * 1e3
@@ -367,7 +528,20 @@ def plot_time_history(ds: xr.Dataset, out_dir: Path) -> list[Path]:
 
 
 def plot_road(ds: xr.Dataset, out_dir: Path) -> list[Path]:
-    """The heights of a road dataset (netCDF road schema)."""
+    """The heights of a road dataset (netCDF road schema).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A road dataset (``height`` [m] on ``x``, ``y`` [m]).
+    out_dir : Path
+        The figure folder.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     height = ds["height"]
     fig, ax = plt.subplots(figsize=(5.6, 4.6), layout="constrained")
     if height.ndim == 2:
@@ -457,7 +631,27 @@ def contact_figures(ds: xr.Dataset, out_dir: Path) -> list[Path]:
 
 
 def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None) -> list[Path]:
-    """All figures that fit ``ds`` (by its ``tyreroad_kind``)."""
+    """All figures that fit ``ds`` (by its ``tyreroad_kind``).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A greens, springs, contact (or sweep) or road dataset.
+    out_dir : Path
+        The figure folder.
+    road : xr.DataArray, optional
+        The road under a springs.nc window.
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+
+    Raises
+    ------
+    DatasetError
+        When nothing fits the dataset.
+    """
     kind = ds.attrs.get("tyreroad_kind")
     out_dir = Path(out_dir)
     if kind == "greens":
@@ -482,7 +676,20 @@ def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
 
 
 def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[Path]:
-    """Figures of one dataset file into ``out_dir`` (default: beside the file)."""
+    """Figures of one dataset file into ``out_dir`` (default: beside the file).
+
+    Parameters
+    ----------
+    path : str or Path
+        The dataset file.
+    out_dir : str or Path, optional
+        The figure folder (default: ``<stem>_figures`` beside the file).
+
+    Returns
+    -------
+    list of Path
+        The PNG and PDF files written.
+    """
     path = Path(path)
     ds = open_dataset(path)
     if "tyreroad_kind" not in ds.attrs:
@@ -534,7 +741,18 @@ def run_figures(
 
 
 def main_plot(args: argparse.Namespace) -> int:
-    """``tyreroad plot FILE.nc [--out DIR]``."""
+    """``tyreroad plot FILE.nc [--out DIR]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        ``file`` and ``out``.
+
+    Returns
+    -------
+    int
+        Exit status 0.
+    """
     paths = plot_file(args.file, args.out)
     for path in paths:
         print(path)
