@@ -20,6 +20,8 @@ DT = 1 / 51200.0
 
 def test_ramp_goes_up_in_equal_steps_and_back():
     up = ramp_approaches(2e-4, 4)
+    # equal steps are exact to rounding (~1e-20 m); np.allclose's default atol (1e-8 m) sets the
+    # tolerance here: 2e-4 of a step, ample for a wrong step count or end point
     assert np.allclose(up, [0, 5e-5, 1e-4, 1.5e-4, 2e-4])
     both = ramp_approaches(2e-4, 4, unload=True)
     assert both.size == 9 and both[4] == 2e-4 and both[-1] == 0.0
@@ -30,12 +32,17 @@ def test_time_stepped_ramp_holds_each_approach_and_records_the_last_step():
     loading = hold_each(np.array([0.0, 1e-5, 2e-5]), 5, DT)
     assert loading.approach.size == 15
     assert np.array_equal(np.flatnonzero(loading.record), [4, 9, 14])
+    # copies of the inputs and multiples of dt: exact to rounding; the default tolerances
+    # (atol 1e-8 m, 1e-3 of a step; approx rel 1e-6 of a time) separate any wrong hold or record
     assert np.allclose(loading.approach[loading.record], [0.0, 1e-5, 2e-5])
     assert loading.time[0] == pytest.approx(DT) and loading.time[-1] == pytest.approx(15 * DT)
 
 
 def test_histories_at_the_sampling_rate():
     v = pressed_at_speed(0.02, 1e-4, 400, DT)
+    # closed forms of the histories, exact to rounding: approx's default rel 1e-6 (the values,
+    # 4e-7..1e-4 m, stay above its 1e-12 absolute floor) and the stated absolute 1e-12 m (1e-8
+    # of the mean) for the mean over whole periods
     assert v[0] == pytest.approx(0.02 * DT)
     assert v.max() == 1e-4 and np.all(np.diff(v) >= 0)  # pressed, then held at the maximum
     h = harmonic(1e-4, 2e-5, 512.0, 100, DT)  # 512 Hz: exactly 100 samples per period
@@ -52,7 +59,8 @@ def test_history_file_is_resampled(tmp_path):
     path.write_text("# time approach\n0 0\n1e-3 1e-4\n")
     delta = read_history_file(path, DT)
     assert delta.size == 51  # t = dt .. 1 ms
-    assert delta[-1] == pytest.approx(51 * DT * 0.1, rel=1e-9)  # linear interpolation
+    # linear interpolation of the file's two points: rounding only, 1e-9 relative
+    assert delta[-1] == pytest.approx(51 * DT * 0.1, rel=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -97,4 +105,5 @@ def test_history_file_relative_to_base_dir(tmp_path):
     (tmp_path / "h.txt").write_text("0 5e-5\n2e-4 5e-5\n")
     cfg = ContactConfig(loading="history", history="file", history_file="h.txt")
     loading = loading_from_config(cfg.resolve_paths(tmp_path), DT, 256)
+    # a constant history: the file's value to rounding (default atol 1e-8 m = 2e-4 of it)
     assert np.allclose(loading.approach, 5e-5) and loading.initial_approach == 5e-5

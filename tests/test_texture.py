@@ -20,7 +20,8 @@ def test_mpd_of_symmetric_cosine_is_its_amplitude():
     t = (i % nb) - (nb - 1) / 2  # position relative to the baseline centre [samples]
     z = a * np.cos(2 * np.pi * t * dx / lam)
     m = texture.mpd(z, dx)
-    assert m == pytest.approx(a * np.cos(np.pi * dx / lam), rel=1e-12)
+    # abs=0: approx's default absolute floor 1e-12 would be 1.4e-9 of this 0.7 mm (measured: 0)
+    assert m == pytest.approx(a * np.cos(np.pi * dx / lam), rel=1e-12, abs=0)
 
 
 @pytest.mark.parametrize("phase", [0.0, 0.3, 1.1, 2.5])
@@ -41,9 +42,12 @@ def test_mpd_is_offset_and_tilt_invariant_and_homogeneous():
     dx = 0.1e-3
     x = np.arange(z.size) * dx
     base = texture.mpd(z, dx)
-    # slope suppression removes any straight line exactly (to rounding)
-    assert texture.mpd(z + 0.3 + 0.02 * x, dx) == pytest.approx(base, rel=1e-9)
-    assert texture.mpd(3.0 * z, dx) == pytest.approx(3.0 * base, rel=1e-12)
+    # slope suppression removes any straight line exactly, to the rounding of heights offset by
+    # 0.3 m against an MPD of 0.33 mm (eps * 0.3 / 3e-4 ~ 2e-13; measured 3.4e-14): rel 1e-11 (was
+    # 1e-9, and in effect 3e-9 through approx's absolute floor 1e-12, hence abs=0); scaling is
+    # exact (measured 0)
+    assert texture.mpd(z + 0.3 + 0.02 * x, dx) == pytest.approx(base, rel=1e-11, abs=0)
+    assert texture.mpd(3.0 * z, dx) == pytest.approx(3.0 * base, rel=1e-12, abs=0)
 
 
 def test_mpd_areal_is_mean_over_rows_and_short_profiles_use_whole_length():
@@ -101,13 +105,14 @@ def test_ltx_bands_are_limited_to_what_the_profile_resolves():
 def test_psd_1d_parseval():
     # Without a window the one-sided periodogram sums to the variance of the detrended
     # profile exactly (Parseval); with the power-normalised Hann window to within the
-    # estimator's bias for a broadband signal (5 % here).
+    # estimator's bias for a broadband signal (5 % here; measured 0.76 %). The variance is 4e-8
+    # m^2, below approx's absolute floor 1e-12 for rel 1e-12: abs=0 (Parseval measured 1e-16).
     rng = np.random.default_rng(3)
     z = rng.standard_normal((4, 1024)) * 2e-4
     dx = 38e-6
     q, c = texture.psd_1d(z, dx, window=None, detrend=False)
     var = np.mean((z - z.mean(axis=1, keepdims=True)) ** 2)
-    assert np.sum(c) * q[0] == pytest.approx(var, rel=1e-12)
+    assert np.sum(c) * q[0] == pytest.approx(var, rel=1e-12, abs=0)
     q, c = texture.psd_1d(z, dx, window="hann")
     assert np.sum(c) * q[0] == pytest.approx(var, rel=0.05)
 
@@ -150,8 +155,9 @@ def test_profile_psd_slope_recovers_hurst():
 
 def test_rms_and_skewness():
     z = np.array([0.0, 0.0, 0.0, 4.0])  # mean 1, deviations -1,-1,-1,3
-    assert texture.rms_height(z) == pytest.approx(np.sqrt(3.0))
-    assert texture.skewness(z) == pytest.approx((3 * -1 + 27) / 4 / 3**1.5)
+    # four exact numbers: rounding only (measured 0), rel 1e-14 (was approx's default 1e-6)
+    assert texture.rms_height(z) == pytest.approx(np.sqrt(3.0), rel=1e-14)
+    assert texture.skewness(z) == pytest.approx((3 * -1 + 27) / 4 / 3**1.5, rel=1e-14)
     assert texture.skewness(np.zeros(5)) == 0.0
 
 
