@@ -163,3 +163,21 @@ def fine(a, b, *rest, **options):
 def test_public_functions_have_numpydoc_parameters(path):
     found = problems_in(path.read_text(), path.relative_to(ROOT).as_posix())
     assert not found, "\n".join(found)
+
+
+def test_no_pointer_to_a_design_file_outside_the_repository():
+    # The project documents itself (docs/, docstrings); a reader must never be sent to a file
+    # that does not ship with it. Spelled in two parts so that this test does not match itself.
+    outside = "DESIGN" + ".md"
+    files = [ROOT / "README.md", ROOT / "pyproject.toml"]
+    for folder in (*PACKAGE_FOLDERS, "tests", "docs"):
+        files += sorted((ROOT / folder).rglob("*"))
+    hits = []
+    for path in files:
+        rel = path.relative_to(ROOT).as_posix()
+        if path.suffix not in (".py", ".md", ".toml", ".txt") or rel.startswith(PENDING):
+            continue
+        for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if outside in line:
+                hits.append(f"{rel}:{number}: {line.strip()}")
+    assert not hits, "\n".join(hits)
