@@ -56,7 +56,10 @@ def test_halfspace_normalisation():
         )
     assert punch.kappa(7.0, 0.3, "halfspace") == 1.0
     e, nu, a = 25e6, 0.48, 1e-3
-    assert punch.stiffness(a, 1e-3, e, nu, "halfspace") == pytest.approx(2 * e / (1 - nu**2) * a)
+    # kappa = 1 exactly: the same product, rounding only (measured 0; was approx's default 1e-6)
+    assert punch.stiffness(a, 1e-3, e, nu, "halfspace") == pytest.approx(
+        2 * e / (1 - nu**2) * a, rel=1e-14
+    )
 
 
 @pytest.mark.parametrize("base, nu", CASES)
@@ -160,6 +163,7 @@ def test_monotone_in_a_over_h(base, nu):
     lam = np.logspace(-5, 5, 2001)
     k = punch.kappa(lam, nu, base)
     assert np.all(np.diff(k) > 0)
+    # kappa - 1 = c lam + ... = 0.7e-5..1.1e-5 at lam = 1e-5 (measured, all cases): 1e-4
     assert k[0] == pytest.approx(1.0, abs=1e-4)
 
 
@@ -179,8 +183,11 @@ def test_lubrication_kappa_limits():
     k = punch.lubrication_kappa(lam, nu)
     # small z: squeeze flow 3 pi G a^4 / (8 h^3), i.e. (3 pi/32)(1 - nu) lam^3 (3 pi/64 at 0.5);
     # large z: oedometric
-    assert k[0] == pytest.approx(3 * np.pi / 32 * (1 - nu) * lam[0] ** 3, rel=1e-4)
-    assert k[1] == pytest.approx(float(punch.thin_layer_limit(lam[1], nu)), rel=1e-3)
+    # the next terms: O(z^2) = 1e-6 relative at z = 1e-3 (measured 0: the formula's series branch),
+    # rel 1e-5 (was 1e-4); the oedometric end is approached like 1/z: measured 3.8e-5 at z = 1e5,
+    # rel 4e-4 (was 1e-3)
+    assert k[0] == pytest.approx(3 * np.pi / 32 * (1 - nu) * lam[0] ** 3, rel=1e-5)
+    assert k[1] == pytest.approx(float(punch.thin_layer_limit(lam[1], nu)), rel=4e-4)
 
 
 def test_stiffness_is_two_estar_a_kappa():

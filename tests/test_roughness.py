@@ -32,10 +32,11 @@ SMALL = roughness.RoadRecipe(
 
 def test_generator_scales_to_the_mpd_target():
     # Not a test of the statistics: MPD is positively homogeneous in the heights, so the single
-    # scaling of generate_heights puts this realisation on the target to rounding (1e-9).
+    # scaling of generate_heights puts this realisation on the target to rounding (measured 0:
+    # rel 1e-12, was 1e-9; abs=0 since approx's absolute floor 1e-12 is 3e-9 of the 0.3 mm).
     # The two tests below check that the target is a property of the road.
     z = roughness.generate_heights(SMALL)
-    assert texture.mpd(z, SMALL.resolution) == pytest.approx(SMALL.mpd, rel=1e-9)
+    assert texture.mpd(z, SMALL.resolution) == pytest.approx(SMALL.mpd, rel=1e-12, abs=0)
     assert z.shape == SMALL.shape == (211, 263)
 
 
@@ -56,10 +57,14 @@ def test_mpd_target_holds_on_independent_realisations(seed):
 def test_generator_hits_rms_target_and_skewness():
     r = dataclasses.replace(SMALL, mpd=None, rms=0.2e-3, skewness=-0.8)
     z = roughness.generate_heights(r)
-    assert np.sqrt(np.mean(z**2)) == pytest.approx(0.2e-3, rel=1e-9)
-    assert abs(z.mean()) < 1e-12
-    # b is solved on the field's own skewness with xtol 1e-6: 1e-4 allowed
-    assert texture.skewness(z) == pytest.approx(-0.8, abs=1e-4)
+    # rms and mean are set by one scaling and one shift: rounding only (measured 0 and 1.2e-19 m
+    # = 6e-16 of the rms): rel 1e-12 (was 1e-9, in effect 5e-9 through approx's absolute floor)
+    # and 2e-18 m (was 1e-12 m)
+    assert np.sqrt(np.mean(z**2)) == pytest.approx(0.2e-3, rel=1e-12, abs=0)
+    assert abs(z.mean()) < 2e-18
+    # b is solved on the field's own skewness with xtol 1e-6, which bounds the skewness error by
+    # ~1e-6 (measured 1.1e-9): 1e-6 allowed (was 1e-4)
+    assert texture.skewness(z) == pytest.approx(-0.8, abs=1e-6)
 
 
 def test_mpd_across_the_road_agrees_statistically():
