@@ -134,7 +134,7 @@ def test_thick_bonded_layer_tends_to_the_halfspace():
     """U_z -> 2/(E* k) for k h >> 1 (half-space limit): a layer much thicker than the element
     gives Love's coefficients up to a nearly uniform shift of order a/h (the layer's finite depth
     stiffens the long wavelengths). The shift must shrink like 1/h: halving it from h = 50a to
-    100a within 10 %, and be below 2 a/h of the self term."""
+    100a (measured ratio 2.0002: rel 1e-3, was 10 %), and be below 2 a/h of the self term."""
     nu, modulus = 0.48, 25e6
     e_star = modulus / (1 - nu**2)
     x = np.array([0, A, A, 2 * A])
@@ -153,7 +153,7 @@ def test_thick_bonded_layer_tends_to_the_halfspace():
         assert np.all(np.abs(shift) < 2 * A / h * love[0])
         assert np.ptp(shift) < 0.05 * np.abs(shift).max()  # nearly uniform
         shifts.append(shift[0])
-    assert shifts[0] / shifts[1] == pytest.approx(2.0, rel=0.1)
+    assert shifts[0] / shifts[1] == pytest.approx(2.0, rel=1e-3)
 
 
 def test_wavenumber_rule_integrates_exactly():

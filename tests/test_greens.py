@@ -300,12 +300,12 @@ def test_footprint_scale_runs():
 
 def test_offsets_do_not_depend_on_the_grid():
     """The symmetric expansion maps each offset to its own pair: a 5 x 3 grid's g_static equals
-    the central part of a 5 x 5 grid's (the quadrature differs only in its high-k panel cap:
-    1e-9 relative)."""
+    the central part of a 5 x 5 grid's (the quadrature differs only in its high-k panel cap;
+    measured 3.5e-15 relative, i.e. rounding: rtol 1e-12, was 1e-9)."""
     layer = _layer()
     small = gr.static_greens(layer, A, 5, 3)
     big = gr.static_greens(layer, A, 5, 5)
-    np.testing.assert_allclose(small, big[2:7, :], rtol=1e-9, atol=1e-12 * big.max())
+    np.testing.assert_allclose(small, big[2:7, :], rtol=1e-12, atol=1e-12 * big.max())
     assert small[2, 4] == pytest.approx(big[4, 4])  # self term at the centre
 
 
@@ -328,8 +328,10 @@ def test_table_modulus_file_is_hashed(tmp_path):
     ref = gr.compute_greens(TreadConfig(), grid, GreensConfig())
     assert input_hashes(ds) == {"modulus_table": sha256_file(table)}
     assert ds.attrs["modulus_model"] == "table"
-    # the table reproduces the Zener to ~1e-3 (interpolation of 20 points per decade)
-    np.testing.assert_allclose(ds["g_static"], ref["g_static"], rtol=2e-3)
+    # the table reproduces the Zener to ~1e-3 (interpolation of 20 points per decade); g_static
+    # needs only E at 0 Hz, which the table's low end gives to 3e-9 (measured): rtol 3e-8 (was
+    # 2e-3)
+    np.testing.assert_allclose(ds["g_static"], ref["g_static"], rtol=3e-8)
     np.testing.assert_allclose(ds["g"], ref["g"], atol=5e-3 * float(ref["g"].max()))
 
 

@@ -51,15 +51,15 @@ def test_omega_zero_is_static_and_continuous(base, nu):
 
     The dynamic correction is O((k_s h)^2) for the bonded layer and O((k_s / k)^2) for the sliding
     one at small k h (lateral inertia: the limits k -> 0 and omega -> 0 do not commute there), so
-    omega is chosen with k_s <= 1e-6 k: corrections <= 1e-12, and 1e-8 relative (the brief's
-    continuity requirement) leaves a wide margin for rounding.
+    omega is chosen with k_s <= 1e-6 k: corrections <= 1e-12 (measured worst 8e-12 with rounding):
+    rtol 1e-10 (was 1e-8, the original continuity requirement).
     """
     k = np.logspace(-3, 4, 50) / H
     static = static_surface_compliance(k, H, E0, nu, base)
     np.testing.assert_allclose(surface_compliance(k, 0.0, H, E0, nu, RHO, base), static, rtol=1e-14)
     omega = 1e-6 * shear_speed(E0, nu) * k.min()
     dyn = surface_compliance(k, omega, H, E0, nu, RHO, base)
-    np.testing.assert_allclose(dyn, static, rtol=1e-8)
+    np.testing.assert_allclose(dyn, static, rtol=1e-10)
 
 
 @pytest.mark.parametrize("nu", NUS)

@@ -40,9 +40,9 @@ def test_time_stepped_ramp_holds_each_approach_and_records_the_last_step():
 
 def test_histories_at_the_sampling_rate():
     v = pressed_at_speed(0.02, 1e-4, 400, DT)
-    # closed forms of the histories, exact to rounding: approx's default rel 1e-6 (the values,
-    # 4e-7..1e-4 m, stay above its 1e-12 absolute floor) and the stated absolute 1e-12 m (1e-8
-    # of the mean) for the mean over whole periods
+    # closed forms of the histories, exact to rounding: approx's default rel 1e-6, except for
+    # v[0] = 3.9e-7 m where its absolute floor 1e-12 m sets the tolerance (2.6e-6 of it), and the
+    # stated absolute 1e-12 m (1e-8 of the mean) for the mean over whole periods
     assert v[0] == pytest.approx(0.02 * DT)
     assert v.max() == 1e-4 and np.all(np.diff(v) >= 0)  # pressed, then held at the maximum
     h = harmonic(1e-4, 2e-5, 512.0, 100, DT)  # 512 Hz: exactly 100 samples per period
@@ -59,7 +59,8 @@ def test_history_file_is_resampled(tmp_path):
     path.write_text("# time approach\n0 0\n1e-3 1e-4\n")
     delta = read_history_file(path, DT)
     assert delta.size == 51  # t = dt .. 1 ms
-    # linear interpolation of the file's two points: rounding only, 1e-9 relative
+    # linear interpolation of the file's two points: rounding only; with approx's absolute floor
+    # (1e-12 m on 1e-5 m) the tolerance is in effect 1e-7 relative
     assert delta[-1] == pytest.approx(51 * DT * 0.1, rel=1e-9)
 
 

@@ -180,12 +180,13 @@ def test_wlf_shift_direction_and_value():
     the same frequency; the shifted table equals the reference table at f a_T exactly."""
     assert wlf_shift(300.0, 300.0, 8.86, 101.6) == 1.0
     a_t = wlf_shift(303.15, 293.15, 8.86, 101.6)
-    assert math.log10(a_t) == pytest.approx(-88.6 / 111.6, rel=1e-14)
+    # abs=0 here and below: approx's absolute floor 1e-12 exceeds rel * value (measured 0)
+    assert math.log10(a_t) == pytest.approx(-88.6 / 111.6, rel=1e-14, abs=0)
     freq = np.logspace(1, 6, 41)
     model = ZenerModulus(25e6, 75e6, 6.217e-6)
     ref = sampled_table(model, freq)
     hot = sampled_table(model, freq, temperature=303.15, reference_temperature=293.15)
-    assert hot.shift == pytest.approx(a_t, rel=1e-15)
+    assert hot.shift == pytest.approx(a_t, rel=1e-15, abs=0)
     omega = 2 * np.pi * np.logspace(2, 5, 20)
     assert np.all(hot(omega).real < ref(omega).real)
     np.testing.assert_allclose(hot(omega), ref(omega * a_t), rtol=1e-14)

@@ -186,7 +186,8 @@ def test_lubrication_kappa_limits():
     # the next terms: O(z^2) = 1e-6 relative at z = 1e-3 (measured 0: the formula's series branch),
     # rel 1e-5 (was 1e-4); the oedometric end is approached like 1/z: measured 3.8e-5 at z = 1e5,
     # rel 4e-4 (was 1e-3)
-    assert k[0] == pytest.approx(3 * np.pi / 32 * (1 - nu) * lam[0] ** 3, rel=1e-5)
+    # abs=0: k[0] ~ 1.6e-10, below approx's absolute floor 1e-12 times 1e5
+    assert k[0] == pytest.approx(3 * np.pi / 32 * (1 - nu) * lam[0] ** 3, rel=1e-5, abs=0)
     assert k[1] == pytest.approx(float(punch.thin_layer_limit(lam[1], nu)), rel=4e-4)
 
 

@@ -262,12 +262,13 @@ def test_fuller_sizes_follow_the_number_grading():
 def test_stone_cap_closed_forms():
     # Ellipsoid (p = 2) embedded by e: top at 2c(1 - e), footprint the ellipse of semi-axes
     # (a, b) sqrt(1 - (2e - 1)^2). On a 5 um grid the rim pixels (~2000 of ~210000) bound the
-    # pixel-count error of the area by ~0.5 %: 1 % allowed.
+    # pixel-count error of the area by ~0.5 % (measured 0.004 %): 1 % allowed. The cap's top is
+    # the closed form at the centre pixel to rounding: rel 1e-9 with abs=0 (heights ~1e-4 m).
     a, b, c, e = 2e-3, 1e-3, 0.6e-3, 0.7
     k = np.arange(-450, 451) * 5e-6
     u, v = np.meshgrid(k, k)
     cap = roughness.stone_cap(u, v, a, b, c, 2.0, e)
-    assert cap.max() == pytest.approx(2 * c * (1 - e), rel=1e-9)
+    assert cap.max() == pytest.approx(2 * c * (1 - e), rel=1e-9, abs=0)
     area = np.isfinite(cap).sum() * 25e-12
     assert area == pytest.approx(np.pi * a * b * (1 - (2 * e - 1) ** 2), rel=0.01)
     assert roughness.stone_cap(np.array([0.0]), np.array([0.0]), a, b, c, 3.0, 0.5)[0] == c

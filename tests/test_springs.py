@@ -156,7 +156,8 @@ def test_exact_force_matches_plain_quadrature(rough):
     law = springs.element_laws(one, zeta, E, NU, "bonded")
     for j in range(3):
         a, k, f = plain.element_law(el.heights[e], zeta[0, j], 1e-3, E, NU, "bonded")
-        assert law.area[0, j] == pytest.approx(a, rel=1e-12)
+        # abs=0: areas are ~1e-9 m2, where approx's absolute floor 1e-12 would pass anything
+        assert law.area[0, j] == pytest.approx(a, rel=1e-12, abs=0)
         assert law.stiffness[0, j] == pytest.approx(k, rel=1e-12)
         # 1e-6: the trapezoid (400 per decade) of the punch integral R(lam)
         assert law.force[0, j] == pytest.approx(f, rel=1e-6)
@@ -404,9 +405,10 @@ def test_vectorised_evaluate_equals_the_plain_reference(rough, representation):
     zeta[:16] = laws.compression[idx[:16], rng.integers(0, 64, 16)]  # on the samples exactly
     f, k = laws.evaluate(zeta, idx)
     f_ref, k_ref = laws.evaluate_reference(zeta, idx)
-    # 1e-9: Horner vs power sums of the degree-10 polynomial; the table agrees to rounding
-    np.testing.assert_allclose(f, f_ref, rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(k, k_ref, rtol=1e-9, atol=1e-9)
+    # Horner vs power sums of the degree-10 polynomial; the table agrees to rounding. Measured
+    # 1.7e-3 and 3e-3 of the old tolerances (rtol 1e-9): rtol 3e-11, 10x over the measured
+    np.testing.assert_allclose(f, f_ref, rtol=3e-11, atol=1e-15)
+    np.testing.assert_allclose(k, k_ref, rtol=3e-11, atol=1e-9)
 
 
 def test_law_area_is_eq_34(rough):

@@ -100,7 +100,7 @@ def test_static_sum_telescopes_and_is_reached(grid):
     g = td.greens_from_step(step, FS, NG)
     assert g.shape == (NG,)
     # dt * sum(g) = s(T) exactly (telescoping sum; rounding only)
-    assert np.sum(g) / FS == pytest.approx(step[NG], rel=1e-12)
+    assert np.sum(g) / FS == pytest.approx(step[NG], rel=1e-12, abs=0)  # s(T) ~ 1e-5 m/N
     # the oscillator decays as exp(-zeta w0 T) = exp(-6.3) = 1.9e-3 by T = 5 ms: the static sum
     # is reached to that accuracy (plus the 3e-3/k taper bound above is not involved at large t)
     miss, drift = td.static_sum_error(step[:, None], np.array([1 / STIFFNESS]), NG)
