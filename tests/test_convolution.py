@@ -92,6 +92,7 @@ def test_constant_force_gives_the_static_sum_minus_the_first_sample(kind, option
             for ey in range(4)
         ]
     )
+    # rounding only (~1e-15 on O(1) values); np.allclose's default atol 1e-8 also applies
     assert np.allclose(hist.history(), expected, rtol=1e-12)
 
 

@@ -119,6 +119,7 @@ def test_one_element_converges_to_the_continuous_solution_at_first_order():
         return np.max(np.abs(out["total_force"] - exact)) / (K_SPRING * DELTA0)
 
     e1, e2, e4 = error(FS), error(2 * FS), error(4 * FS)
+    # 3 %: the ~2 % first-order hold error at 51.2 kHz with half its size as margin
     assert e1 < 0.03
     assert 1.8 < e1 / e2 < 2.2 and 1.8 < e2 / e4 < 2.2
 
@@ -241,6 +242,8 @@ def test_very_stiff_springs_tend_to_the_rigid_formulation():
         springs = np.array(run_static(g, z1, approaches, LinearSprings(k)).total_force)
         errors.append(np.max(np.abs(springs - rigid) / rigid))
     assert errors[0] > errors[1] > errors[2]
+    # 1 / (k G) = 1 / (1e11 * 4e-5) = 2.5e-7 at the stiffest springs: 1e-4 bounds it with room
+    # for the active set differing by an element at the contact edge
     assert errors[2] < 1e-4
     assert errors[1] / errors[2] > 30  # roughly 1/k (factor 100 per step)
 
@@ -341,6 +344,8 @@ def test_viscoelastic_tread_dissipates():
     f = np.array(run.total_force)
     last = slice(steps - int(round(FS / 500.0)), steps)
     work = loop_work(np.append(delta[last], delta[last][0]), np.append(f[last], f[last][0]))
+    # a lossy kernel encloses a finite loop; 1e-3 of the bounding box is 100x the quadrature error
+    # an elastic kernel leaves (< 1e-5 of the box, test above)
     assert work > 1e-3 * (f.max() - f.min()) * 4e-5
 
 
@@ -387,6 +392,7 @@ def test_operator_products_agree():
     for loaded in (1, 2, 40):
         f = np.zeros(63)
         f[rng.choice(63, loaded, replace=False)] = rng.standard_normal(loaded)
+        # O(1) random values through three summation orders: rounding (~1e-15), 1e-12
         assert np.allclose(free.matvec(f), dense @ f, rtol=1e-12, atol=1e-12)
     assert dense[5, 3] == kernel[0 - 0 + 6, 5 - 3 + 8]  # receiver 5 (0, 5), source 3 (0, 3)
 
