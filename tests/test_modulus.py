@@ -54,14 +54,15 @@ def ramp(freq):
 
 def test_zener_default_hits_paper_end_points():
     """25 MPa at 0 Hz exactly; 50 + 25i MPa at 25.6 kHz to the 4 digits of tau = 6.217 us
-    (omega tau = 1 + 6.5e-6 there, so E' = 50.00004 MPa: rtol 1e-5)."""
+    (omega tau = 1 + 6.5e-6 there, so E' = 50.00004 MPa: rtol 1e-5). E'' peaks at omega tau = 1,
+    so the offset enters it squared: measured 1.3e-12, rtol 2e-11 (was 1e-5)."""
     m = zener_default()
     assert m.model == "zener"
     assert m.static == 25e6
     assert m(np.array([0.0]))[0] == 25e6
     e_top = m(np.array([2 * np.pi * F_TOP]))[0]
     assert e_top.real == pytest.approx(50e6, rel=1e-5)
-    assert e_top.imag == pytest.approx(25e6, rel=1e-5)
+    assert e_top.imag == pytest.approx(25e6, rel=2e-11)
 
 
 def test_one_term_prony_equals_zener():

@@ -371,11 +371,13 @@ def test_detrend_modes():
     rough = _heights(ny, nx, seed=4)
     tilted = rough + 0.01 * xx - 0.02 * yy + 1e-3
     plane_removed = cleaning.detrend(tilted, "plane", DX, DX)
-    np.testing.assert_allclose(plane_removed, cleaning.detrend(rough, "plane", DX, DX), atol=1e-15)
-    # the complete-grid shortcut agrees with a plain least-squares fit (rounding: 1e-15 m)
+    # rounding of heights carrying the 1 mm offset: eps * 1e-3 m = 2e-19 m; measured 1.7e-20 and
+    # 5e-20 m: atol 1e-18 m here and below (was 1e-15)
+    np.testing.assert_allclose(plane_removed, cleaning.detrend(rough, "plane", DX, DX), atol=1e-18)
+    # the complete-grid shortcut agrees with a plain least-squares fit (rounding)
     a = np.column_stack([np.ones(xx.size), xx.ravel(), yy.ravel()])
     coef = np.linalg.lstsq(a, tilted.ravel(), rcond=None)[0]
-    np.testing.assert_allclose(plane_removed, tilted - (a @ coef).reshape(ny, nx), atol=1e-15)
+    np.testing.assert_allclose(plane_removed, tilted - (a @ coef).reshape(ny, nx), atol=1e-18)
     holed = tilted.copy()
     holed[3, 4] = np.nan  # takes the general (masked least-squares) path
     np.testing.assert_allclose(
@@ -383,7 +385,7 @@ def test_detrend_modes():
     )
     lines = cleaning.detrend(tilted, "line", DX, DX)
     assert np.allclose(lines.mean(axis=1), 0.0, atol=1e-15)
-    assert cleaning.detrend(tilted, "mean").mean() == pytest.approx(0.0, abs=1e-15)
+    assert cleaning.detrend(tilted, "mean").mean() == pytest.approx(0.0, abs=1e-18)  # 1.5e-20
     np.testing.assert_array_equal(cleaning.detrend(tilted, "none"), tilted)
 
 
@@ -508,7 +510,9 @@ def test_describe_road_and_cli(tmp_path, capsys):
     info = describe.describe_road(path)
     json.dumps(info, allow_nan=False)  # JSON-able, no NaN
     assert (info["nx"], info["ny"]) == (300, 150)
-    assert info["mpd"] == pytest.approx(0.45e-3, rel=1e-4)  # float32 storage
+    # float32 storage moves each height by <= 6e-8 of it, and the MPD by no more (measured
+    # 1.3e-9): rel 1e-6 (was 1e-4)
+    assert info["mpd"] == pytest.approx(0.45e-3, rel=1e-6)
     assert info["size_x"] == pytest.approx(0.012)
     assert info["missing"] == 0 and len(info["ltx_wavelength"]) == len(info["ltx_level"])
     # the binned PSD integrates back to about the variance: the Hann window and the row
