@@ -1,5 +1,22 @@
-"""Interfacial laws F(zeta), k(zeta) as the solver evaluates them: analytic test laws, tabulated
-laws, and the springs.nc laws of every element (table or polynomial representation).
+"""Interfacial laws F(zeta), k(zeta) of the contact elements (Andersson & Kropp 2008, sec. 2.6).
+
+One class owns the laws the solver evaluates: :class:`SpringLaws`, every element's law in one of
+two representations, ``table`` (the stiffness linear between samples, the force its exact
+integral: monotone and C1) or ``polynomial`` (the paper's fit of k in the normalised compression).
+Both continue linearly beyond the end of the law and are zero for zeta <= 0. It is built from a
+springs.nc dataset (:meth:`SpringLaws.from_dataset`) or by sampling an analytic law
+(:meth:`SpringLaws.from_law`). There is one compiled evaluation, :func:`law_value` (numba), which
+every solver path calls (static, time stepping, the Python Newton and the compiled engine), and
+one plain reference, :meth:`SpringLaws.evaluate_reference`, that the tests hold it to.
+
+The analytic laws :class:`LinearSprings` and :class:`PowerLawSprings` are a tiny protocol
+(:class:`SpringLaw`: ``evaluate(compression, index)``) kept for closed-form tests and examples:
+the Python solver paths evaluate them directly, and the compiled engine takes them after
+:meth:`SpringLaws.from_law` has sampled them (exact for a linear law, whose stiffness is constant).
+
+Module layout: public API (protocol, analytic laws, :class:`SpringLaws`), then the
+representation helpers used by the springs stage, then the compiled kernels (section header
+``compiled kernels``), which are numba functions on the arrays of :meth:`SpringLaws.arrays`.
 """
 
 from __future__ import annotations
@@ -14,24 +31,33 @@ import xarray as xr
 
 from tyreroad.errors import InputError
 
+TABLE, POLYNOMIAL = 0, 1  # representation codes of the compiled kernels
 
-# --- interfacial laws -------------------------------------------------------------------------
+
+# --- public API: the protocol and the analytic test laws ----------------------------------------
 class SpringLaw(Protocol):
-    """What the solver needs of the interfacial springs (``contact.springs.SpringLaws``)."""
+    """What the solver needs of an interfacial law: force [N] and stiffness [N m-1] at
+    ``compression`` [m] of flat elements ``index``; zero for compression <= 0."""
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force [N] and stiffness [N m-1] at ``compression`` [m] of flat elements ``index``;
-        zero for compression <= 0."""
+        """Force [N] and stiffness [N m-1] at ``compression`` (Q,) [m] of elements ``index``."""
         ...
 
 
 @dataclass(frozen=True)
 class LinearSprings:
-    """F = k zeta for zeta > 0. ``stiffness`` [N m-1]: a scalar or one value per element."""
+    """F = k zeta for zeta > 0 (a closed-form test law).
+
+    Parameters
+    ----------
+    stiffness : float or ndarray (M,)
+        Spring stiffness [N m-1], one value or one per element.
+    """
 
     stiffness: float | np.ndarray
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Force [N] and stiffness [N m-1] at ``compression`` [m] of elements ``index``."""
         stiffness = np.asarray(self.stiffness, float)
         k = stiffness[index] if stiffness.ndim else np.full(np.shape(compression), float(stiffness))
         k = np.where(compression > 0, k, 0.0)
@@ -40,12 +66,21 @@ class LinearSprings:
 
 @dataclass(frozen=True)
 class PowerLawSprings:
-    """F = c zeta^p for zeta > 0 (p = 1.5: Hertzian asperities). ``coefficient`` c [N m^-p]."""
+    """F = c zeta^p for zeta > 0 (p = 1.5: Hertzian asperities; a closed-form test law).
+
+    Parameters
+    ----------
+    coefficient : float
+        c [N m^-p].
+    exponent : float
+        p [1].
+    """
 
     coefficient: float
     exponent: float = 1.5
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Force [N] and stiffness [N m-1] at ``compression`` [m] (``index`` unused)."""
         z = np.maximum(compression, 0.0)
         force = self.coefficient * z**self.exponent
         stiffness = self.exponent * self.coefficient * z ** (self.exponent - 1.0)
@@ -55,171 +90,217 @@ class PowerLawSprings:
 def evaluate_law(
     law: SpringLaw, compression: np.ndarray, index: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Force [N] and stiffness [N m-1] of all elements; the law is asked only where zeta > 0."""
+    """Force [N] and stiffness [N m-1] of elements ``index`` at ``compression`` [m]:
+    :meth:`SpringLaws.evaluate` (the compiled evaluation), or an analytic law asked only where
+    zeta > 0."""
+    if isinstance(law, SpringLaws):
+        return law.evaluate(compression, index)
     touching = compression > 0
-    evaluate = law.evaluate_compiled if isinstance(law, TabulatedSprings) else law.evaluate
     if touching.all():  # the law returns zeros where zeta <= 0 itself; skip the masking
-        force, stiffness = evaluate(compression, index)
+        force, stiffness = law.evaluate(compression, index)
         return np.asarray(force, float), np.asarray(stiffness, float)
     force = np.zeros_like(compression)
     stiffness = np.zeros_like(compression)
     if touching.any():
-        f, k = evaluate(compression[touching], index[touching])
+        f, k = law.evaluate(compression[touching], index[touching])
         force[touching] = f
         stiffness[touching] = k
     return force, stiffness
 
 
+# --- public API: the laws of all elements -------------------------------------------------------
 @dataclass(frozen=True)
-class TabulatedSprings:
-    """Interfacial laws as tables, the ``table`` representation of springs.nc: for element e the
-    stiffness is linear between the compressions ``compression[e, 0] = 0 < compression[e, 1] <
-    ...`` [m], the force [N] its integral (``force[e, j]`` at the samples); beyond the last sample
-    the linear continuation with the last stiffness; zero for zeta <= 0. ``evaluate`` is the
-    plain version, :func:`_table_law` its compiled twin (same formula, tested against it).
-    ``saturation`` (M,) [m]: compression at which an element saturates (z_max - z_min)."""
+class SpringLaws:
+    """F(zeta), k(zeta) of all elements (flat index ``iy * nx + ix``), one representation.
+
+    ``evaluate`` returns 0, 0 for compression <= 0; up to ``law_end`` the representation
+    (``table``: k linear between the law samples, F its exact integral; ``polynomial``:
+    ``k = sum_n c_n s^n``, ``F = law_end sum_n c_n s^(n+1) / (n+1)``, ``s = zeta / law_end``),
+    beyond it the linear continuation ``F_end + k_end (zeta - law_end)``. An element whose
+    road samples are all at one height (``z_max = z_min``) has a zero-length law: it is a flat
+    punch whose table holds a single stiffness, continued linearly.
+
+    Parameters
+    ----------
+    compression, force, stiffness : ndarray (M, S)
+        Law samples: compressions [m] (increasing, from 0), forces [N], stiffnesses [N m-1].
+    saturation_compression : ndarray (M,)
+        ``z_max - z_min`` per element [m], where the layer under the element has no thickness
+        left (k -> inf).
+    representation : {'table', 'polynomial'}
+    polynomial : ndarray (M, degree + 1) or None
+        Coefficients c_n [N m-1] of the polynomial representation.
+    polynomial_end : ndarray (M,) or None
+        End of the polynomial's range [m].
+
+    Notes
+    -----
+    ``saturation`` (the end of the samples, ``saturation_fraction`` of ``z_max - z_min`` in
+    springs.nc) is where an element counts as saturated: from there on its law is the linear
+    continuation only, and the solvers count (or refuse) such elements.
+    """
 
     compression: np.ndarray
     force: np.ndarray
     stiffness: np.ndarray
-    saturation: np.ndarray | None = None
+    saturation_compression: np.ndarray
+    representation: str = "table"
+    polynomial: np.ndarray | None = None
+    polynomial_end: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.representation not in ("table", "polynomial"):
+            raise InputError(
+                f"spring law representation {self.representation!r} is unknown",
+                "use 'table' or 'polynomial'",
+            )
+        if self.representation == "polynomial" and (
+            self.polynomial is None or self.polynomial_end is None
+        ):
+            raise InputError(
+                "the polynomial representation needs its coefficients and range",
+                "give polynomial and polynomial_end (springs.nc: law_polynomial, polynomial_end)",
+            )
+
+    @classmethod
+    def from_dataset(cls, ds: xr.Dataset, representation: str | None = None) -> SpringLaws:
+        """The laws of a springs dataset, in its ``representation`` attribute unless given."""
+        rep = representation or str(ds.attrs.get("representation", "table"))
+        n_el = ds.sizes["y"] * ds.sizes["x"]
+
+        def flat(name: str) -> np.ndarray:
+            v = ds[name].transpose("y", "x", ...).values
+            return np.ascontiguousarray(v.reshape(n_el, -1), dtype=float)
+
+        if "saturation_compression" in ds:
+            sat = flat("saturation_compression")[:, 0]
+        else:
+            sat = (flat("z_max") - flat("z_min"))[:, 0]
+        poly = end = None
+        if rep == "polynomial":
+            if "law_polynomial" not in ds or "polynomial_end" not in ds:
+                raise InputError(
+                    "springs dataset has no law_polynomial for representation 'polynomial'",
+                    "recreate springs.nc with this tyreroad version",
+                )
+            poly, end = flat("law_polynomial"), flat("polynomial_end")[:, 0]
+        return cls(
+            flat("law_compression"), flat("law_force"), flat("law_stiffness"), sat, rep, poly, end
+        )
 
     @classmethod
     def from_law(
-        cls, law: SpringLaw, size: int, end: float | np.ndarray, samples: int = 256
-    ) -> TabulatedSprings:
-        """Tabulate ``law`` on ``samples`` compressions from 0 to ``end`` [m] for ``size``
-        elements; the force is re-integrated from the sampled stiffness (exact for the table)."""
-        ends = np.broadcast_to(np.asarray(end, float), (size,))
+        cls,
+        law: SpringLaw,
+        size: int,
+        end: float | np.ndarray,
+        samples: int = 256,
+        representation: str = "table",
+        degree: int = 10,
+    ) -> SpringLaws:
+        """Sample an analytic ``law`` for ``size`` elements on ``samples`` compressions from 0 to
+        ``end`` [m] (a scalar or one per element).
+
+        The table's force is re-integrated from the sampled stiffness (so that it is exactly the
+        integral of the table's k); ``representation='polynomial'`` also fits k by a polynomial
+        of ``degree`` on the same range (:func:`fit_polynomial`). The saturation compression is
+        taken as ``end`` (an analytic law has no layer thickness).
+        """
+        ends = np.array(np.broadcast_to(np.asarray(end, float), (size,)))
         comp = ends[:, None] * np.linspace(0.0, 1.0, samples)[None, :]
         index = np.repeat(np.arange(size), samples)
+        # the stiffness at zeta = 0 as the limit from above (k(0+)), not the law's k(0) = 0
         _, k = law.evaluate(np.maximum(comp.ravel(), 1e-300), index)
-        k = k.reshape(size, samples)
-        force = np.concatenate(
-            [np.zeros((size, 1)), np.cumsum(0.5 * (k[:, 1:] + k[:, :-1]) * np.diff(comp), 1)], 1
-        )
-        return cls(comp, force, k)
-
-    @classmethod
-    def from_springs(cls, laws) -> TabulatedSprings | None:
-        """The tables of a ``contact.springs.SpringLaws`` in its ``table`` representation, or
-        None for another representation."""
-        if getattr(laws, "representation", None) != "table":
-            return None
+        k = np.ascontiguousarray(np.reshape(k, (size, samples)), float)
+        poly = fit_polynomial(comp, k, degree) if representation == "polynomial" else None
         return cls(
-            np.ascontiguousarray(laws.compression, float),
-            np.ascontiguousarray(laws.force, float),
-            np.ascontiguousarray(laws.stiffness, float),
-            getattr(laws, "saturation", None),
+            comp,
+            table_force(comp, k),
+            k,
+            ends.copy(),
+            representation,
+            poly,
+            ends.copy() if poly is not None else None,
         )
+
+    @property
+    def saturation(self) -> np.ndarray:
+        """Compression [m] from which each element is (practically) saturated: the table end."""
+        return self.compression[:, -1]
+
+    @property
+    def law_end(self) -> np.ndarray:
+        """Compression [m] beyond which each law continues linearly."""
+        if self.representation == "polynomial":
+            return self.polynomial_end
+        return self.compression[:, -1]
+
+    @functools.cached_property
+    def _arrays(self) -> tuple:
+        kind = POLYNOMIAL if self.representation == "polynomial" else TABLE
+        end = np.ascontiguousarray(self.law_end, float)
+        if kind == POLYNOMIAL:
+            coef = np.ascontiguousarray(self.polynomial, float)
+            ones = np.ones((coef.shape[0], 1))
+            f_end, k_end = polynomial_law(coef, ones, end[:, None])
+            f_end, k_end = f_end[:, 0], k_end[:, 0]
+        else:
+            coef = np.zeros((end.size, 1))
+            f_end, k_end = self.force[:, -1], self.stiffness[:, -1]
+        return (
+            kind,
+            np.ascontiguousarray(self.compression, float),
+            np.ascontiguousarray(self.force, float),
+            np.ascontiguousarray(self.stiffness, float),
+            coef,
+            end,
+            np.ascontiguousarray(f_end, float),
+            np.ascontiguousarray(k_end, float),
+        )
+
+    def arrays(self) -> tuple:
+        """The laws as the tuple the compiled kernels take: (representation code, compression,
+        force, stiffness, polynomial coefficients, law end, force and stiffness at the end)."""
+        return self._arrays
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        z = np.asarray(compression, float)
-        comp, n = self.compression[index], self.compression.shape[1]
-        j = np.clip(np.sum(comp <= z[:, None], axis=1) - 1, 0, n - 2)
-        rows = np.arange(z.size)
-        z0, z1 = comp[rows, j], comp[rows, j + 1]
-        k0, k1 = self.stiffness[index, j], self.stiffness[index, j + 1]
-        dz = z1 - z0
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.clip(np.where(dz > 0, (z - z0) / dz, 0.0), 0.0, 1.0)
-        k = k0 + (k1 - k0) * t
-        f = self.force[index, j] + dz * t * (k0 + 0.5 * (k1 - k0) * t)
-        end = comp[:, -1]
-        beyond = z > end
-        k_end = self.stiffness[index, -1]
-        f = np.where(beyond, self.force[index, -1] + k_end * (z - end), f)
-        k = np.where(beyond, k_end, k)
-        off = z <= 0
-        return np.where(off, 0.0, f), np.where(off, 0.0, k)
-
-    def evaluate_compiled(
-        self, compression: np.ndarray, index: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`evaluate` by :func:`_table_law_index` (equal to the last bit; ~50x faster for
-        256-sample tables: a bisection instead of comparing with every sample)."""
-        z = np.ascontiguousarray(compression, float)
+        """Force [N] and stiffness [N m-1] at ``compression`` (Q,) [m] of elements ``index``
+        (Q,), by the compiled :func:`law_value` (table intervals by bisection)."""
+        z = np.ascontiguousarray(compression, dtype=float).ravel()
+        idx = np.ascontiguousarray(np.broadcast_to(index, z.shape), dtype=np.int64)
         force, stiff = np.empty_like(z), np.empty_like(z)
-        _table_law_index(
-            self.compression, self.force, self.stiffness, z, np.asarray(index), force, stiff
-        )
+        _evaluate_index(self._arrays, z, idx, force, stiff)
         return force, stiff
 
-
-@numba.njit(cache=True, inline="always")
-def _bisect(comp, e, z):  # pragma: no cover - compiled
-    """The table interval of element e holding z: the largest j <= n - 2 with comp[e, j] <= z."""
-    lo, hi = 0, comp.shape[1] - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if comp[e, mid] <= z:
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-@numba.njit(cache=True, inline="always")
-def _table_value(comp, force_tab, stiff_tab, e, z, lo):  # pragma: no cover - compiled
-    """(F, k) of element e's table law at compression z, z in interval lo: 0 for z <= 0, linear
-    beyond the table's end, else k linear in the interval and F its exact integral."""
-    n = comp.shape[1]
-    if z <= 0.0:
-        return 0.0, 0.0
-    if z > comp[e, n - 1]:
-        return force_tab[e, n - 1] + stiff_tab[e, n - 1] * (z - comp[e, n - 1]), stiff_tab[e, n - 1]
-    hi = lo + 1
-    dz = comp[e, hi] - comp[e, lo]
-    t = min(max((z - comp[e, lo]) / dz, 0.0), 1.0) if dz > 0 else 0.0
-    k0, k1 = stiff_tab[e, lo], stiff_tab[e, hi]
-    return force_tab[e, lo] + dz * t * (k0 + 0.5 * (k1 - k0) * t), k0 + (k1 - k0) * t
-
-
-@numba.njit(cache=True)
-def _table_law(comp, force_tab, stiff_tab, z, force, stiff):  # pragma: no cover - compiled
-    """Compiled :meth:`TabulatedSprings.evaluate` for all elements (index = element)."""
-    for e in range(z.size):
-        force[e], stiff[e] = _table_value(
-            comp, force_tab, stiff_tab, e, z[e], _bisect(comp, e, z[e])
-        )
-
-
-@numba.njit(cache=True)
-def _table_law_index(comp, force_tab, stiff_tab, z, index, force, stiff):  # pragma: no cover
-    """:meth:`TabulatedSprings.evaluate` compiled: the law of element ``index[i]`` at ``z[i]``,
-    by bisection instead of counting the samples below z (the same interval, the same
-    arithmetic: equal to the last bit, tested)."""
-    for i in range(z.size):
-        e = index[i]
-        force[i], stiff[i] = _table_value(
-            comp, force_tab, stiff_tab, e, z[i], _bisect(comp, e, z[i])
-        )
-
-
-@numba.njit(cache=True)
-def _table_law_from(comp, force_tab, stiff_tab, z, force, stiff, interval):  # pragma: no cover
-    """:func:`_table_law` with the interval search started at ``interval[e]``, the interval of
-    element e at the previous call (updated in place). Compressions move little between
-    iterations and steps, so a short walk replaces the binary search; it ends on the same
-    interval (the largest j <= n - 2 with comp[e, j] <= z, the tables being increasing), hence
-    the same values to the last bit."""
-    n = comp.shape[1]
-    for e in range(z.size):
-        ze = z[e]
-        lo = min(max(interval[e], 0), n - 2)
-        if 0.0 < ze <= comp[e, n - 1]:
-            while lo < n - 2 and comp[e, lo + 1] <= ze:
-                lo += 1
-            while lo > 0 and comp[e, lo] > ze:
-                lo -= 1
-            interval[e] = lo
-        force[e], stiff[e] = _table_value(comp, force_tab, stiff_tab, e, ze, lo)
-
-
-# BLAS dsymv for the compiled kernel, passed to it as an argument (a first-class function keeps
-# the kernel cacheable): y = A x reading one triangle of a symmetric A, half the bytes of a
-# general product (~11 us instead of ~18 us for M = 400 here; the chord loop is memory-bound;
-# with 100 of 400 elements loaded the sum of their rows takes ~7 us).
+    def evaluate_reference(
+        self, compression: np.ndarray, index: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Plain per-query version of :meth:`evaluate` (the readable reference): the same
+        formulas, the table interval found by ``searchsorted``."""
+        f = np.zeros(len(compression))
+        k = np.zeros(len(compression))
+        kind, _, _, _, coef, ends, f_ends, k_ends = self._arrays
+        for q, (zeta, e) in enumerate(zip(compression, index, strict=True)):
+            zeta, end = float(zeta), float(ends[e])
+            if zeta <= 0.0:
+                continue
+            if zeta > end:
+                f[q], k[q] = f_ends[e] + k_ends[e] * (zeta - end), k_ends[e]
+            elif kind == POLYNOMIAL:
+                s = zeta / end
+                kk = ff = 0.0
+                for n in range(coef.shape[1] - 1, -1, -1):  # Horner, highest power first
+                    kk = kk * s + coef[e, n]
+                    ff = ff * s + coef[e, n] / (n + 1)
+                f[q], k[q] = ff * s * end, kk
+            else:
+                z, kk, ff = self.compression[e], self.stiffness[e], self.force[e]
+                j = min(max(int(np.searchsorted(z, zeta, side="right")) - 1, 0), z.size - 2)
+                dz = z[j + 1] - z[j]
+                t = min(max((zeta - z[j]) / dz, 0.0), 1.0) if dz > 0 else 0.0
+                k[q] = kk[j] + (kk[j + 1] - kk[j]) * t
+                f[q] = ff[j] + dz * t * (kk[j] + 0.5 * (kk[j + 1] - kk[j]) * t)
+        return f, k
 
 
 # --- representations ----------
@@ -260,133 +341,80 @@ def polynomial_law(coef: np.ndarray, s: np.ndarray, end: np.ndarray):
     return f * s * end, k
 
 
-# --- evaluation for the solver ----------
-@dataclass(frozen=True)
-class SpringLaws:
-    """Vectorised F(zeta), k(zeta) of all elements (flat index ``iy * nx + ix``).
-
-    ``evaluate`` returns 0, 0 for compression <= 0; up to ``law_end`` the representation
-    (``table``: the law samples; ``polynomial``: the fitted polynomial), beyond it the linear
-    continuation ``F_end + k_end (zeta - law_end)``. ``saturation_compression`` is
-    ``z_max - z_min`` per element [m]; ``saturation`` the compression from which an element
-    counts as saturated: the end of its tabulated law, ``saturation_fraction`` of
-    ``z_max - z_min``, beyond which the law is the linear continuation (solvers flag it).
-    """
-
-    compression: np.ndarray  # (n_el, M) law samples [m]
-    force: np.ndarray  # (n_el, M) [N]
-    stiffness: np.ndarray  # (n_el, M) [N m-1]
-    saturation_compression: np.ndarray  # (n_el,) z_max - z_min [m]
-    representation: str = "table"
-    polynomial: np.ndarray | None = None  # (n_el, degree + 1) [N m-1]
-    polynomial_end: np.ndarray | None = None  # (n_el,) [m]
-
-    @classmethod
-    def from_dataset(cls, ds: xr.Dataset, representation: str | None = None) -> SpringLaws:
-        """The laws of a springs dataset, in its ``representation`` attribute unless given."""
-        rep = representation or str(ds.attrs.get("representation", "table"))
-        n_el = ds.sizes["y"] * ds.sizes["x"]
-
-        def flat(name: str) -> np.ndarray:
-            v = ds[name].transpose("y", "x", ...).values
-            return np.ascontiguousarray(v.reshape(n_el, -1), dtype=float)
-
-        if "saturation_compression" in ds:
-            sat = flat("saturation_compression")[:, 0]
+# --- compiled kernels (numba) -------------------------------------------------------------------
+# ``law`` is the tuple of SpringLaws.arrays(): (kind, compression, force, stiffness, coefficients,
+# end, f_end, k_end). The plain twin of all of them is SpringLaws.evaluate_reference.
+@numba.njit(cache=True, inline="always")
+def _bisect(comp, e, z):  # pragma: no cover - compiled
+    """The table interval of element e holding z: the largest j <= S - 2 with comp[e, j] <= z
+    (0 if z lies below the first sample)."""
+    lo, hi = 0, comp.shape[1] - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if comp[e, mid] <= z:
+            lo = mid
         else:
-            sat = (flat("z_max") - flat("z_min"))[:, 0]
-        poly = end = None
-        if rep == "polynomial":
-            if "law_polynomial" not in ds or "polynomial_end" not in ds:
-                raise InputError(
-                    "springs dataset has no law_polynomial for representation 'polynomial'",
-                    "recreate springs.nc with this tyreroad version",
-                )
-            poly, end = flat("law_polynomial"), flat("polynomial_end")[:, 0]
-        return cls(
-            flat("law_compression"), flat("law_force"), flat("law_stiffness"), sat, rep, poly, end
-        )
+            hi = mid
+    return lo
 
-    @property
-    def saturation(self) -> np.ndarray:
-        """Compression [m] from which each element is (practically) saturated: the table end."""
-        return self.compression[:, -1]
 
-    @property
-    def law_end(self) -> np.ndarray:
-        """Compression [m] beyond which each law continues linearly."""
-        if self.representation == "polynomial":
-            return self.polynomial_end
-        return self.compression[:, -1]
+@numba.njit(cache=True, inline="always")
+def _walk(comp, e, z, lo):  # pragma: no cover - compiled
+    """:func:`_bisect` started from the interval ``lo`` of an earlier call: compressions move
+    little between iterations and steps, so a short walk replaces the search; it ends on the same
+    interval (the tables are increasing)."""
+    n = comp.shape[1]
+    lo = min(max(lo, 0), n - 2)
+    while lo < n - 2 and comp[e, lo + 1] <= z:
+        lo += 1
+    while lo > 0 and comp[e, lo] > z:
+        lo -= 1
+    return lo
 
-    @functools.cached_property
-    def _end_values(self) -> tuple[np.ndarray, np.ndarray]:
-        if self.representation == "polynomial":
-            ones = np.ones((self.polynomial.shape[0], 1))
-            f, k = polynomial_law(self.polynomial, ones, self.polynomial_end[:, None])
-            return f[:, 0], k[:, 0]
-        return self.force[:, -1], self.stiffness[:, -1]
 
-    @functools.cached_property
-    def _keys(self) -> np.ndarray:
-        # rows offset by 2: one searchsorted finds each query's interval in its own row
-        s = self.compression / self.compression[:, -1:]
-        return (s + 2.0 * np.arange(s.shape[0])[:, None]).ravel()
+@numba.njit(cache=True, inline="always")
+def law_value(law, e, z, lo):  # pragma: no cover - compiled
+    """(F [N], k [N m-1]) of element e at compression z [m]; ``lo`` is the table interval
+    holding z (ignored for polynomials and outside the table). 0 for z <= 0, the linear
+    continuation beyond the law's end."""
+    kind, comp, force, stiff, coef, end, f_end, k_end = law
+    if z <= 0.0:
+        return 0.0, 0.0
+    if z > end[e]:
+        return f_end[e] + k_end[e] * (z - end[e]), k_end[e]
+    if kind == 1:  # POLYNOMIAL
+        s = z / end[e]
+        kk = 0.0
+        ff = 0.0
+        for n in range(coef.shape[1] - 1, -1, -1):
+            kk = kk * s + coef[e, n]
+            ff = ff * s + coef[e, n] / (n + 1)
+        return ff * s * end[e], kk
+    hi = lo + 1
+    dz = comp[e, hi] - comp[e, lo]
+    t = min(max((z - comp[e, lo]) / dz, 0.0), 1.0) if dz > 0 else 0.0
+    k0, k1 = stiff[e, lo], stiff[e, hi]
+    return force[e, lo] + dz * t * (k0 + 0.5 * (k1 - k0) * t), k0 + (k1 - k0) * t
 
-    def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force [N] and stiffness [N m-1] at ``compression`` (M,) [m] of elements ``index``."""
-        zeta = np.asarray(compression, dtype=float)
-        idx = np.asarray(index, dtype=np.intp)
-        end = self.law_end[idx]
-        inside = np.clip(zeta, 0.0, end)
-        if self.representation == "polynomial":
-            f, k = polynomial_law(self.polynomial[idx], (inside / end)[:, None], end[:, None])
-            f, k = f[:, 0], k[:, 0]
-        else:
-            f, k = self._table(inside, idx)
-        f_end, k_end = self._end_values
-        beyond = zeta > end
-        f = np.where(beyond, f_end[idx] + k_end[idx] * (zeta - end), f)
-        k = np.where(beyond, k_end[idx], k)
-        off = zeta <= 0.0
-        return np.where(off, 0.0, f), np.where(off, 0.0, k)
 
-    def evaluate_reference(
-        self, compression: np.ndarray, index: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Plain per-query version of :meth:`evaluate` (the readable reference)."""
-        f = np.zeros(len(compression))
-        k = np.zeros(len(compression))
-        for q, (zeta, e) in enumerate(zip(compression, index, strict=True)):
-            end = self.law_end[e]
-            if zeta <= 0.0:
-                continue
-            if zeta > end:
-                f_end, k_end = self.evaluate_reference(np.array([end]), np.array([e]))
-                f[q], k[q] = f_end[0] + k_end[0] * (zeta - end), k_end[0]
-            elif self.representation == "polynomial":
-                s = zeta / end
-                c = self.polynomial[e]
-                k[q] = sum(c[n] * s**n for n in range(c.size))
-                f[q] = end * sum(c[n] * s ** (n + 1) / (n + 1) for n in range(c.size))
-            else:
-                z, kk, ff = self.compression[e], self.stiffness[e], self.force[e]
-                j = min(int(np.searchsorted(z, zeta, side="right")) - 1, z.size - 2)
-                t = (zeta - z[j]) / (z[j + 1] - z[j])
-                k[q] = kk[j] + (kk[j + 1] - kk[j]) * t
-                f[q] = ff[j] + (z[j + 1] - z[j]) * t * (kk[j] + 0.5 * (kk[j + 1] - kk[j]) * t)
-        return f, k
+@numba.njit(cache=True)
+def _evaluate_index(law, z, index, force, stiff):  # pragma: no cover - compiled
+    """force[i], stiff[i] = law of element index[i] at z[i] (interval by bisection)."""
+    comp = law[1]
+    for i in range(z.size):
+        e = index[i]
+        force[i], stiff[i] = law_value(law, e, z[i], _bisect(comp, e, z[i]))
 
-    def _table(self, zeta: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """k linear between law samples, F its exact integral (C1, convex)."""
-        m = self.compression.shape[1]
-        pos = np.searchsorted(self._keys, 2.0 * idx + zeta / self.compression[idx, -1], "right")
-        j = np.clip(pos - idx * m - 1, 0, m - 2)
-        z0 = self.compression[idx, j]
-        dz = self.compression[idx, j + 1] - z0
-        k0, k1 = self.stiffness[idx, j], self.stiffness[idx, j + 1]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.clip(np.where(dz > 0, (zeta - z0) / dz, 0.0), 0.0, 1.0)
-        k = k0 + (k1 - k0) * t
-        f = self.force[idx, j] + dz * t * (k0 + 0.5 * (k1 - k0) * t)
-        return f, k
+
+@numba.njit(cache=True)
+def evaluate_all(law, z, force, stiff, interval):  # pragma: no cover - compiled
+    """force[e], stiff[e] = law of element e at z[e] for all elements, the table search warm
+    started from ``interval[e]`` (updated in place): the values equal :func:`_evaluate_index`'s
+    to the last bit (same interval, same arithmetic)."""
+    comp = law[1]
+    for e in range(z.size):
+        lo = interval[e]
+        if law[0] == 0 and 0.0 < z[e] <= law[5][e]:
+            lo = _walk(comp, e, z[e], lo)
+            interval[e] = lo
+        force[e], stiff[e] = law_value(law, e, z[e], lo)

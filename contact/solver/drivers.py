@@ -12,14 +12,14 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from tyreroad.contact.interface.laws import SpringLaw, TabulatedSprings
+from tyreroad.contact.interface.laws import SpringLaw
+from tyreroad.contact.solver.engine import Engine, engine_supports
 from tyreroad.contact.solver.history import make_history
 from tyreroad.contact.solver.loading import Loading
 from tyreroad.contact.solver.newton import (
     StepSolution,
     solve_rigid_step,
     solve_springs_step,
-    solve_springs_step_compiled,
     tangent_stiffness,
 )
 from tyreroad.contact.solver.operator import Compliance
@@ -55,9 +55,11 @@ class SolverSettings:
     max_iterations : per step; stiffness : compute the tangent stiffness of recorded steps;
     store_fields : keep per-element force and compression; saturation : 'record' | 'error';
     chord : reuse factorised Jacobians across iterations and time steps (time stepping only);
-    compiled : time steps with tabulated laws on a dense G1 run the chord iterations in the
-    compiled kernel :func:`_chord_kernel` (the same iterations as the Python path, directions
-    in float32); predictor : warm start of time steps, 'quadratic' (the fixed extrapolation
+    compiled : time stepping runs in the compiled engine (:class:`~.engine.Engine`: the whole
+    step in native code) when it supports the case (rigid, or springs with
+    :class:`~tyreroad.contact.interface.laws.SpringLaws`, spectral history); False: the
+    readable reference path (:class:`TimeStepper`), step by step in Python;
+    predictor : warm start of time steps, 'quadratic' (the fixed extrapolation
     through the last three compressions, as in earlier versions) or 'adaptive'
     (:class:`Predictor`, order up to 5: ~40 % fewer chord iterations under smooth loading).
     Both converge to the same tolerance, so their results differ at that level only (forces
@@ -317,14 +319,6 @@ class TimeStepper:
         self.kernel = make_history(history, g, dt, shape, **(history_options or {}))
         self.past: list[StepSolution] = []  # the last three solutions, oldest first
         self.steps = 0
-        self.tables = None  # a tabulated law for the compiled kernel, if it applies
-        self.interval = np.zeros(self.z1.size, dtype=np.int64)  # its table intervals
-        if settings.formulation == "springs" and settings.compiled and settings.chord:
-            tables = (
-                law if isinstance(law, TabulatedSprings) else TabulatedSprings.from_springs(law)
-            )
-            if tables is not None and self.instantaneous.matrix is not None:
-                self.tables = tables
         if initial_approach > 0:
             rest = Compliance(dt * g.sum(axis=0), shape)
             b = self.z1 - (self.top - initial_approach)
@@ -343,27 +337,16 @@ class TimeStepper:
         ``converged`` False (and the history is not advanced) if Newton failed."""
         b = self.z1 - (self.top - delta) - self.kernel.history().ravel()
         start = self.predictor.predict()
-        if self.tables is not None and self.past:
-            state = solve_springs_step_compiled(
-                self.instantaneous,
-                b,
-                self.tables,
-                start,
-                self.settings.tolerance,
-                self.settings.max_iterations,
-                self.interval,
-            )
-        else:
-            state = _solve_one(
-                self.instantaneous,
-                b,
-                self.law,
-                self.index,
-                self.past,
-                self.settings,
-                chord=True,
-                start=start,
-            )
+        state = _solve_one(
+            self.instantaneous,
+            b,
+            self.law,
+            self.index,
+            self.past,
+            self.settings,
+            chord=True,
+            start=start,
+        )
         if state.converged:
             self.kernel.push(state.force)
             self.past = [*self.past[-2:], state]
@@ -389,6 +372,10 @@ def run_time(
     :class:`TimeStepper`. ``static``: compliance for the tangent stiffness of recorded steps
     (default dt * sum_j g[j])."""
     g = np.asarray(g, float)
+    if settings.compiled and history == "spectral" and engine_supports(law, settings.formulation):
+        return _run_compiled(
+            g, dt, z1, shape, loading, law, settings, static, history_options, progress
+        )
     stepper = TimeStepper(
         g, dt, z1, shape, law, settings, history, history_options, loading.initial_approach
     )
@@ -418,4 +405,146 @@ def run_time(
             iterations, worst = 0, 0.0
         if progress is not None and (n % 256 == 0 or n == total - 1):
             progress(n + 1, total, "contact (time stepping)")
+    return trace
+
+
+def _run_compiled(
+    g: np.ndarray,
+    dt: float,
+    z1: np.ndarray,
+    shape: tuple[int, int],
+    loading: Loading,
+    law: SpringLaw | None,
+    settings: SolverSettings,
+    static: Compliance | None,
+    history_options: dict | None,
+    progress: Callable[[int, int, str], None] | None,
+    chunk: int = 4096,
+) -> Trace:
+    """:func:`run_time` through the compiled :class:`~.engine.Engine`: the steps run in native
+    code in chunks of ``chunk`` (progress between chunks); a step the engine cannot solve
+    (its line search or active set fails, or its contact set outgrows the dense inverse) is
+    solved by the reference :func:`_solve_one` and handed back. The recorded steps are then
+    assembled as by the reference (tangent stiffness and saturation from their states)."""
+    z1 = np.asarray(z1, float).ravel()
+    m = z1.size
+    index = np.arange(m)
+    rigid = settings.formulation == "rigid"
+    initial = None
+    if loading.initial_approach > 0:
+        rest = Compliance(dt * g.sum(axis=0), shape)
+        b = z1 - (float(np.max(z1)) - loading.initial_approach)
+        state = _solve_one(rest, b, law, index, [], settings)
+        initial = (state.force, state.compression)
+    engine = Engine(
+        g,
+        dt,
+        z1,
+        shape,
+        None if rigid else law,
+        settings.formulation,
+        settings.tolerance,
+        settings.max_iterations,
+        settings.predictor,
+        initial,
+        **(history_options or {}),
+    )
+    total = loading.approach.size
+    record = np.asarray(loading.record, bool)
+    n_rec = int(np.count_nonzero(record))
+    fields = [np.zeros((n_rec, m)) for _ in range(3)]  # force, compression, stiffness
+    summary = np.zeros((total, 4))  # total force, active, iterations, residual
+    instantaneous = None
+    n = 0
+    while n < total:
+        stop = min(total, n + chunk)
+        done = engine.run(loading.approach, record, *fields, summary, start=n, stop=stop)
+        if done < stop:  # the reference solves this step, the engine goes on from it
+            if engine.grow():
+                n = done
+                continue
+            if instantaneous is None:
+                instantaneous = Compliance(dt * g[0], shape)
+            b = engine.b.copy()
+            if rigid:
+                state = solve_rigid_step(instantaneous, b, engine.closed, settings.max_iterations)
+            else:
+                state = solve_springs_step(
+                    instantaneous,
+                    b,
+                    law,
+                    index,
+                    engine.compression,
+                    settings.tolerance,
+                    settings.max_iterations,
+                )
+            if not state.converged:
+                trace = _compiled_trace(
+                    engine, loading, summary, fields, done, law, static, settings
+                )
+                raise _fail(
+                    trace,
+                    done,
+                    float(loading.approach[done]),
+                    state,
+                    settings,
+                    None if loading.time is None else float(loading.time[done]),
+                )
+            engine.accept(state.force, state.compression, state.stiffness)
+            summary[done] = (
+                state.force.sum(),
+                state.active.sum(),
+                state.iterations,
+                state.residual,
+            )
+            if record[done]:
+                row = int(np.count_nonzero(record[:done]))
+                for out, value in zip(
+                    fields, (state.force, state.compression, state.stiffness), strict=True
+                ):
+                    out[row] = value
+            stop = done + 1
+        n = stop
+        if progress is not None:
+            progress(n, total, "contact (time stepping)")
+    if static is None and settings.stiffness:
+        static = Compliance(dt * g.sum(axis=0), shape)
+    return _compiled_trace(engine, loading, summary, fields, total, law, static, settings)
+
+
+def _compiled_trace(
+    engine: Engine,
+    loading: Loading,
+    summary: np.ndarray,
+    fields: list[np.ndarray],
+    steps: int,
+    law: SpringLaw | None,
+    static: Compliance | None,
+    settings: SolverSettings,
+) -> Trace:
+    """The recorded steps among the first ``steps`` as the reference records them."""
+    trace = Trace()
+    rigid = settings.formulation == "rigid"
+    iterations, worst, row = 0, 0.0, 0
+    index = np.arange(engine.size)
+    for n in range(steps):
+        iterations += int(summary[n, 2])
+        worst = max(worst, float(summary[n, 3]))
+        if not loading.record[n]:
+            continue
+        force, compression, stiffness = (f[row] for f in fields)
+        row += 1
+        delta = float(loading.approach[n])
+        active = force > 0 if rigid else compression > 0
+        state = StepSolution(force, compression, stiffness, iterations, worst, active)
+        sat = _saturated(law, compression, index)
+        _check_saturation(trace, sat, n, delta, settings)
+        stiff = (
+            tangent_stiffness(static, state, settings.formulation)
+            if settings.stiffness and static is not None
+            else np.nan
+        )
+        t = None if loading.time is None else float(loading.time[n])
+        _record(trace, delta, state, stiff, sat, iterations, worst, settings, t)
+        iterations, worst = 0, 0.0
     return trace

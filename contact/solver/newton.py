@@ -48,12 +48,7 @@ import scipy.linalg
 import scipy.optimize
 import scipy.sparse.linalg
 
-from tyreroad.contact.interface.laws import (
-    SpringLaw,
-    TabulatedSprings,
-    evaluate_law,
-)
-from tyreroad.contact.solver._kernels import DSYMV, _chord_kernel
+from tyreroad.contact.interface.laws import SpringLaw, evaluate_law
 from tyreroad.contact.solver.operator import Compliance
 
 _EPS = np.finfo(float).eps
@@ -268,71 +263,3 @@ def tangent_stiffness(compliance: Compliance, state: StepSolution, formulation: 
     idx = np.flatnonzero(state.stiffness > 0)
     s = np.sqrt(state.stiffness[idx])
     return float(np.sum(s * compliance.solve_shifted(idx, s, s)))
-
-
-def chord_correction(
-    g: np.ndarray, nodes: np.ndarray, scale: np.ndarray, inverse: np.ndarray
-) -> np.ndarray:
-    """The Woodbury correction C (M x n) of the kept Jacobian,
-    (I + G D)^-1 = I - C E_n^T,  C = G[:, n] S (I + S G_nn S)^-1 S,  D = S^2 on the elements n
-    (``inverse`` = (I + S G_nn S)^-1): one M x n product per chord direction."""
-    return (g[:, nodes] * scale[None, :]) @ inverse * scale[None, :]
-
-
-def chord_inverse(
-    g: np.ndarray, nodes: np.ndarray, scale: np.ndarray, inverse: np.ndarray
-) -> np.ndarray:
-    """(I + G D)^-1 [1] from the kept (I + S G_nn S)^-1 by the Woodbury identity (the plain
-    form of :func:`chord_correction`)."""
-    out = np.eye(g.shape[0])
-    out[:, nodes] -= chord_correction(g, nodes, scale, inverse)
-    return out
-
-
-def solve_springs_step_compiled(
-    compliance: Compliance,
-    b: np.ndarray,
-    law: TabulatedSprings,
-    start: np.ndarray,
-    tolerance: float = 1e-10,
-    max_iterations: int = 50,
-    interval: np.ndarray | None = None,
-) -> StepSolution:
-    """:func:`solve_springs_step` (chord mode) with the iterations in :func:`_chord_kernel`
-    while the kept factorisation fits; the Python path (predictor, fresh Jacobian) otherwise.
-    ``interval`` (M,) int64: table intervals of the last evaluation (warm start of the table
-    search, updated in place; default: searched afresh)."""
-    zeta = np.array(start, dtype=float)
-    if interval is None:
-        interval = np.zeros(zeta.size, dtype=np.int64)
-    done = 0
-    kept = compliance.factorised_inverse()
-    if kept is not None and compliance.matrix is not None:
-        nodes, scale, inverse = kept
-        if compliance.chord_cache is None or compliance.chord_cache[0] is not inverse:
-            correction = chord_correction(compliance.matrix, nodes, scale, inverse)
-            compliance.chord_cache = (inverse, np.ascontiguousarray(correction, np.float32))
-        status, done, residual, force, stiff = _chord_kernel(
-            compliance.matrix,
-            compliance.symmetric,
-            DSYMV,
-            compliance.chord_cache[1],
-            nodes,
-            b,
-            zeta,
-            law.compression,
-            law.force,
-            law.stiffness,
-            interval,
-            tolerance,
-            max_iterations,
-        )
-        if status == 0:
-            return StepSolution(force, zeta, stiff, done, float(residual), zeta > 0)
-        compliance.forget()  # a fresh Jacobian is due
-    index = np.arange(zeta.size)
-    rest = solve_springs_step(
-        compliance, b, law, index, zeta, tolerance, max(max_iterations - done, 1), chord=True
-    )
-    rest.iterations += done
-    return rest

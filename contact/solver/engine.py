@@ -1,0 +1,1177 @@
+"""The compiled time-stepping engine: the whole time step of eqs. (29)-(33) in native code.
+
+:class:`Engine` runs the same mathematics as the readable reference
+(:class:`tyreroad.contact.solver.drivers.TimeStepper` with
+:func:`tyreroad.contact.solver.newton.solve_springs_step` / ``solve_rigid_step`` and
+:class:`tyreroad.contact.solver.history.SpectralHistory`), every step of a run inside one numba
+call: the history term, the predictor, the Newton (springs) or active-set (rigid) iterations with
+the contact set changing, and the update of the history. No Python runs per step; Python is back
+only when a step fails (then the reference solves that step) and every ``chunk`` steps for
+progress reports.
+
+History (eqs. 14, 29)
+    ``w_old[N] = dt sum_m sum_{j>=1} g[j, e-m] F_m[N-j]``: a real 2-D FFT of each step's forces on
+    the zero-padded grid (2 ny - 1, 2 nx - 1 rounded up to fast lengths); in time a two-level
+    partitioned convolution: the lags inside the running block of ``block`` steps are summed
+    directly in the spatial-frequency domain, each finished block is convolved with the whole
+    kernel by an FFT along time (length >= block + Ng - 1, no wrap-around) and added into a ring
+    of the next Ng steps' far history. The cost per step is ``O(P (block + Ng / block log))``
+    with P the spectral points, not ``O(M^2 Ng)``; see
+    :func:`tyreroad.contact.solver.history.spectral_cost`. The transforms are FFTW plans
+    (the library pyfftw ships), made once and executed from compiled code through ctypes.
+
+Springs step (eq. 32)
+    ``r(zeta) = zeta - b + G1 F(zeta) = 0`` with ``G1 = dt g[0]``. The Jacobian is
+    ``I + G1 diag(k)`` (eq. 33 and 21; eq. (22) of the paper must read
+    ``zeta^{a+1} = zeta^a - f/(1 + k(zeta^a) g(1) dt)``, as eq. (21) says: the scalar form of
+    this step, which the direction below reduces to for one element). With ``a`` the elements
+    with k > 0 and ``A = diag(1/k_a) + G1_aa`` the direction is
+    ``dzeta = -r + C r_a``, ``C = G1[:, a] A^-1``. The engine keeps ``A^-1`` and ``C`` across
+    iterations and steps (a chord iteration with the stiffnesses at the last refresh), updates
+    them in O(n^2) + O(M n) when an element enters (bordering) or leaves (Schur complement
+    downdate), and refreshes them (rank-one updates of the stiffnesses that drifted, or a full
+    rebuild) when an iteration reduces ``|r|`` less than four-fold. The residual is evaluated
+    exactly in float64 (dense symmetric G1 from one triangle, the columns of the loaded
+    elements when few are loaded, an FFT pair on large grids); the direction uses a float32
+    copy of C (it only steers: the iterates converge to the same tolerance on the exact
+    residual). A backtracking line search on ``|r|_2`` (Armijo, c = 1e-4) guards each step.
+    Convergence: ``|r|_inf <= tol |b|_inf`` and ``|k r|_inf <= tol |F|_inf`` (floored at the
+    rounding level), as the reference.
+
+Rigid step
+    Primal-dual active set (Hintermueller, Ito & Kunisch 2002,
+    doi:10.1137/S1052623401383558): on the closed set C, ``G1_CC F_C = b_C`` by the kept
+    ``G1_CC^-1`` (bordered as elements close, downdated as they open) with one step of
+    iterative refinement on the exact residual; then ``F > 0`` on C and penetration ``<= 0``
+    outside decide the next set, until it repeats.
+
+Predictor: the extrapolation of the last compressions, fixed quadratic or adaptive of order up to
+5 (:class:`tyreroad.contact.solver.drivers.Predictor`, the same weights and order choice).
+
+Threads: the engine runs on one core. At 20 x 20 a step is ~100 us of memory-bound
+matrix-vector products and small FFTs, too short to split over two cores with profit (a
+fork/join costs ~5-10 us per product); results therefore do not depend on the number of threads
+(tested).
+
+Module layout: public API (:class:`Engine`, :func:`engine_supports`), then FFTW bindings, then
+the compiled kernels (section ``compiled kernels``), each the compiled twin of a readable
+function of the reference path named in its docstring.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import glob
+import math
+import os
+import weakref
+
+import numba
+import numpy as np
+import pyfftw
+import scipy.fft
+
+from tyreroad.contact.interface.laws import SpringLaws, evaluate_all
+from tyreroad.contact.solver._kernels import DSYMV, _converged, _product
+from tyreroad.contact.solver.history import check_kernel, default_block
+
+_EPS = float(np.finfo(float).eps)
+STATUS_CONVERGED, STATUS_FAILED = 0, 1
+
+
+# --- public API ---------------------------------------------------------------------------------
+def engine_supports(law, formulation: str) -> bool:
+    """Whether the compiled engine runs this case: the rigid formulation, or springs with a
+    :class:`~tyreroad.contact.interface.laws.SpringLaws` (table or polynomial; an analytic test
+    law must be sampled first by :meth:`SpringLaws.from_law`)."""
+    return formulation == "rigid" or isinstance(law, SpringLaws)
+
+
+class Engine:
+    """Compiled time stepping of one contact problem (see the module docstring).
+
+    Parameters
+    ----------
+    g : ndarray (Ng, 2 ny - 1, 2 nx - 1)
+        Discrete Green's functions [m N-1 s-1], 0-based (``g[0]`` is the paper's g(1)).
+    dt : float
+        Time step [s].
+    z1 : ndarray (M,)
+        Road heights at the matching points [m].
+    shape : (ny, nx)
+        Element grid.
+    law : SpringLaws or None
+        Interfacial laws (None for the rigid formulation).
+    formulation : {'springs', 'rigid'}
+    tolerance : float
+        Relative Newton tolerance [1].
+    max_iterations : int
+        Newton iterations (springs) or active-set passes (rigid) per step.
+    predictor : {'quadratic', 'adaptive'}
+    initial : (force, compression) or None
+        The solved rest state before step 0 (forces [N], compressions [m] (M,)): taken as
+        having acted at every earlier step.
+    block : int or None
+        Block length of the partitioned history convolution (default
+        :func:`~tyreroad.contact.solver.history.default_block`).
+    dense_limit : int
+        Largest contact set kept as a dense inverse [elements]; larger sets are refused
+        (:meth:`run` reports them as failed steps, which the reference then solves).
+    """
+
+    def __init__(
+        self,
+        g: np.ndarray,
+        dt: float,
+        z1: np.ndarray,
+        shape: tuple[int, int],
+        law: SpringLaws | None,
+        formulation: str = "springs",
+        tolerance: float = 1e-10,
+        max_iterations: int = 50,
+        predictor: str = "quadratic",
+        initial: tuple[np.ndarray, np.ndarray] | None = None,
+        block: int | None = None,
+        dense_limit: int = 4096,
+    ):
+        g = np.asarray(g, dtype=float)
+        ng, ny, nx = check_kernel(g, shape)
+        if formulation not in ("springs", "rigid"):
+            raise ValueError(f"formulation {formulation!r}: use 'springs' or 'rigid'")
+        if formulation == "springs" and not isinstance(law, SpringLaws):
+            raise TypeError("the compiled engine takes SpringLaws (use SpringLaws.from_law)")
+        if predictor not in ("adaptive", "quadratic"):
+            raise ValueError(f"predictor {predictor!r}: use 'adaptive' or 'quadratic'")
+        m = ny * nx
+        self.shape, self.size, self.ng, self.dt = (ny, nx), m, ng, float(dt)
+        self.formulation = formulation
+        self.law = law
+        self.z1 = np.ascontiguousarray(z1, dtype=float).ravel()
+        self.top = float(np.max(self.z1))
+        self.tolerance, self.max_iterations = float(tolerance), int(max_iterations)
+        iy, ix = np.divmod(np.arange(m), nx)
+        self.iy, self.ix = iy.astype(np.int64), ix.astype(np.int64)
+
+        # instantaneous compliance G1 = dt g[0]: dense when small, else by FFT / columns
+        self.g1_kernel = np.ascontiguousarray(dt * g[0])
+        if m <= 1024:
+            dy = self.iy[:, None] - self.iy[None, :] + ny - 1
+            dx = self.ix[:, None] - self.ix[None, :] + nx - 1
+            self.g1 = np.ascontiguousarray(self.g1_kernel[dy, dx])
+            asym = np.max(np.abs(self.g1 - self.g1.T))
+            self.symmetric = bool(asym <= 1e-13 * np.max(np.abs(self.g1)))
+        else:
+            self.g1 = np.zeros((0, 0))
+            flipped = self.g1_kernel[::-1, ::-1]
+            asym = np.max(np.abs(self.g1_kernel - flipped))
+            self.symmetric = bool(asym <= 1e-13 * np.max(np.abs(self.g1_kernel)))
+
+        # the spectral grid and its FFTW plans (made once; FFTW_MEASURE for the 2-D transforms)
+        py = scipy.fft.next_fast_len(2 * ny - 1, real=True)
+        px = scipy.fft.next_fast_len(2 * nx - 1, real=True)
+        pxr = px // 2 + 1
+        self.pad = (py, px)
+        self._real = pyfftw.empty_aligned((py, px), dtype="float64")
+        self._spec = pyfftw.empty_aligned((py, pxr), dtype="complex128")
+        self._plans = _Plans()
+        r2c = self._plans.r2c_2d(self._real, self._spec)
+        c2r = self._plans.c2r_2d(self._spec, self._real)
+        scale = 1.0 / (py * px)  # FFTW's backward transform is unnormalised
+        oy = np.arange(-(ny - 1), ny) % py
+        ox = np.arange(-(nx - 1), nx) % px
+
+        def spectrum(kernel2d: np.ndarray) -> np.ndarray:
+            grid = np.zeros((py, px))
+            grid[oy[:, None], ox[None, :]] = kernel2d
+            return scipy.fft.rfft2(grid)
+
+        self.g1_hat = np.ascontiguousarray(spectrum(self.g1_kernel) * scale)
+        # loaded elements below which summing kernel columns beats an FFT pair
+        self.column_limit = int(4.0 * py * px * math.log2(py * px) / (m + 5000.0))
+
+        # history: kernel spectra (lag 0 unused), the block buffer, the far-history ring
+        self.block = int(block or default_block(ng))
+        if not 1 <= self.block <= max(1, ng):
+            raise ValueError(f"block = {self.block} must lie in 1..Ng = {ng}")
+        kernel_hat = np.empty((ng, py, pxr), dtype=complex)
+        for j in range(ng):
+            kernel_hat[j] = spectrum(g[j]) * (dt * scale)
+        self.kernel_hat = kernel_hat
+        nfft = scipy.fft.next_fast_len(self.block + ng - 1)
+        self.nfft = nfft
+        self.kernel_hat_t = np.empty((nfft, py, pxr), dtype=complex)
+        chunk = max(1, (32 * 2**20) // (16 * nfft * pxr))
+        for r0 in range(0, py, chunk):
+            rows = slice(r0, min(r0 + chunk, py))
+            self.kernel_hat_t[:, rows] = scipy.fft.fft(kernel_hat[:, rows], n=nfft, axis=0) / nfft
+        self._work = pyfftw.empty_aligned((nfft, py, pxr), dtype="complex128")
+        tfwd = self._plans.many_1d(self._work, -1)
+        tinv = self._plans.many_1d(self._work, +1)
+        self.ring_len = ng + self.block
+        self.block_buf = np.zeros((self.block, py, pxr), dtype=complex)
+        self.far = np.zeros((self.ring_len, py, pxr), dtype=complex)
+        self.plans = np.array([r2c, c2r, tfwd, tinv], dtype=np.uint64)
+        # counters: steps, forces in the running block
+        self.counters = np.zeros(2, dtype=np.int64)
+
+        # kept inverse on the contact set
+        self.dense_limit = int(dense_limit)
+        cap = min(m, self.dense_limit, 512)  # grows by doubling as contact sets grow
+        self.capacity = cap
+        self.kept = np.zeros(cap, dtype=np.int64)
+        self.position = np.full(m, -1, dtype=np.int64)
+        self.diag = np.zeros(cap)  # 1/k at the last refresh (springs), 0 (rigid)
+        self.ainv = np.zeros((cap, cap))
+        self.corr = np.zeros((cap, m))  # C^T, C = G1[:, kept] A^-1 (rows: kept elements)
+        self.corr32 = np.zeros((cap, m), dtype=np.float32)
+        # kept_n, refresh due (0 no, 1 partial, 2 full), float32 copy stale, rebuilds made,
+        # capacity exceeded
+        self.kstate = np.zeros(5, dtype=np.int64)
+
+        # the state of the last step
+        self.force = np.zeros(m)
+        self.compression = np.zeros(m)
+        self.stiffness = np.zeros(m)
+        self.closed = np.zeros(m, dtype=np.bool_)
+        self.interval = np.zeros(m, dtype=np.int64)
+        self.b = np.zeros(m)
+        self.adaptive = predictor == "adaptive"
+        order = 5 if self.adaptive else 2
+        self.recent = np.zeros((order + 1, m))
+        self.weights = np.zeros((order + 1, order + 1))
+        n = order + 1
+        for p in range(n):
+            for i in range(1, p + 2):
+                self.weights[p, n - i] = (-1) ** (i + 1) * math.comb(p + 1, i)
+        self.pstate = np.array([0, min(2, order)], dtype=np.int64)  # pushed, order
+        self._law = law.arrays() if law is not None else _RIGID_LAW
+        if initial is not None:
+            self.fill(*initial)
+
+    def fill(self, force: np.ndarray, compression: np.ndarray) -> None:
+        """Take the rest state ``force`` [N], ``compression`` [m] (M,) as having acted at every
+        earlier step (the far history of the next Ng steps) and as the predictor's past."""
+        ny, nx = self.shape
+        py, px = self.pad
+        grid = np.zeros((py, px))
+        grid[:ny, :nx] = np.reshape(force, (ny, nx))
+        spec = scipy.fft.rfft2(grid)
+        self.far[:] = 0.0
+        self.block_buf[:] = 0.0
+        self.counters[:] = 0
+        tail = np.zeros_like(spec)
+        for t in range(self.ng - 2, -1, -1):
+            tail += self.kernel_hat[t + 1]
+            np.multiply(tail, spec, out=self.far[t])
+        self.force[:] = force
+        self.compression[:] = compression
+        self.closed[:] = np.asarray(force) > 0
+        _predictor_push(self.recent, self.weights, self.pstate, self.adaptive, self.compression)
+
+    @property
+    def steps(self) -> int:
+        """Time steps advanced so far."""
+        return int(self.counters[0])
+
+    @property
+    def refreshes(self) -> int:
+        """Full rebuilds of the kept inverse so far (for the bench's operation count)."""
+        return int(self.kstate[3])
+
+    def run(
+        self,
+        approach: np.ndarray,
+        record: np.ndarray,
+        force_out: np.ndarray,
+        compression_out: np.ndarray,
+        stiffness_out: np.ndarray,
+        summary: np.ndarray,
+        start: int = 0,
+        stop: int | None = None,
+    ) -> int:
+        """Advance through steps ``start`` to ``stop`` of ``approach`` [m] in compiled code.
+
+        Per step the total force [N], active elements, iterations and final residual [m] go to
+        ``summary`` (n, 4); the element fields (forces [N], compressions [m], stiffnesses
+        [N m-1]) of steps with ``record`` true to the rows of the ``*_out`` arrays (one row per
+        recorded step of ``approach``, in order). Returns the next step: ``< stop`` is the step
+        that failed (its free compression is :attr:`b`): :meth:`grow` and run it again, or solve
+        it elsewhere and :meth:`accept` it.
+        """
+        stop = approach.size if stop is None else int(stop)
+        rec_row = int(np.count_nonzero(record[:start]))
+        self.kstate[4] = 0
+        return int(
+            _run(
+                int(start),
+                stop,
+                np.ascontiguousarray(approach, float),
+                np.ascontiguousarray(record, np.bool_),
+                rec_row,
+                summary,
+                force_out,
+                compression_out,
+                stiffness_out,
+                self.formulation == "rigid",
+                self._law,
+                self.z1,
+                self.top,
+                self.tolerance,
+                self.max_iterations,
+                self._history(),
+                self._operator(),
+                self._kept(),
+                self._state(),
+                self._predictor(),
+            )
+        )
+
+    def grow(self) -> bool:
+        """Double the kept inverse's capacity (up to ``dense_limit``) if the last failed step
+        outgrew it; False if it did not, or cannot grow."""
+        if not self.kstate[4] or self.capacity >= min(self.size, self.dense_limit):
+            return False
+        cap = min(self.size, self.dense_limit, 2 * self.capacity)
+        n = int(self.kstate[0])
+        kept = np.zeros(cap, dtype=np.int64)
+        kept[:n] = self.kept[:n]
+        diag = np.zeros(cap)
+        diag[:n] = self.diag[:n]
+        ainv = np.zeros((cap, cap))
+        ainv[:n, :n] = self.ainv[:n, :n]
+        corr = np.zeros((cap, self.size))
+        corr[:n] = self.corr[:n]
+        self.kept, self.diag, self.ainv, self.corr = kept, diag, ainv, corr
+        self.corr32 = np.zeros((cap, self.size), dtype=np.float32)
+        self.kstate[2] = 1
+        self.capacity = cap
+        return True
+
+    def accept(self, force: np.ndarray, compression: np.ndarray, stiffness: np.ndarray) -> None:
+        """Finish a step solved elsewhere (the reference, after a failed step): push its forces
+        into the history and its compressions into the predictor."""
+        self.force[:] = force
+        self.compression[:] = compression
+        self.stiffness[:] = stiffness
+        self.closed[:] = np.asarray(force) > 0
+        _history_push(self._history(), self.force)
+        _predictor_push(self.recent, self.weights, self.pstate, self.adaptive, self.compression)
+
+    # the argument tuples of the compiled kernels
+    def _history(self):
+        return (
+            self.kernel_hat,
+            self.kernel_hat_t,
+            self.block_buf,
+            self.far,
+            self._work,
+            self._real,
+            self._spec,
+            self.plans,
+            _EXECUTE,
+            self.counters,
+            self.shape[0],
+            self.shape[1],
+        )
+
+    def _operator(self):
+        return (
+            self.g1,
+            self.symmetric,
+            DSYMV,
+            self.g1_kernel,
+            self.g1_hat,
+            self.iy,
+            self.ix,
+            self.shape[0],
+            self.shape[1],
+            self.column_limit,
+            self._real,
+            self._spec,
+            self.plans,
+            _EXECUTE,
+        )
+
+    def _kept(self):
+        return (self.kept, self.position, self.diag, self.ainv, self.corr, self.corr32, self.kstate)
+
+    def _state(self):
+        return (
+            self.force,
+            self.compression,
+            self.stiffness,
+            self.closed,
+            self.interval,
+            self.b,
+        )
+
+    def _predictor(self):
+        return (self.recent, self.weights, self.pstate, self.adaptive)
+
+
+# a placeholder law tuple for the rigid formulation (never evaluated)
+_RIGID_LAW = (
+    0,
+    np.zeros((1, 2)),
+    np.zeros((1, 2)),
+    np.zeros((1, 2)),
+    np.zeros((1, 1)),
+    np.zeros(1),
+    np.zeros(1),
+    np.zeros(1),
+)
+
+
+# --- FFTW through ctypes ------------------------------------------------------------------------
+def _fftw_library() -> ctypes.CDLL:
+    """The double-precision FFTW that pyfftw loaded (its wheel bundles it), else the system's."""
+    here = os.path.dirname(pyfftw.__file__)
+    candidates = sorted(glob.glob(os.path.join(here, "..", "pyfftw.libs", "libfftw3-*.so*")))
+    name = candidates[0] if candidates else ctypes.util.find_library("fftw3")
+    if not name:
+        raise ImportError("FFTW (libfftw3) not found: install pyfftw from its wheel")
+    lib = ctypes.CDLL(name)
+    vp, ci, cu = ctypes.c_void_p, ctypes.c_int, ctypes.c_uint
+    lib.fftw_plan_dft_r2c_2d.argtypes = [ci, ci, vp, vp, cu]
+    lib.fftw_plan_dft_r2c_2d.restype = vp
+    lib.fftw_plan_dft_c2r_2d.argtypes = [ci, ci, vp, vp, cu]
+    lib.fftw_plan_dft_c2r_2d.restype = vp
+    lib.fftw_plan_many_dft.argtypes = [ci, vp, ci, vp, vp, ci, ci, vp, vp, ci, ci, ci, cu]
+    lib.fftw_plan_many_dft.restype = vp
+    lib.fftw_destroy_plan.argtypes = [vp]
+    lib.fftw_destroy_plan.restype = None
+    return lib
+
+
+_FFTW = _fftw_library()
+# fftw_execute(plan) for the compiled kernels, passed to them as an argument (a first-class
+# function pointer keeps them cacheable); the plan as an integer of pointer size
+_EXECUTE = ctypes.CFUNCTYPE(None, ctypes.c_size_t)(
+    ctypes.cast(_FFTW.fftw_execute, ctypes.c_void_p).value
+)
+_MEASURE, _ESTIMATE = 0, 1 << 6
+
+
+class _Plans:
+    """FFTW plans on fixed arrays, destroyed with their owner. The arrays must outlive the
+    plans (the :class:`Engine` holds both)."""
+
+    def __init__(self):
+        self.plans: list[int] = []
+        weakref.finalize(self, _destroy, self.plans)
+
+    def _keep(self, plan) -> int:
+        if not plan:
+            raise RuntimeError("FFTW could not make a plan")
+        self.plans.append(plan)
+        return plan
+
+    def r2c_2d(self, real: np.ndarray, spec: np.ndarray) -> int:
+        keep = real.copy()  # planning with FFTW_MEASURE overwrites the arrays
+        plan = _FFTW.fftw_plan_dft_r2c_2d(*real.shape, real.ctypes.data, spec.ctypes.data, _MEASURE)
+        real[:] = keep
+        return self._keep(plan)
+
+    def c2r_2d(self, spec: np.ndarray, real: np.ndarray) -> int:
+        plan = _FFTW.fftw_plan_dft_c2r_2d(*real.shape, spec.ctypes.data, real.ctypes.data, _MEASURE)
+        return self._keep(plan)
+
+    def many_1d(self, work: np.ndarray, sign: int) -> int:
+        """In-place transforms along axis 0 of a C-order (n, ...) complex array, all columns."""
+        n = ctypes.c_int(work.shape[0])
+        howmany = int(np.prod(work.shape[1:]))
+        plan = _FFTW.fftw_plan_many_dft(
+            1,
+            ctypes.addressof(n),
+            howmany,
+            work.ctypes.data,
+            None,
+            howmany,
+            1,
+            work.ctypes.data,
+            None,
+            howmany,
+            1,
+            sign,
+            _ESTIMATE,  # MEASURE takes seconds for these batched transforms, for ~no gain
+        )
+        return self._keep(plan)
+
+
+def _destroy(plans: list[int]) -> None:
+    for plan in plans:
+        _FFTW.fftw_destroy_plan(plan)
+    plans.clear()
+
+
+# --- compiled kernels ---------------------------------------------------------------------------
+@numba.njit(cache=True)
+def _history_w(hist, out):  # pragma: no cover - compiled
+    """w_old [m] of the coming step into ``out`` (M,): far history plus the lags inside the
+    running block, back to the grid (:meth:`SpectralHistory.history`)."""
+    kernel_hat, _, block_buf, far, _, real, spec, plans, execute, counters, ny, nx = hist
+    ring_len = far.shape[0]
+    count = counters[1]
+    slot = far[counters[0] % ring_len]
+    rows, cols = spec.shape
+    for p in range(rows):
+        for q in range(cols):
+            spec[p, q] = slot[p, q]
+    for i in range(1, count + 1):
+        kern = kernel_hat[i]
+        buf = block_buf[count - i]
+        for p in range(rows):
+            for q in range(cols):
+                spec[p, q] += kern[p, q] * buf[p, q]
+    execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
+    for iy in range(ny):
+        for ix in range(nx):
+            out[iy * nx + ix] = real[iy, ix]
+
+
+@numba.njit(cache=True)
+def _history_push(hist, force):  # pragma: no cover - compiled
+    """Record the solved forces [N] (M,) of the step just finished; convolve a finished block
+    with the whole kernel into the far-history ring (:meth:`SpectralHistory.push`, ``_flush``)."""
+    kernel_hat, kernel_hat_t, block_buf, far, work, real, spec, plans, execute, counters, ny, nx = (
+        hist
+    )
+    ring_len = far.shape[0]
+    block = block_buf.shape[0]
+    ng = kernel_hat.shape[0]
+    real[:, :] = 0.0
+    for iy in range(ny):
+        for ix in range(nx):
+            real[iy, ix] = force[iy * nx + ix]
+    execute(plans[0])  # r2c
+    count = counters[1]
+    block_buf[count] = spec
+    far[counters[0] % ring_len] = 0.0  # used; the slot now serves step + ring_len
+    counters[1] = count + 1
+    counters[0] += 1
+    if counters[1] == block:
+        if ng > 1:
+            start = counters[0] - block
+            work[:block] = block_buf
+            work[block:] = 0.0
+            execute(plans[2])
+            nfft, rows, cols = work.shape
+            for t in range(nfft):
+                for p in range(rows):
+                    for q in range(cols):
+                        work[t, p, q] *= kernel_hat_t[t, p, q]
+            execute(plans[3])
+            for t in range(ng - 1):
+                dest = far[(start + block + t) % ring_len]
+                src = work[block + t]
+                for p in range(rows):
+                    for q in range(cols):
+                        dest[p, q] += src[p, q]
+        counters[1] = 0
+
+
+@numba.njit(cache=True)
+def _gij(op, i, j):  # pragma: no cover - compiled
+    """G1[i, j] [m N-1]: displacement of receiver i under a unit force on source j."""
+    kern, iy, ix, ny, nx = op[3], op[5], op[6], op[7], op[8]
+    return kern[iy[i] - iy[j] + ny - 1, ix[i] - ix[j] + nx - 1]
+
+
+@numba.njit(cache=True)
+def _apply(op, x, out):  # pragma: no cover - compiled
+    """out = G1 x [m] for forces x [N] (M,), exactly in float64 (:meth:`Compliance.matvec`):
+    the dense matrix (one triangle or the loaded rows when symmetric), else the loaded
+    elements' kernel columns when few, else an FFT pair on the padded grid."""
+    g1, symmetric, dsymv, kern, g1_hat, iy, ix, ny, nx, column_limit, real, spec, plans, execute = (
+        op
+    )
+    m = x.size
+    if g1.shape[0] > 0:
+        out[:] = _product(g1, x, symmetric, dsymv)
+        return
+    loaded = 0
+    for e in range(m):
+        if x[e] != 0.0:
+            loaded += 1
+    if loaded <= column_limit:
+        out[:] = 0.0
+        for j in range(m):
+            xj = x[j]
+            if xj != 0.0:
+                oy = ny - 1 - iy[j]
+                ox = nx - 1 - ix[j]
+                for ry in range(ny):
+                    for rx in range(nx):
+                        out[ry * nx + rx] += xj * kern[ry + oy, rx + ox]
+        return
+    real[:, :] = 0.0
+    for e in range(m):
+        real[iy[e], ix[e]] = x[e]
+    execute(plans[0])
+    rows, cols = spec.shape
+    for p in range(rows):
+        for q in range(cols):
+            spec[p, q] *= g1_hat[p, q]
+    execute(plans[1])
+    for e in range(m):
+        out[e] = real[iy[e], ix[e]]
+
+
+@numba.njit(cache=True)
+def _rebuild(op, kept_t, members, diag_values):  # pragma: no cover - compiled
+    """Kept inverse afresh on the elements ``members``: ``A = diag(c) + G1_kk``, its inverse and
+    ``C = G1[:, k] A^-1`` (O(n^3) + O(M n^2)). Returns False if A is singular."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    old = kstate[0]
+    for p in range(old):
+        position[kept[p]] = -1
+    n = members.size
+    a = np.empty((n, n))
+    for p in range(n):
+        kept[p] = members[p]
+        position[members[p]] = p
+        diag[p] = diag_values[p]
+    for p in range(n):
+        for q in range(n):
+            a[p, q] = _gij(op, kept[p], kept[q])
+        a[p, p] += diag[p]
+    kstate[0] = n
+    kstate[3] += 1
+    if n == 0:
+        kstate[2] = 1
+        return True
+    inv = np.linalg.inv(a)
+    if not np.all(np.isfinite(inv)):
+        kstate[0] = 0
+        return False
+    ainv[:n, :n] = inv
+    m = corr.shape[1]
+    gk = np.empty((n, m))  # G1[:, kept]^T
+    for p in range(n):
+        for e in range(m):
+            gk[p, e] = _gij(op, e, kept[p])
+    corr[:n] = inv.T @ gk  # (G1_k A^-1)^T
+    kstate[2] = 1
+    return True
+
+
+@numba.njit(cache=True)
+def _add(op, kept_t, e, c):  # pragma: no cover - compiled
+    """Border the kept inverse with element e (diagonal term c): O(n^2) for A^-1, O(M n) for C.
+    Returns False if the bordered system is (numerically) singular: a rebuild is due."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    n = kstate[0]
+    if n >= kept.size:
+        return False
+    u = np.empty(n)  # G1[kept, e]
+    w = np.empty(n)  # G1[e, kept]
+    for p in range(n):
+        u[p] = _gij(op, kept[p], e)
+        w[p] = _gij(op, e, kept[p])
+    d = _gij(op, e, e) + c
+    v = np.zeros(n)  # A^-1 u
+    wt = np.zeros(n)  # w^T A^-1
+    for p in range(n):
+        row = ainv[p]
+        wp = w[p]
+        acc = 0.0
+        for q in range(n):
+            acc += row[q] * u[q]
+            wt[q] += wp * row[q]
+        v[p] = acc
+    s = d
+    for p in range(n):
+        s -= w[p] * v[p]
+    if not s > 1e-12 * abs(d):  # lost positivity (or NaN): refactor instead
+        return False
+    for p in range(n):
+        vp = v[p] / s
+        for q in range(n):
+            ainv[p, q] += vp * wt[q]
+    for p in range(n):
+        ainv[p, n] = -v[p] / s
+        ainv[n, p] = -wt[p] / s
+    ainv[n, n] = 1.0 / s
+    # C' = [C + (G1_k v - g_e) wt / s, -(G1_k v - g_e) / s] with g_e = G1[:, e]
+    m = corr.shape[1]
+    h = np.zeros(m)  # (C u - g_e) / s, C u = G1_k A^-1 u = G1_k v
+    for q in range(n):
+        uq = u[q]
+        row = corr[q]
+        for i in range(m):
+            h[i] += uq * row[i]
+    for i in range(m):
+        h[i] = (h[i] - _gij(op, i, e)) / s
+    for q in range(n):
+        f = wt[q]
+        row = corr[q]
+        for i in range(m):
+            row[i] += h[i] * f
+    for i in range(m):
+        corr[n, i] = -h[i]
+    kept[n] = e
+    position[e] = n
+    diag[n] = c
+    kstate[0] = n + 1
+    kstate[2] = 1
+    return True
+
+
+@numba.njit(cache=True)
+def _swap(kept_t, p, q):  # pragma: no cover - compiled
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    if p == q:
+        return
+    n = kstate[0]
+    kept[p], kept[q] = kept[q], kept[p]
+    position[kept[p]] = p
+    position[kept[q]] = q
+    diag[p], diag[q] = diag[q], diag[p]
+    for i in range(n):
+        ainv[i, p], ainv[i, q] = ainv[i, q], ainv[i, p]
+    for j in range(n):
+        ainv[p, j], ainv[q, j] = ainv[q, j], ainv[p, j]
+    for i in range(corr.shape[1]):
+        corr[p, i], corr[q, i] = corr[q, i], corr[p, i]
+
+
+@numba.njit(cache=True)
+def _remove(kept_t, e):  # pragma: no cover - compiled
+    """Drop element e from the kept inverse: the Schur complement downdate
+    ``A^-1 <- B11 - b12 b21 / b22`` of the inverse's blocks, O(n^2); C likewise, O(M n)."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    n = kstate[0]
+    last = n - 1
+    _swap(kept_t, position[e], last)
+    b22 = ainv[last, last]
+    for p in range(last):
+        f = ainv[p, last] / b22
+        for q in range(last):
+            ainv[p, q] -= f * ainv[last, q]
+    lastrow = corr[last]
+    for q in range(last):
+        f = ainv[last, q] / b22
+        row = corr[q]
+        for i in range(corr.shape[1]):
+            row[i] -= f * lastrow[i]
+    position[e] = -1
+    kstate[0] = last
+    kstate[2] = 1
+
+
+@numba.njit(cache=True)
+def _rescale(op, kept_t, p, c):  # pragma: no cover - compiled
+    """Change the diagonal term of kept position p to c (a stiffness that drifted):
+    Sherman-Morrison, A^-1 <- A^-1 - dc (A^-1 e_p)(e_p^T A^-1) / (1 + dc A^-1_pp), O(n^2) + O(M n).
+    Returns False if the update is ill-conditioned."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    n = kstate[0]
+    dc = c - diag[p]
+    den = 1.0 + dc * ainv[p, p]
+    if not abs(den) > 1e-8:
+        return False
+    col = ainv[:n, p].copy()
+    row = ainv[p, :n].copy()
+    f = dc / den
+    for i in range(n):
+        ci = col[i] * f
+        for j in range(n):
+            ainv[i, j] -= ci * row[j]
+    crow = corr[p].copy()  # column p of C
+    for j in range(n):
+        fj = f * row[j]
+        target = corr[j]
+        for i in range(crow.size):
+            target[i] -= fj * crow[i]
+    diag[p] = c
+    kstate[2] = 1
+    return True
+
+
+@numba.njit(cache=True)
+def _direction(kept_t, r, out):  # pragma: no cover - compiled
+    """Chord direction dzeta = -r + C r_kept (float32 C: it only steers)."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    n = kstate[0]
+    m = r.size
+    if kstate[2] == 1:
+        for q in range(n):
+            for i in range(m):
+                corr32[q, i] = corr[q, i]
+        kstate[2] = 0
+    for i in range(m):
+        out[i] = -r[i]
+    for q in range(n):
+        rq = np.float32(r[kept[q]])
+        row = corr32[q]
+        for i in range(m):
+            out[i] += rq * row[i]
+
+
+@numba.njit(cache=True)
+def _norm2(x):  # pragma: no cover - compiled
+    s = 0.0
+    for v in x:
+        s += v * v
+    return math.sqrt(s)
+
+
+@numba.njit(cache=True)
+def _sync_springs(op, kept_t, stiff):  # pragma: no cover - compiled
+    """Make the kept set the elements with k > 0: remove those that left, border those that
+    entered (with their current stiffness). Returns False if a rebuild is due."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    p = 0
+    while p < kstate[0]:
+        e = kept[p]
+        if stiff[e] <= 0.0:
+            _remove(kept_t, e)  # the last one moves to p: look at p again
+        else:
+            p += 1
+    for e in range(stiff.size):
+        if stiff[e] > 0.0 and position[e] < 0:
+            if not _add(op, kept_t, e, 1.0 / stiff[e]):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def _refresh_springs(op, kept_t, stiff, full):  # pragma: no cover - compiled
+    """Bring the kept stiffnesses up to date: rank-one updates of those whose 1/k drifted by more
+    than 1/8 (if fewer than a third of the set), else (or with ``full``) a rebuild."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    n = kstate[0]
+    if not full and n > 0:
+        drifted = 0
+        for p in range(n):
+            c = 1.0 / stiff[kept[p]]
+            if abs(c - diag[p]) > 0.125 * max(c, diag[p]):
+                drifted += 1
+        if 0 < drifted and 3 * drifted < n:
+            for p in range(n):
+                c = 1.0 / stiff[kept[p]]
+                if abs(c - diag[p]) > 0.125 * max(c, diag[p]):
+                    if not _rescale(op, kept_t, p, c):
+                        full = True
+                        break
+            if not full:
+                return True
+    count = 0
+    for e in range(stiff.size):
+        if stiff[e] > 0.0:
+            count += 1
+    if count > kept.size:
+        kstate[4] = 1
+        return False
+    members = np.empty(count, dtype=np.int64)
+    values = np.empty(count)
+    count = 0
+    for e in range(stiff.size):
+        if stiff[e] > 0.0:
+            members[count] = e
+            values[count] = 1.0 / stiff[e]
+            count += 1
+    return _rebuild(op, kept_t, members, values)
+
+
+@numba.njit(cache=True)
+def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # pragma: no cover
+    """One springs time step from the start in ``state`` compression (see the module docstring;
+    the reference is :func:`~tyreroad.contact.solver.newton.solve_springs_step`).
+    Returns (status, iterations, |r|_inf)."""
+    force, zeta, stiff, closed, interval, _ = state
+    kstate = kept_t[6]
+    m = zeta.size
+    evaluate_all(law, zeta, force, stiff, interval)
+    r = np.empty(m)
+    _apply(op, force, r)
+    for e in range(m):
+        r[e] += zeta[e] - b[e]
+    bscale = 0.0
+    for e in range(m):
+        bscale = max(bscale, abs(b[e]))
+    bscale = max(bscale, 1e-300)
+    d = np.empty(m)
+    trial = np.empty(m)
+    f_t = np.empty(m)
+    k_t = np.empty(m)
+    r_t = np.empty(m)
+    iterations = 0
+    fresh = False
+    escalated = 0  # 0: partial refresh next, 1: full refresh next
+    while True:
+        if _converged(r, force, stiff, tolerance, bscale):
+            return STATUS_CONVERGED, iterations, np.max(np.abs(r))
+        if iterations >= max_iterations:
+            return STATUS_FAILED, iterations, np.max(np.abs(r))
+        # the kept set follows the contact set, then (if due) its stiffnesses are refreshed
+        full = kstate[1] == 2
+        if not _sync_springs(op, kept_t, stiff):
+            full = True
+        if full or kstate[1] == 1:
+            if not _refresh_springs(op, kept_t, stiff, full):
+                return STATUS_FAILED, iterations, np.max(np.abs(r))
+            fresh = full
+        kstate[1] = 0
+        _direction(kept_t, r, d)
+        norm = _norm2(r)
+        alpha = 1.0
+        accepted = False
+        for _ in range(40 if fresh else 4):
+            for e in range(m):
+                trial[e] = zeta[e] + alpha * d[e]
+            evaluate_all(law, trial, f_t, k_t, interval)
+            _apply(op, f_t, r_t)
+            for e in range(m):
+                r_t[e] += trial[e] - b[e]
+            norm_t = _norm2(r_t)
+            if norm_t <= (1.0 - 1e-4 * alpha) * norm or _converged(
+                r_t, f_t, k_t, tolerance, bscale
+            ):
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            if fresh:
+                return STATUS_FAILED, iterations, np.max(np.abs(r))
+            kstate[1] = 2  # a stale inverse may point the wrong way: rebuild, retry
+            continue
+        zeta[:] = trial
+        force[:] = f_t
+        stiff[:] = k_t
+        r[:] = r_t
+        iterations += 1
+        fresh = False
+        if norm_t > 0.25 * norm and not _converged(r, force, stiff, tolerance, bscale):
+            kstate[1] = 1 + escalated  # partial refresh first, then full
+            escalated = 1
+        else:
+            escalated = 0
+
+
+@numba.njit(cache=True)
+def _solve_kept(kept_t, rhs, out):  # pragma: no cover - compiled
+    """out[kept] = A^-1 rhs[kept] (rigid: forces on the closed set), zero elsewhere."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    n = kstate[0]
+    rk = np.empty(n)
+    for q in range(n):
+        rk[q] = rhs[kept[q]]
+    out[:] = 0.0
+    for p in range(n):
+        row = ainv[p]
+        acc = 0.0
+        for q in range(n):
+            acc += row[q] * rk[q]
+        out[kept[p]] = acc
+
+
+@numba.njit(cache=True)
+def _sync_rigid(op, kept_t, closed):  # pragma: no cover - compiled
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    p = 0
+    while p < kstate[0]:
+        e = kept[p]
+        if not closed[e]:
+            _remove(kept_t, e)
+        else:
+            p += 1
+    for e in range(closed.size):
+        if closed[e] and position[e] < 0:
+            if not _add(op, kept_t, e, 0.0):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def _rigid_rebuild(op, kept_t, closed):  # pragma: no cover - compiled
+    count = 0
+    for e in range(closed.size):
+        if closed[e]:
+            count += 1
+    if count > kept_t[0].size:
+        kept_t[6][4] = 1
+        return False
+    members = np.empty(count, dtype=np.int64)
+    count = 0
+    for e in range(closed.size):
+        if closed[e]:
+            members[count] = e
+            count += 1
+    return _rebuild(op, kept_t, members, np.zeros(count))
+
+
+@numba.njit(cache=True)
+def _rigid_step(op, kept_t, state, b, max_passes):  # pragma: no cover - compiled
+    """One rigid time step: the primal-dual active set from the last closed set (the reference
+    is :func:`~tyreroad.contact.solver.newton.solve_rigid_step`). ``state`` compression gets the
+    penetration (0 on closed elements). Returns (status, passes, 0)."""
+    force, pen, stiff, closed, interval, _ = state
+    m = b.size
+    bmax = 0.0
+    for e in range(m):
+        bmax = max(bmax, abs(b[e]))
+    p_tol = 64 * _EPS * max(bmax, 1e-300)
+    gf = np.empty(m)
+    res = np.empty(m)
+    corr_f = np.empty(m)
+    stiff[:] = 0.0
+    for passes in range(1, max_passes + 1):
+        ok = _sync_rigid(op, kept_t, closed)
+        if not ok and not _rigid_rebuild(op, kept_t, closed):
+            return STATUS_FAILED, passes, 0.0
+        _solve_kept(kept_t, b, force)
+        _apply(op, force, gf)
+        # iterative refinement on the exact residual: the kept inverse has been bordered and
+        # downdated many times; two rounds bring G_CC F_C = b_C to rounding, else refactor
+        for attempt in range(3):
+            worst = 0.0
+            for e in range(m):
+                res[e] = b[e] - gf[e] if closed[e] else 0.0
+                worst = max(worst, abs(res[e]))
+            if worst <= 1e-13 * bmax:
+                break
+            if attempt == 2:
+                if not _rigid_rebuild(op, kept_t, closed):
+                    return STATUS_FAILED, passes, 0.0
+                _solve_kept(kept_t, b, force)
+                _apply(op, force, gf)
+                break
+            _solve_kept(kept_t, res, corr_f)
+            for e in range(m):
+                force[e] += corr_f[e]
+            _apply(op, force, gf)
+        changed = False
+        for e in range(m):
+            pen[e] = b[e] - gf[e]
+            new = force[e] > 0.0 if closed[e] else pen[e] > p_tol
+            if new != closed[e]:
+                changed = True
+        if not changed:
+            for e in range(m):
+                if closed[e]:
+                    pen[e] = 0.0
+            return STATUS_CONVERGED, passes, 0.0
+        for e in range(m):
+            closed[e] = force[e] > 0.0 if closed[e] else pen[e] > p_tol
+    return STATUS_FAILED, max_passes, 0.0
+
+
+@numba.njit(cache=True)
+def _predictor_push(recent, weights, pstate, adaptive, solved):  # pragma: no cover - compiled
+    """:meth:`Predictor.push`: choose the order that would have predicted ``solved`` best, then
+    shift it into the recent compressions."""
+    count = pstate[0]
+    n = recent.shape[0]
+    if adaptive and count >= 2:
+        usable = min(count, n)
+        best = np.inf
+        order = 0
+        for p in range(usable):
+            error = 0.0
+            for e in range(solved.size):
+                z = 0.0
+                for j in range(n):
+                    z += weights[p, j] * recent[j, e]
+                error = max(error, abs(z - solved[e]))
+            if error < best:
+                best, order = error, p
+        pstate[1] = order
+    for j in range(n - 1):
+        recent[j] = recent[j + 1]
+    recent[n - 1] = solved
+    pstate[0] = count + 1
+
+
+@numba.njit(cache=True)
+def _predict(recent, weights, pstate, adaptive, b, out):  # pragma: no cover - compiled
+    """:meth:`Predictor.predict` into ``out``; ``b`` before the first step."""
+    count = pstate[0]
+    n = recent.shape[0]
+    m = out.size
+    if count == 0:
+        out[:] = b
+        return
+    if adaptive:
+        p = min(pstate[1], count - 1)
+        for e in range(m):
+            z = 0.0
+            for j in range(n):
+                z += weights[p, j] * recent[j, e]
+            out[e] = z
+        return
+    # the fixed extrapolation through the last (up to) three values
+    if count == 1:
+        out[:] = recent[n - 1]
+    elif count == 2:
+        for e in range(m):
+            out[e] = 2.0 * recent[n - 1, e] - recent[n - 2, e]
+    else:
+        for e in range(m):
+            out[e] = 3.0 * (recent[n - 1, e] - recent[n - 2, e]) + recent[n - 3, e]
+
+
+@numba.njit(cache=True)
+def _run(
+    start,
+    stop,
+    approach,
+    record,
+    rec_row,
+    summary,
+    force_out,
+    compression_out,
+    stiffness_out,
+    rigid,
+    law,
+    z1,
+    top,
+    tolerance,
+    max_iterations,
+    hist,
+    op,
+    kept_t,
+    state,
+    pred,
+):  # pragma: no cover - compiled
+    """The time loop: for each step history, free compression b, predictor, solve, record,
+    push. Returns the index of the first failed step (or len(approach))."""
+    force, zeta, stiff, closed, interval, b = state
+    recent, weights, pstate, adaptive = pred
+    m = z1.size
+    w_old = np.empty(m)
+    for n in range(start, stop):
+        _history_w(hist, w_old)
+        delta = approach[n]
+        for e in range(m):
+            b[e] = z1[e] - (top - delta) - w_old[e]
+        if rigid:
+            if pstate[0] == 0:
+                for e in range(m):
+                    closed[e] = b[e] > 0.0
+            status, its, res = _rigid_step(op, kept_t, state, b, max_iterations)
+        else:
+            _predict(recent, weights, pstate, adaptive, b, zeta)
+            status, its, res = _springs_step(law, op, kept_t, state, b, tolerance, max_iterations)
+        if status != STATUS_CONVERGED:
+            return n
+        total = 0.0
+        active = 0
+        for e in range(m):
+            total += force[e]
+            if closed[e] if rigid else zeta[e] > 0.0:
+                active += 1
+        summary[n, 0] = total
+        summary[n, 1] = active
+        summary[n, 2] = its
+        summary[n, 3] = res
+        if record[n]:
+            if force_out.shape[0] > rec_row:
+                force_out[rec_row] = force
+                compression_out[rec_row] = zeta
+                stiffness_out[rec_row] = stiff
+            rec_row += 1
+        _history_push(hist, force)
+        _predictor_push(recent, weights, pstate, adaptive, zeta)
+    return stop
