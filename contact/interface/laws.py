@@ -267,7 +267,7 @@ class SpringLaws:
         """Force [N] and stiffness [N m-1] at ``compression`` (Q,) [m] of elements ``index``
         (Q,), by the compiled :func:`law_value` (table intervals by bisection)."""
         z = np.ascontiguousarray(compression, dtype=float).ravel()
-        idx = np.ascontiguousarray(np.broadcast_to(index, z.shape), dtype=np.int64)
+        idx = np.array(np.broadcast_to(index, z.shape), dtype=np.int64)
         force, stiff = np.empty_like(z), np.empty_like(z)
         _evaluate_index(self._arrays, z, idx, force, stiff)
         return force, stiff
@@ -373,16 +373,25 @@ def _walk(comp, e, z, lo):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")
+def _interpolate(z, z0, z1, f0, k0, k1):  # pragma: no cover - compiled
+    """(F, k) inside one table interval [z0, z1]: k linear, F its exact integral from f0.
+    Scalars only: a per-element call with array arguments would touch their reference counts."""
+    dz = z1 - z0
+    t = min(max((z - z0) / dz, 0.0), 1.0) if dz > 0 else 0.0
+    return f0 + dz * t * (k0 + 0.5 * (k1 - k0) * t), k0 + (k1 - k0) * t
+
+
+@numba.njit(cache=True)
 def law_value(law, e, z, lo):  # pragma: no cover - compiled
     """(F [N], k [N m-1]) of element e at compression z [m]; ``lo`` is the table interval
     holding z (ignored for polynomials and outside the table). 0 for z <= 0, the linear
-    continuation beyond the law's end."""
+    continuation beyond the law's end. The sweeps below repeat this body inline."""
     kind, comp, force, stiff, coef, end, f_end, k_end = law
     if z <= 0.0:
         return 0.0, 0.0
     if z > end[e]:
         return f_end[e] + k_end[e] * (z - end[e]), k_end[e]
-    if kind == 1:  # POLYNOMIAL
+    if kind == 1:  # POLYNOMIAL: Horner in s = z / end
         s = z / end[e]
         kk = 0.0
         ff = 0.0
@@ -390,31 +399,52 @@ def law_value(law, e, z, lo):  # pragma: no cover - compiled
             kk = kk * s + coef[e, n]
             ff = ff * s + coef[e, n] / (n + 1)
         return ff * s * end[e], kk
-    hi = lo + 1
-    dz = comp[e, hi] - comp[e, lo]
-    t = min(max((z - comp[e, lo]) / dz, 0.0), 1.0) if dz > 0 else 0.0
-    k0, k1 = stiff[e, lo], stiff[e, hi]
-    return force[e, lo] + dz * t * (k0 + 0.5 * (k1 - k0) * t), k0 + (k1 - k0) * t
+    return _interpolate(
+        z, comp[e, lo], comp[e, lo + 1], force[e, lo], stiff[e, lo], stiff[e, lo + 1]
+    )
+
+
+@numba.njit(cache=True)
+def _sweep(law, z, index, force, stiff, interval, warm):  # pragma: no cover - compiled
+    """force[i], stiff[i] = :func:`law_value` of element index[i] at z[i] for all i; the table
+    interval by bisection, or (``warm``) by a walk from ``interval[index[i]]`` (updated)."""
+    kind, comp, f_tab, k_tab, coef, end, f_end, k_end = law
+    degree = coef.shape[1] - 1
+    for i in range(z.size):
+        e = index[i]
+        ze = z[i]
+        if ze <= 0.0:
+            force[i], stiff[i] = 0.0, 0.0
+        elif ze > end[e]:
+            force[i], stiff[i] = f_end[e] + k_end[e] * (ze - end[e]), k_end[e]
+        elif kind == 1:
+            s = ze / end[e]
+            kk = 0.0
+            ff = 0.0
+            for n in range(degree, -1, -1):
+                kk = kk * s + coef[e, n]
+                ff = ff * s + coef[e, n] / (n + 1)
+            force[i], stiff[i] = ff * s * end[e], kk
+        else:
+            if warm:
+                lo = _walk(comp, e, ze, interval[e])
+                interval[e] = lo
+            else:
+                lo = _bisect(comp, e, ze)
+            force[i], stiff[i] = _interpolate(
+                ze, comp[e, lo], comp[e, lo + 1], f_tab[e, lo], k_tab[e, lo], k_tab[e, lo + 1]
+            )
 
 
 @numba.njit(cache=True)
 def _evaluate_index(law, z, index, force, stiff):  # pragma: no cover - compiled
     """force[i], stiff[i] = law of element index[i] at z[i] (interval by bisection)."""
-    comp = law[1]
-    for i in range(z.size):
-        e = index[i]
-        force[i], stiff[i] = law_value(law, e, z[i], _bisect(comp, e, z[i]))
+    _sweep(law, z, index, force, stiff, np.empty(0, np.int64), False)
 
 
 @numba.njit(cache=True)
 def evaluate_all(law, z, force, stiff, interval):  # pragma: no cover - compiled
     """force[e], stiff[e] = law of element e at z[e] for all elements, the table search warm
     started from ``interval[e]`` (updated in place): the values equal :func:`_evaluate_index`'s
-    to the last bit (same interval, same arithmetic)."""
-    comp = law[1]
-    for e in range(z.size):
-        lo = interval[e]
-        if law[0] == 0 and 0.0 < z[e] <= law[5][e]:
-            lo = _walk(comp, e, z[e], lo)
-            interval[e] = lo
-        force[e], stiff[e] = law_value(law, e, z[e], lo)
+    to the last bit (the walk ends on the interval the bisection finds; same arithmetic)."""
+    _sweep(law, z, np.arange(z.size), force, stiff, interval, True)

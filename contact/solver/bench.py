@@ -51,7 +51,7 @@ import tracemalloc
 import numpy as np
 
 from tyreroad.bench import BenchCase
-from tyreroad.contact.interface.laws import PowerLawSprings, TabulatedSprings
+from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
 from tyreroad.contact.solver._kernels import DSYMV, _product
 from tyreroad.contact.solver.drivers import SolverSettings, TimeStepper, run_static
 from tyreroad.contact.solver.history import spectral_cost
@@ -202,7 +202,7 @@ def _stepping(
     g = _zener(_static_kernel(ny, nx))
     settings = SolverSettings(stiffness=False, store_fields=False, predictor=predictor)
     t = time.perf_counter()
-    law = TabulatedSprings.from_law(LAW, ny * nx, 3e-4)
+    law = SpringLaws.from_law(LAW, ny * nx, 3e-4)
     stepper = TimeStepper(g, DT, z1, (ny, nx), law, settings, initial_approach=preload)
     setup = time.perf_counter() - t
     delta = harmonic(preload, amplitude, 500.0, steps + 16, DT)

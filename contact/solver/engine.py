@@ -73,7 +73,7 @@ import pyfftw
 import scipy.fft
 
 from tyreroad.contact.interface.laws import SpringLaws, evaluate_all
-from tyreroad.contact.solver._kernels import DSYMV, _converged, _product
+from tyreroad.contact.solver._kernels import _converged
 from tyreroad.contact.solver.history import check_kernel, default_block
 
 _EPS = float(np.finfo(float).eps)
@@ -379,7 +379,6 @@ class Engine:
         return (
             self.g1,
             self.symmetric,
-            DSYMV,
             self.g1_kernel,
             self.g1_hat,
             self.iy,
@@ -506,7 +505,7 @@ def _destroy(plans: list[int]) -> None:
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True)
 def _history_w(hist, out):  # pragma: no cover - compiled
     """w_old [m] of the coming step into ``out`` (M,): far history plus the lags inside the
     running block, back to the grid (:meth:`SpectralHistory.history`)."""
@@ -571,11 +570,54 @@ def _history_push(hist, force):  # pragma: no cover - compiled
         counters[1] = 0
 
 
+@numba.njit(cache=True, fastmath=True)
+def _dots(a, x, out):  # pragma: no cover - compiled
+    """out = A x row by row (vectorised dot products; no BLAS, so no BLAS threads in the time
+    loop: measured as fast as BLAS dsymv on one triangle for M = 400 here). The reference is
+    ``a @ x``."""
+    m = x.size
+    for i in range(m):
+        row = a[i]
+        acc = 0.0
+        for j in range(m):
+            acc += row[j] * x[j]
+        out[i] = acc
+
+
+@numba.njit(cache=True, fastmath=True)
+def _rows(a, x, out):  # pragma: no cover - compiled
+    """out = A x: for a symmetric A the sum of the rows of the loaded elements (their columns;
+    few loaded elements)."""
+    m = x.size
+    out[:] = 0.0
+    for j in range(m):
+        xj = x[j]
+        if xj != 0.0:
+            row = a[j]
+            for i in range(m):
+                out[i] += xj * row[i]
+
+
 @numba.njit(cache=True)
-def _gij(op, i, j):  # pragma: no cover - compiled
-    """G1[i, j] [m N-1]: displacement of receiver i under a unit force on source j."""
-    kern, iy, ix, ny, nx = op[3], op[5], op[6], op[7], op[8]
-    return kern[iy[i] - iy[j] + ny - 1, ix[i] - ix[j] + nx - 1]
+def _column(op, j, out):  # pragma: no cover - compiled
+    """out = G1[:, j] [m N-1]: the displacements of all receivers under a unit force on j."""
+    kern, iy, ix, ny, nx = op[2], op[4], op[5], op[6], op[7]
+    oy = ny - 1 - iy[j]
+    ox = nx - 1 - ix[j]
+    for ry in range(ny):
+        for rx in range(nx):
+            out[ry * nx + rx] = kern[ry + oy, rx + ox]
+
+
+@numba.njit(cache=True)
+def _row(op, i, out):  # pragma: no cover - compiled
+    """out = G1[i, :] [m N-1]: the displacement of receiver i under unit forces on each source."""
+    kern, iy, ix, ny, nx = op[2], op[4], op[5], op[6], op[7]
+    oy = iy[i] + ny - 1
+    ox = ix[i] + nx - 1
+    for sy in range(ny):
+        for sx in range(nx):
+            out[sy * nx + sx] = kern[oy - sy, ox - sx]
 
 
 @numba.njit(cache=True)
@@ -583,12 +625,17 @@ def _apply(op, x, out):  # pragma: no cover - compiled
     """out = G1 x [m] for forces x [N] (M,), exactly in float64 (:meth:`Compliance.matvec`):
     the dense matrix (one triangle or the loaded rows when symmetric), else the loaded
     elements' kernel columns when few, else an FFT pair on the padded grid."""
-    g1, symmetric, dsymv, kern, g1_hat, iy, ix, ny, nx, column_limit, real, spec, plans, execute = (
-        op
-    )
+    g1, symmetric, kern, g1_hat, iy, ix, ny, nx, column_limit, real, spec, plans, execute = op
     m = x.size
     if g1.shape[0] > 0:
-        out[:] = _product(g1, x, symmetric, dsymv)
+        loaded = 0
+        for e in range(m):
+            if x[e] != 0.0:
+                loaded += 1
+        if not symmetric or 5 * loaded >= 2 * m:
+            _dots(g1, x, out)
+        else:
+            _rows(g1, x, out)
         return
     loaded = 0
     for e in range(m):
@@ -632,10 +679,15 @@ def _rebuild(op, kept_t, members, diag_values):  # pragma: no cover - compiled
         kept[p] = members[p]
         position[members[p]] = p
         diag[p] = diag_values[p]
-    for p in range(n):
-        for q in range(n):
-            a[p, q] = _gij(op, kept[p], kept[q])
-        a[p, p] += diag[p]
+    m = corr.shape[1]
+    gk = np.empty((n, m))  # G1[:, kept]^T
+    column = np.empty(m)
+    for q in range(n):
+        _column(op, kept[q], column)
+        gk[q] = column
+        for p in range(n):
+            a[p, q] = column[kept[p]]
+        a[q, q] += diag[q]
     kstate[0] = n
     kstate[3] += 1
     if n == 0:
@@ -646,11 +698,6 @@ def _rebuild(op, kept_t, members, diag_values):  # pragma: no cover - compiled
         kstate[0] = 0
         return False
     ainv[:n, :n] = inv
-    m = corr.shape[1]
-    gk = np.empty((n, m))  # G1[:, kept]^T
-    for p in range(n):
-        for e in range(m):
-            gk[p, e] = _gij(op, e, kept[p])
     corr[:n] = inv.T @ gk  # (G1_k A^-1)^T
     kstate[2] = 1
     return True
@@ -664,12 +711,17 @@ def _add(op, kept_t, e, c):  # pragma: no cover - compiled
     n = kstate[0]
     if n >= kept.size:
         return False
+    m = corr.shape[1]
+    column = np.empty(m)  # G1[:, e]
+    row_e = np.empty(m)  # G1[e, :]
+    _column(op, e, column)
+    _row(op, e, row_e)
     u = np.empty(n)  # G1[kept, e]
     w = np.empty(n)  # G1[e, kept]
     for p in range(n):
-        u[p] = _gij(op, kept[p], e)
-        w[p] = _gij(op, e, kept[p])
-    d = _gij(op, e, e) + c
+        u[p] = column[kept[p]]
+        w[p] = row_e[kept[p]]
+    d = column[e] + c
     v = np.zeros(n)  # A^-1 u
     wt = np.zeros(n)  # w^T A^-1
     for p in range(n):
@@ -694,7 +746,6 @@ def _add(op, kept_t, e, c):  # pragma: no cover - compiled
         ainv[n, p] = -wt[p] / s
     ainv[n, n] = 1.0 / s
     # C' = [C + (G1_k v - g_e) wt / s, -(G1_k v - g_e) / s] with g_e = G1[:, e]
-    m = corr.shape[1]
     h = np.zeros(m)  # (C u - g_e) / s, C u = G1_k A^-1 u = G1_k v
     for q in range(n):
         uq = u[q]
@@ -702,7 +753,7 @@ def _add(op, kept_t, e, c):  # pragma: no cover - compiled
         for i in range(m):
             h[i] += uq * row[i]
     for i in range(m):
-        h[i] = (h[i] - _gij(op, i, e)) / s
+        h[i] = (h[i] - column[i]) / s
     for q in range(n):
         f = wt[q]
         row = corr[q]
@@ -789,7 +840,7 @@ def _rescale(op, kept_t, p, c):  # pragma: no cover - compiled
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True)
 def _direction(kept_t, r, out):  # pragma: no cover - compiled
     """Chord direction dzeta = -r + C r_kept (float32 C: it only steers)."""
     kept, position, diag, ainv, corr, corr32, kstate = kept_t
