@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from tyreroad.contact.interface.laws import LinearSprings, PowerLawSprings
+from tyreroad.contact.interface.laws import LinearSprings, PowerLawSprings, SpringLaws
 from tyreroad.contact.solver.drivers import SolverSettings, run_static, run_time
 from tyreroad.contact.solver.loading import Loading, harmonic, hold_each, ramp_approaches
 from tyreroad.contact.solver.newton import solve_rigid_step, solve_springs_step, tangent_stiffness
@@ -71,25 +71,29 @@ def step_response(t, mass, damping_coefficient, stiffness):
     ) / (stiffness)
 
 
-def one_dof_run(fs: float, duration: float = 0.004):
+def one_dof_run(fs: float, duration: float = 0.004, compiled: bool = False):
     dt = 1.0 / fs
     ng = int(0.03 / dt)  # exp(-zeta w0 t) = exp(-226) at the end: no truncation error
     s = step_response(dt * np.arange(ng + 1), MASS, C_TREAD, K_TREAD)
     g = (np.diff(s) / dt)[:, None, None]
     n = int(round(duration / dt))
     loading = Loading(np.full(n, DELTA0), np.ones(n, bool), dt * np.arange(1, n + 1))
-    settings = SolverSettings(stiffness=False)
-    trace = run_time(g, dt, np.zeros(1), (1, 1), loading, LinearSprings(K_SPRING), settings)
+    settings = SolverSettings(stiffness=False, compiled=compiled)
+    law = LinearSprings(K_SPRING)
+    if compiled:  # the engine takes sampled laws: exact for a linear one (constant k)
+        law = SpringLaws.from_law(law, 1, 2 * DELTA0, samples=2)
+    trace = run_time(g, dt, np.zeros(1), (1, 1), loading, law, settings)
     return trace.arrays()
 
 
-def test_one_element_equals_the_exact_discrete_recursion():
+@pytest.mark.parametrize("compiled", [False, True], ids=["reference", "engine"])
+def test_one_element_equals_the_exact_discrete_recursion(compiled):
     # The convolution with g[j] dt = s((j+1)dt) - s(j dt) is the exact response of the oscillator
     # to a force held constant over each step (zero-order hold). An independent derivation: the
     # state-space recursion x_N = Phi x_{N-1} + Gamma F_N with Phi = expm(A dt), Gamma =
     # A^-1 (Phi - I) B, and the spring F_N = k (delta - C x_N) solved for F_N. Both are exact for
     # this scheme, so they agree to rounding and the Newton tolerance (1e-10): tolerance 1e-9.
-    out = one_dof_run(FS)
+    out = one_dof_run(FS, compiled=compiled)
     a = np.array([[0.0, 1.0], [-K_TREAD / MASS, -C_TREAD / MASS]])
     b = np.array([0.0, 1.0 / MASS])
     phi = scipy.linalg.expm(a * DT)
@@ -125,8 +129,9 @@ def test_one_element_converges_to_the_continuous_solution_at_first_order():
 
 
 # --- time stepping reaches the static solution ------------------------------------------------
+@pytest.mark.parametrize("compiled", [False, True], ids=["reference", "engine"])
 @pytest.mark.parametrize("formulation", ["springs", "rigid"])
-def test_time_method_reaches_the_static_result(formulation):
+def test_time_method_reaches_the_static_result(formulation, compiled):
     # Paper protocol (sec. 3): each approach held for Ng + 1 time steps. With h_j ~ 0.1^j the
     # transient decays by 0.1 per step (Enestrom-Kakeya bound on the recursion's roots), so after
     # 9 steps the force is static to ~1e-9; the issue asks for 1e-6 relative.
@@ -134,7 +139,9 @@ def test_time_method_reaches_the_static_result(formulation):
     static = halfspace(n, 1e-3)
     z1 = rough_window(n)
     law = None if formulation == "rigid" else PowerLawSprings(5e8)
-    settings = SolverSettings(formulation=formulation)
+    if law is not None and compiled:  # the engine takes sampled laws; the static run the same
+        law = SpringLaws.from_law(law, n * n, 3e-4)
+    settings = SolverSettings(formulation=formulation, compiled=compiled)
     approaches = ramp_approaches(1e-4, 20)
     g = decaying_kernel(static)
     timed = run_time(g, DT, z1, (n, n), hold_each(approaches, g.shape[0] + 1, DT), law, settings)
@@ -192,6 +199,27 @@ def test_hertz_sphere_on_the_halfspace():
     hertz = 4 / 3 * E_STAR * np.sqrt(radius) * deltas**1.5
     assert np.all(np.abs(np.array(trace.total_force) / hertz - 1) < 0.02)
     assert trace.active_elements[-1] < n * n  # the contact stayed inside the window
+
+
+def test_hertz_sphere_on_the_halfspace_through_the_compiled_engine():
+    # The Hertz check above (Johnson 1985, eq. 4.23; 2 %) through the time-stepping engine: a
+    # one-sample Green's function g[0] dt = the static kernel makes every time step a static
+    # solve, so each approach held for one step is the static result; the engine's rigid step
+    # (bordered inverse of G_CC, refined) must equal the reference static solve (1e-9: both are
+    # exact to rounding on the same closed set) and Hertz within 2 %
+    n, a, radius = 31, 1e-4, 0.05
+    x = a * (np.arange(n) - (n - 1) / 2)
+    xx, yy = np.meshgrid(x, x)
+    z1 = (-(xx**2 + yy**2) / (2 * radius)).ravel()
+    deltas = np.array([5e-6, 1e-5, 2e-5])
+    kernel = halfspace(n, a)
+    loading = Loading(deltas, np.ones(3, bool), DT * np.arange(1, 4))
+    engine = run_time(kernel[None] / DT, DT, z1, (n, n), loading, None, RIGID)
+    static = run_static(Compliance(kernel, (n, n)), z1, deltas, None, RIGID)
+    hertz = 4 / 3 * E_STAR * np.sqrt(radius) * deltas**1.5
+    assert np.all(np.abs(np.array(engine.total_force) / hertz - 1) < 0.02)
+    assert np.allclose(engine.total_force, static.total_force, rtol=1e-9, atol=0)
+    assert engine.active_elements == static.active_elements
 
 
 def test_hertz_sphere_on_the_tread_models_halfspace():
@@ -395,45 +423,3 @@ def test_operator_products_agree():
         # O(1) random values through three summation orders: rounding (~1e-15), 1e-12
         assert np.allclose(free.matvec(f), dense @ f, rtol=1e-12, atol=1e-12)
     assert dense[5, 3] == kernel[0 - 0 + 6, 5 - 3 + 8]  # receiver 5 (0, 5), source 3 (0, 3)
-
-
-# --- tabulated laws and the compiled chord kernel ---------------------------------------------
-def test_tabulated_law_and_its_compiled_twin_agree():
-    # the plain evaluate and the compiled _table_law are one formula (to rounding, 1e-12), and a
-    # 256-sample table of F = c zeta^1.5 reproduces the law: the force is the integral of the
-    # piecewise-linear stiffness, whose error is dominated by the first interval (k ~ sqrt(zeta):
-    # 0.25 c s1^1.5, carried forward) plus O(s^2 k'') elsewhere (1e-4 relative)
-    from tyreroad.contact.interface.laws import TabulatedSprings, _table_law
-
-    rng = np.random.default_rng(2)
-    power = PowerLawSprings(5e8)
-    table = TabulatedSprings.from_law(power, 50, 3e-4)
-    z = rng.uniform(-5e-5, 4e-4, 50)  # below zero, inside and beyond the table
-    f_py, k_py = table.evaluate(z, np.arange(50))
-    f_nb, k_nb = np.empty(50), np.empty(50)
-    _table_law(table.compression, table.force, table.stiffness, z, f_nb, k_nb)
-    assert np.allclose(f_nb, f_py, rtol=1e-12, atol=0) and np.allclose(k_nb, k_py, rtol=1e-12)
-    inside = (z > 1e-5) & (z < 3e-4)
-    f_true, _ = power.evaluate(z, np.arange(50))
-    s1 = table.compression[0, 1]
-    assert np.all(np.abs(f_py - f_true)[inside] <= 0.3 * 5e8 * s1**1.5 + 1e-4 * f_true[inside])
-    assert np.all(f_py[z <= 0] == 0) and np.all(np.diff(f_py[np.argsort(z)]) >= 0)
-
-
-@pytest.mark.parametrize("flat", [True, False])
-def test_compiled_time_steps_equal_the_python_path(flat):
-    # the compiled chord kernel makes the same iterations as the Python path (the direction by
-    # the Woodbury form of the same Jacobian differs by rounding only): forces agree to 1e-9
-    from tyreroad.contact.interface.laws import TabulatedSprings
-
-    n = 8
-    g = zener_kernel(halfspace(n, 1e-3), ng=64)
-    z1 = np.zeros(n * n) if flat else rough_window(n, seed=3)
-    law = TabulatedSprings.from_law(PowerLawSprings(5e8), n * n, 3e-4)
-    steps = 200
-    loading = Loading(harmonic(8e-5, 2e-5, 1000.0, steps, DT), np.ones(steps, bool), None, 8e-5)
-    runs = [
-        np.array(run_time(g, DT, z1, (n, n), loading, law, SolverSettings(compiled=c)).total_force)
-        for c in (True, False)
-    ]
-    assert np.allclose(runs[0], runs[1], rtol=1e-9, atol=0)

@@ -1,20 +1,19 @@
-"""The fast paths of time stepping against their plain references (one suite, both kernels):
-the warm-started table search, the float32 Woodbury chord direction, the adaptive predictor and
-the fused compiled step against the Python Newton path."""
+"""The fast paths against their plain references (one suite, both kernels): the compiled law
+evaluation and its warm-started table search, the adaptive predictor, and the compiled engine's
+time steps against the Python Newton path."""
 
 import numpy as np
 import pytest
 
 from tyreroad.contact.interface.laws import (
     PowerLawSprings,
-    TabulatedSprings,
-    _table_law,
-    _table_law_from,
+    SpringLaws,
+    _evaluate_index,
+    evaluate_all,
 )
 from tyreroad.contact.solver.drivers import Predictor, SolverSettings, run_time
 from tyreroad.contact.solver.loading import Loading, harmonic
-from tyreroad.contact.solver.newton import chord_correction, chord_inverse
-from tyreroad.contact.solver.operator import Compliance, influence_matrix
+from tyreroad.contact.solver.operator import Compliance
 from tyreroad.tread_model.love import element_influence
 
 E, NU, A = 25e6, 0.48, 1e-3  # the paper's static tread modulus [Pa], rubber, 1 mm elements
@@ -41,38 +40,20 @@ def test_warm_started_table_search_equals_the_binary_search_bitwise():
     # identical (no tolerance); the hints are updated to that interval
     rng = np.random.default_rng(0)
     m = 300
-    table = TabulatedSprings.from_law(PowerLawSprings(5e8), m, 3e-4, samples=64)
+    table = SpringLaws.from_law(PowerLawSprings(5e8), m, 3e-4, samples=64)
     z = rng.uniform(-5e-5, 4e-4, m)
     z[:3] = [table.compression[0, -1], table.compression[1, 1], 0.0]  # ends and a sample
     f_ref, k_ref = np.empty(m), np.empty(m)
-    _table_law(table.compression, table.force, table.stiffness, z, f_ref, k_ref)
+    _evaluate_index(table.arrays(), z, np.arange(m), f_ref, k_ref)
     for hint in (np.zeros(m, np.int64), rng.integers(-5, 80, m), np.full(m, 63)):
         f, k = np.empty(m), np.empty(m)
         interval = hint.astype(np.int64)
-        _table_law_from(table.compression, table.force, table.stiffness, z, f, k, interval)
+        evaluate_all(table.arrays(), z, f, k, interval)
         assert np.array_equal(f, f_ref) and np.array_equal(k, k_ref)
         inside = (z > 0) & (z <= table.compression[:, -1])
         j = interval[inside]
         assert np.all(table.compression[inside, j] <= z[inside])
         assert np.all((table.compression[inside, j + 1] > z[inside]) | (j == 62))
-
-
-def test_woodbury_chord_correction_is_the_inverse_jacobian():
-    # (I + G D)^-1 = I - C E_n^T with C from the kept (I + S G_nn S)^-1 (Woodbury identity):
-    # equal to a direct inverse to rounding (1e-10 relative, condition number ~1e2)
-    n = 6
-    g = influence_matrix(halfspace(n) / 3, (n, n))
-    rng = np.random.default_rng(1)
-    k = np.where(rng.random(n * n) < 0.6, rng.uniform(2e5, 9e5, n * n), 0.0)
-    nodes = np.flatnonzero(k > 0)
-    s = np.sqrt(k[nodes])
-    inner = np.linalg.inv(np.eye(nodes.size) + s[:, None] * g[np.ix_(nodes, nodes)] * s[None, :])
-    direct = np.linalg.inv(np.eye(n * n) + g * k[None, :])
-    woodbury = chord_inverse(g, nodes, s, inner)
-    assert np.allclose(woodbury, direct, rtol=0, atol=1e-10 * np.abs(direct).max())
-    correction = chord_correction(g, nodes, s, inner)
-    r = rng.standard_normal(n * n)
-    assert np.allclose(r - correction @ r[nodes], direct @ r, atol=1e-10 * np.abs(r).max())
 
 
 def test_predictor_is_exact_on_polynomials_and_picks_a_sufficient_order():
@@ -109,15 +90,15 @@ def test_predictor_is_exact_on_polynomials_and_picks_a_sufficient_order():
 @pytest.mark.parametrize("predictor", ["quadratic", "adaptive"])
 @pytest.mark.parametrize("flat", [True, False])
 def test_fused_step_and_the_python_newton_path_give_one_run(flat, predictor):
-    # the compiled chord kernel (float32 direction, warm table search) and the Python path
-    # (fresh factorisations, float64) both meet the 1e-10 Newton tolerance at every step, so
-    # forces and compressions agree to 1e-9 of their largest values; all active (flat) and
+    # the compiled engine (kept inverse with float32 directions, warm table search) and the
+    # Python path (fresh factorisations, float64) both meet the 1e-10 Newton tolerance at every
+    # step, so forces and compressions agree to 1e-9 of their largest values; all active (flat) and
     # partial contact (rough, elements entering and leaving) on a 12 x 12 grid
     n = 12
     g = zener(halfspace(n))
     rng = np.random.default_rng(5)
     z1 = np.zeros(n * n) if flat else 4e-5 * rng.standard_normal(n * n)
-    law = TabulatedSprings.from_law(PowerLawSprings(5e8), n * n, 3e-4)
+    law = SpringLaws.from_law(PowerLawSprings(5e8), n * n, 3e-4)
     steps = 120
     loading = Loading(harmonic(8e-5, 2e-5, 800.0, steps, DT), np.ones(steps, bool), None, 8e-5)
     runs = [
@@ -137,7 +118,7 @@ def test_compiled_steps_need_fewer_iterations_with_the_adaptive_predictor():
     # 20 % fewer chord iterations per step than the fixed quadratic extrapolation (~40 % here)
     n = 10
     g = zener(halfspace(n), ng=32)
-    law = TabulatedSprings.from_law(PowerLawSprings(5e8), n * n, 3e-4)
+    law = SpringLaws.from_law(PowerLawSprings(5e8), n * n, 3e-4)
     steps = 200
     loading = Loading(harmonic(8e-5, 1e-5, 500.0, steps, DT), np.ones(steps, bool), None, 8e-5)
     iterations = {
@@ -168,18 +149,44 @@ def test_symmetric_products_from_one_triangle_equal_the_general_ones():
     assert not Compliance(skew, (n, n)).symmetric
 
 
-def test_compiled_table_evaluation_equals_the_plain_one_bitwise():
-    # evaluate_law runs TabulatedSprings through the compiled bisection; it must equal the
-    # plain numpy evaluate to the last bit (same interval, same arithmetic), on and between
-    # samples, beyond the table and at or below zero
+@pytest.mark.parametrize("representation", ["table", "polynomial"])
+def test_compiled_law_evaluation_equals_the_plain_reference(representation):
+    # SpringLaws.evaluate (compiled, bisection) and evaluate_reference (plain Python, the same
+    # formulas, searchsorted) on and between samples, beyond the law's end and at or below zero:
+    # the same operations in the same order, so equal to the last bit
     rng = np.random.default_rng(6)
     for samples in (2, 16, 256):
-        table = TabulatedSprings.from_law(PowerLawSprings(5e8), 50, 3e-4, samples)
+        law = SpringLaws.from_law(
+            PowerLawSprings(5e8), 50, 3e-4, samples, representation=representation, degree=6
+        )
         index = rng.integers(0, 50, 2000)
         z = rng.uniform(-5e-5, 4e-4, 2000)
-        z[:40] = table.compression[index[:40], rng.integers(0, samples, 40)]
+        z[:40] = law.compression[index[:40], rng.integers(0, samples, 40)]
         z[40:45] = 0.0
         for plain, fast in zip(
-            table.evaluate(z, index), table.evaluate_compiled(z, index), strict=True
+            law.evaluate_reference(z, index), law.evaluate(z, index), strict=True
         ):
             assert np.array_equal(plain, fast)
+
+
+def test_sampled_law_reproduces_the_analytic_one():
+    # a 256-sample table of F = c zeta^1.5 reproduces the law: the force is the integral of the
+    # piecewise-linear stiffness, whose error is dominated by the first interval (k ~ sqrt(zeta):
+    # 0.25 c s1^1.5, carried forward) plus O(s^2 k'') elsewhere (1e-4 relative); a linear law is
+    # reproduced exactly (constant k: rounding, 1e-12), beyond the table's end too
+    from tyreroad.contact.interface.laws import LinearSprings
+
+    rng = np.random.default_rng(2)
+    power = PowerLawSprings(5e8)
+    table = SpringLaws.from_law(power, 50, 3e-4)
+    z = rng.uniform(-5e-5, 4e-4, 50)
+    f, _ = table.evaluate(z, np.arange(50))
+    inside = (z > 1e-5) & (z < 3e-4)
+    f_true, _ = power.evaluate(z, np.arange(50))
+    s1 = table.compression[0, 1]
+    assert np.all(np.abs(f - f_true)[inside] <= 0.3 * 5e8 * s1**1.5 + 1e-4 * f_true[inside])
+    assert np.all(f[z <= 0] == 0) and np.all(np.diff(f[np.argsort(z)]) >= 0)
+    linear = SpringLaws.from_law(LinearSprings(2e5), 50, 1e-4, samples=2)
+    fl, kl = linear.evaluate(z, np.arange(50))
+    assert np.allclose(fl, 2e5 * np.maximum(z, 0), rtol=1e-12, atol=0)
+    assert np.array_equal(kl, np.where(z > 0, 2e5, 0.0))

@@ -212,19 +212,20 @@ def test_read_contact_rejects_other_files(tmp_path):
         read_contact(path)
 
 
-def test_springs_tables_feed_the_compiled_kernel():
-    # springs.nc's table representation is taken over exactly by TabulatedSprings (rounding,
-    # 1e-12), and a time-stepped run through the compiled kernel equals the Python path with the
-    # same linear law (1e-9: both converge to the 1e-10 Newton tolerance)
-    from tyreroad.contact.interface import laws as springs_mod
-    from tyreroad.contact.interface.laws import TabulatedSprings
+def test_springs_tables_feed_the_compiled_engine():
+    # springs.nc's laws are one SpringLaws whose compiled evaluation equals its plain reference
+    # (same formulas and order: bitwise), and a time-stepped run through the compiled engine
+    # equals the Python reference path with the same linear law (1e-9: both converge to the
+    # 1e-10 Newton tolerance)
+    from tyreroad.contact.interface.laws import SpringLaws
 
     springs = springs_like(5, seed=4, k=2e5)
-    laws = springs_mod.SpringLaws.from_dataset(springs)
-    table = TabulatedSprings.from_springs(laws)
+    laws = SpringLaws.from_dataset(springs)
     z = np.random.default_rng(0).uniform(-1e-5, 3e-4, 25)
-    for a, b in zip(table.evaluate(z, np.arange(25)), laws.evaluate(z, np.arange(25)), strict=True):
-        assert np.allclose(a, b, rtol=1e-12, atol=1e-12)
+    for a, b in zip(
+        laws.evaluate_reference(z, np.arange(25)), laws.evaluate(z, np.arange(25)), strict=True
+    ):
+        assert np.array_equal(a, b)
     cfg = ContactConfig(method="time", max_approach=8e-5, approach_steps=3)
     fast = compute_contact(greens_like(5), springs, cfg)
     plain = compute_contact(greens_like(5), springs, cfg, law=LinearSprings(2e5))

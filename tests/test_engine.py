@@ -1,0 +1,165 @@
+"""The compiled time-stepping engine against the readable reference path (one suite, both):
+agreement over long runs with contact sets changing, the bordered/downdated kept inverse against
+a direct inverse, and results independent of the number of threads."""
+
+import hashlib
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
+from tyreroad.contact.solver import engine as engine_mod
+from tyreroad.contact.solver.drivers import SolverSettings, run_time
+from tyreroad.contact.solver.loading import Loading, harmonic
+from tyreroad.tread_model.love import element_influence
+
+E, NU, A = 25e6, 0.48, 1e-3  # the paper's static tread modulus [Pa], rubber, 1 mm elements
+DT = 1.0 / 51200.0  # the paper's sampling interval [s]
+
+
+def halfspace(n: int) -> np.ndarray:
+    off = A * np.arange(-(n - 1), n)
+    return element_influence(off, off, A, E, NU)
+
+
+def zener(static: np.ndarray, ng: int = 32, ratio: float = 3.0, tau: float = 1e-4):
+    """Standard-linear-solid creep normalised to the static kernel (g[j] dt = s((j+1) dt) -
+    s(j dt), the tail beyond Ng folded into the last sample)."""
+    t = DT * np.arange(ng + 1)
+    s = 1.0 / ratio + (1.0 - 1.0 / ratio) * (1.0 - np.exp(-t / tau))
+    s[0] = 0.0
+    h = np.diff(s)
+    h[-1] += 1.0 - h.sum()
+    return h[:, None, None] * static[None] / DT
+
+
+def rough(n: int, rms: float, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal((n + 2, n + 2))
+    z = (z[:-2, :-2] + z[1:-1, 1:-1] + z[2:, 2:] + z[1:-1, :-2] + z[:-2, 1:-1]) / 5
+    return (rms * z / z.std()).ravel()
+
+
+def law_of(representation: str, m: int) -> SpringLaws:
+    # polynomial: F = c zeta^3 (k quadratic) is represented exactly by the degree-4 fit, so the
+    # case exercises the polynomial evaluation without the fit's ringing
+    if representation == "table":
+        return SpringLaws.from_law(PowerLawSprings(5e8), m, 3e-4)
+    return SpringLaws.from_law(PowerLawSprings(4e15, 3.0), m, 3e-4, 64, "polynomial", degree=4)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("formulation", "representation"),
+    [("springs", "table"), ("springs", "polynomial"), ("rigid", None)],
+)
+def test_engine_equals_the_reference_over_2000_steps_with_changing_contact(
+    formulation, representation
+):
+    # 2,000 steps of a 300 Hz approach of 35 um about a 60 um preload on a rough 8 x 8 window:
+    # elements enter and leave contact throughout (checked). Both paths meet the Newton
+    # tolerance 1e-10 of |b| at every step (rigid: exact to rounding on the same closed set),
+    # so forces and compressions agree to 1e-9 of their largest values, and the contact sets
+    # are identical at every step
+    n = 8
+    g = zener(halfspace(n))
+    z1 = rough(n, 4e-5, seed=7)
+    law = law_of(representation, n * n) if formulation == "springs" else None
+    steps = 2000
+    loading = Loading(harmonic(6e-5, 3.5e-5, 300.0, steps, DT), np.ones(steps, bool), None, 6e-5)
+    runs = [
+        run_time(
+            g,
+            DT,
+            z1,
+            (n, n),
+            loading,
+            law,
+            SolverSettings(formulation=formulation, compiled=compiled, stiffness=False),
+        ).arrays()
+        for compiled in (True, False)
+    ]
+    engine, reference = runs
+    for key in ("total_force", "element_force", "compression"):
+        assert np.allclose(
+            engine[key], reference[key], rtol=0, atol=1e-9 * np.abs(reference[key]).max()
+        ), key
+    assert np.array_equal(engine["active_elements"], reference["active_elements"])
+    touching = reference["element_force"] > 0
+    assert np.any(touching[1:] & ~touching[:-1])  # elements entered
+    assert np.any(~touching[1:] & touching[:-1])  # and left
+    assert 0 < reference["active_elements"].min() < reference["active_elements"].max() < n * n
+
+
+def test_bordered_and_downdated_inverse_equals_a_direct_inverse():
+    # the kept A^-1 (A = diag(c) + G1_kk) and C = G1[:, k] A^-1 after elements were added one by
+    # one (bordering), removed (Schur downdate) and one diagonal changed (Sherman-Morrison)
+    # equal those of a direct inverse on the final set to rounding (1e-10 of their largest
+    # entries; condition number of A ~1e2, a few dozen updates); a non-symmetric kernel checks
+    # that rows and columns are kept apart
+    n = 6
+    kernel = halfspace(n)
+    kernel[n - 1, n] *= 1.2  # offset (0, +1) stiffer than (0, -1): G1 not symmetric
+    g = kernel[None] / DT
+    law = SpringLaws.from_law(PowerLawSprings(5e8), n * n, 3e-4)
+    eng = engine_mod.Engine(g, DT, np.zeros(n * n), (n, n), law)
+    assert not eng.symmetric
+    op, kept = eng._operator(), eng._kept()
+    rng = np.random.default_rng(3)
+    c = rng.uniform(1e-6, 5e-6, n * n)  # 1/k [m N-1], the same order as G1's diagonal
+    members = list(rng.permutation(n * n)[:20])
+    for e in members:
+        assert engine_mod._add(op, kept, e, c[e])
+    for e in members[3:9]:
+        engine_mod._remove(kept, e)
+    position = int(eng.position[members[12]])
+    c[members[12]] *= 3.0
+    assert engine_mod._rescale(op, kept, position, c[members[12]])
+    count = int(eng.kstate[0])
+    idx = eng.kept[:count]
+    assert sorted(idx) == sorted(members[:3] + members[9:])
+    g1 = np.array(
+        [
+            [kernel[i // n - j // n + n - 1, i % n - j % n + n - 1] for j in range(n * n)]
+            for i in range(n * n)
+        ]
+    )
+    direct = np.linalg.inv(np.diag(c[idx]) + g1[np.ix_(idx, idx)])
+    kept_inverse = eng.ainv[:count, :count]
+    assert np.allclose(kept_inverse, direct, rtol=0, atol=1e-10 * np.abs(direct).max())
+    correction = (g1[:, idx] @ direct).T
+    assert np.allclose(eng.corr[:count], correction, rtol=0, atol=1e-10 * np.abs(correction).max())
+
+
+_THREADS_SCRIPT = """
+import hashlib, numpy as np, sys
+sys.path.insert(0, {tests!r})
+from test_engine import DT, halfspace, law_of, rough, zener
+from tyreroad.contact.solver.drivers import SolverSettings, run_time
+from tyreroad.contact.solver.loading import Loading, harmonic
+n = 16  # large enough that the grid and its FFTs would be split if anything were threaded
+loading = Loading(harmonic(6e-5, 3e-5, 300.0, 200, DT), np.ones(200, bool), None, 6e-5)
+out = run_time(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), loading,
+               law_of("table", n * n), SolverSettings(stiffness=False)).arrays()
+print(hashlib.sha256(out["element_force"].tobytes() + out["compression"].tobytes()).hexdigest())
+"""
+
+
+def test_engine_results_do_not_depend_on_the_number_of_threads():
+    # the same run in fresh processes limited to 1 and allowed 2 threads (numba, OpenMP, BLAS):
+    # the bytes of every force and compression are identical
+    digests = []
+    script = _THREADS_SCRIPT.format(tests=os.path.dirname(__file__))
+    for threads in ("1", "2"):
+        env = dict(os.environ)
+        for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+            env[name] = threads
+        done = subprocess.run(
+            [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
+        )
+        digests.append(done.stdout.strip().splitlines()[-1])
+    assert digests[0] == digests[1]
+    assert len(digests[0]) == len(hashlib.sha256().hexdigest())
