@@ -3,48 +3,39 @@
 - ``solver.static_curve_20x20``: quasi-static force-approach curve by the static method, 20 x 20
   elements of 1 mm, 200 approach steps, nonlinear springs on a rough window. Target < 1 s.
 - ``solver.time_20x20_all_active``: time stepping with 256-sample Green's functions, all 400
-  elements in contact (flat window, preloaded, 500 Hz harmonic approach). Target real time:
-  51,200 steps/s at the paper's 51.2 kHz. Reports the achieved rate, the floor of the algorithm
-  and the achieved fraction of it, and how far from real time it is.
+  elements in contact (flat window, preloaded, 500 Hz harmonic approach). Target >= 10,000
+  steps/s; real time is 51,200 steps/s at the paper's 51.2 kHz.
+- ``solver.time_20x20_partial``: the same on a rough window in partial contact (~25 of 400
+  elements; the contact set changes most steps). Target >= 15,000 steps/s.
+- ``solver.time_footprint_150x100`` (slow): footprint scale (15,000 elements, rough window,
+  partial contact, ~60 elements loaded). Target >= 500 steps/s within 2 GiB.
 
-  Floor (per step, M = 400 elements; :func:`step_floor`). The step is memory-bound, not
-  flop-bound (~5 Mflop per step would take ~80 us at the dense-flop rate, but the products
-  are matrix-vector products, 2 flops per 8-byte matrix entry):
+Each time case runs the compiled engine (:mod:`tyreroad.contact.solver.engine`) and, in the same
+process, the readable reference path (:class:`~tyreroad.contact.solver.drivers.TimeStepper`,
+the Python step of earlier versions) on the same problem, and reports for both the median
+steps/s of several runs, and for the engine:
 
-  * Newton (chord) iterations, eqs. (32)-(33): with ``n`` iterations, ``n + 1`` products with G1
-    for the residuals (float64; from one triangle, 4 M^2 = 0.64 MB, when G1 is symmetric, as
-    reciprocity makes it) and ``n`` with the float32 Woodbury correction C (4 M^2 = 0.64 MB)
-    for the directions. Each product streams its matrix once; the floor takes the measured time
-    of one such product on this machine with the matrix hot in cache (``gemv_seconds``:
-    ~11 us and ~7 us on the 2-core Xeon of the bench, i.e. ~150 us for n = 7, the default
-    quadratic warm start, ~100 us for n = 4, the adaptive one).
-  * History term, eqs. (14), (29) (:func:`contact.convolution.spectral_cost`): ~0.7 Mflop and
-    ~1.2 MB of kernel and force spectra per step; its floor is the larger of flops / measured
-    dense-flop rate and bytes / measured copy bandwidth over an 8 MB working set (~40 us).
-
-  Measured (2026-12, 2 shared cores, OPENBLAS_NUM_THREADS=1): 1,500-2,200 steps/s with the
-  default warm start (was 900-1,000 before the float32 chord correction, dsymv, warm table
-  search, compiled in-block sum and pyfftw block transforms) and ~2,800 steps/s with the
-  adaptive predictor, 30-45 % of these floors; the rest is cache traffic between the history
-  and the Newton matrices (~4 MB of working set against 2 MB of L2 per core; measured alone
-  the chord iteration costs ~30 us, inside the time loop ~40 us) and per-call overhead.
-
-  Real time needs < 19.5 us per step, i.e. < 1.3 MB streamed at ~65 GB/s: one G1 product is
-  ~11 us and a step needs 5-8 of them, so real time is out of reach for a dense 400 x 400
-  chord iteration by a factor ~10 (floor) to ~20 (achieved), whatever the overhead.
-- ``solver.time_20x20_partial``: the same time stepping on a rough window in partial contact
-  (the contact set changes most steps: the Python Newton path with small factorisations).
-- ``solver.time_footprint_150x100`` (slow): time stepping at footprint scale (15,000 elements,
-  rough window, partial contact): steps/s and peak memory.
+- the counted floor: flops and bytes per step (:func:`engine_cost`: the residual products with
+  G1 (float64, the full matrix row by row: 8 M^2 bytes and 2 M^2 flops each, or the loaded
+  elements' columns when few are loaded), the float32 directions (4 n M bytes), the law, and the
+  history term of :func:`~tyreroad.contact.solver.history.spectral_cost`) against this machine's
+  throughput measured once (:func:`machine_rates`: a dense matrix product for the flop rate, a
+  DAXPY over the history's working set and a DGEMV on a cache-resident matrix for bandwidths),
+  and the fraction of that floor reached;
+- the peak memory (Python-tracked arrays, tracemalloc; the engine's state is numpy arrays) and
+  the process's peak resident set;
+- the real-time factor, steps/s / 51,200.
 
 The tread in all cases is Love's half-space element kernel (static) times a standard-linear-solid
-time kernel; the springs are F = c zeta^1.5, for time stepping tabulated like springs.nc's
-``table`` representation (256 samples per element), which runs the compiled chord kernel. The cost
-does not depend on where g comes from.
+time kernel; the springs are F = c zeta^1.5 sampled into a 256-sample table
+(:meth:`~tyreroad.contact.interface.laws.SpringLaws.from_law`), as springs.nc's ``table``
+representation. The cost does not depend on where g comes from. The bench machine has 2 cores
+shared with other work: quote medians and the noise.
 """
 
 from __future__ import annotations
 
+import resource
 import time
 import tracemalloc
 
@@ -52,8 +43,8 @@ import numpy as np
 
 from tyreroad.bench import BenchCase
 from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
-from tyreroad.contact.solver._kernels import DSYMV, _product
-from tyreroad.contact.solver.drivers import SolverSettings, TimeStepper, run_static
+from tyreroad.contact.solver.drivers import SolverSettings, TimeStepper, _solve_one, run_static
+from tyreroad.contact.solver.engine import Engine
 from tyreroad.contact.solver.history import spectral_cost
 from tyreroad.contact.solver.loading import harmonic, ramp_approaches
 from tyreroad.contact.solver.operator import Compliance
@@ -70,7 +61,7 @@ def _static_kernel(ny: int, nx: int) -> np.ndarray:
 
 
 def _zener(static: np.ndarray, ng: int = 256, ratio: float = 3.0, tau: float = 1e-3):
-    """Standard-linear-solid creep, normalised to the static kernel (DESIGN.md convention)."""
+    """Standard-linear-solid creep, normalised so that dt * sum_j g[j] is the static kernel."""
     t = DT * np.arange(ng + 1)
     s = 1.0 / ratio + (1.0 - 1.0 / ratio) * (1.0 - np.exp(-t / tau))
     s[0] = 0.0
@@ -86,24 +77,38 @@ def _rough(ny: int, nx: int, rms: float = 5e-5, seed: int = 1) -> np.ndarray:
     return (rms * z / z.std()).ravel()
 
 
-def machine_rates(n: int = 400, repeats: int = 10, working_set: int = 8 * 2**20):
-    """Measured dense matrix-product rate [flop/s] (n x n) and copy bandwidth [byte/s] over a
-    ``working_set`` of bytes (read + write; 8 MB ~ the history's spectra)."""
-    a = np.random.default_rng(0).random((n, n))
+def machine_rates(n: int = 400, repeats: int = 10, working_set: int = 8 * 2**20) -> dict:
+    """This machine's throughput, measured once (best of several rounds): ``flops`` [flop/s] of
+    an n x n dense matrix product; ``daxpy`` [byte/s], y += a x over ``working_set`` bytes
+    (8 MB ~ the history's spectra: read 2, write 1); ``dgemv`` [byte/s], an n x n matrix-vector
+    product with the matrix in cache (what the Newton products stream)."""
+    rng = np.random.default_rng(0)
+    a = rng.random((n, n))
     a @ a
-    t = time.perf_counter()
-    for _ in range(repeats):
-        a @ a
-    flops = repeats * 2.0 * n**3 / (time.perf_counter() - t)
-    big = np.ones(working_set // 16)
-    out = np.empty_like(big)
-    np.copyto(out, big)
+    best = np.inf
+    for _ in range(3):
+        t = time.perf_counter()
+        for _ in range(repeats):
+            a @ a
+        best = min(best, time.perf_counter() - t)
+    flops = repeats * 2.0 * n**3 / best
+    x = np.ones(working_set // 16)
+    y = np.zeros_like(x)
     best = np.inf
     for _ in range(20):
         t = time.perf_counter()
-        np.copyto(out, big)
+        y += 1.5 * x
         best = min(best, time.perf_counter() - t)
-    return flops, 2 * big.nbytes / best
+    daxpy = 3 * x.nbytes / best
+    v = np.ones(n)
+    a @ v
+    best = np.inf
+    for _ in range(5):
+        t = time.perf_counter()
+        for _ in range(200):
+            a @ v
+        best = min(best, (time.perf_counter() - t) / 200)
+    return {"flops": flops, "daxpy": daxpy, "dgemv": a.nbytes / best}
 
 
 def static_curve() -> dict:
@@ -127,204 +132,172 @@ def static_curve() -> dict:
     }
 
 
-def _newton_cost(
-    m: int, iterations: float, factorisations: float, symmetric: bool = True
-) -> tuple[float, float]:
-    """Flops and bytes per step of the compiled chord iterations as run (:func:`step_floor`):
-    ``iterations + 1`` products with G1 (float64; one triangle, 4 m^2 bytes, if symmetric) and
-    ``iterations`` with the float32 correction C (4 m^2 bytes), 2 m^2 flops each, plus O(m)
-    law work; per refactorisation the shifted matrix, its Cholesky factor and inverse and the
-    Woodbury correction (~3 m^3 flops, ~4 x 8 m^2 bytes)."""
-    flops = (2 * iterations + 1) * 2.0 * m * m + 60.0 * m * (iterations + 1)
-    flops += factorisations * 3.0 * m**3
-    bytes_ = (iterations + 1) * (4.0 if symmetric else 8.0) * m * m + iterations * 4.0 * m * m
-    bytes_ += factorisations * 4 * 8.0 * m * m
-    return flops, bytes_
+def engine_cost(m: int, loaded: float, iterations: float, ng: int, shape, block: int) -> dict:
+    """Flops and bytes per time step of the engine as run: ``iterations + 1`` residual products
+    with G1 and ``iterations`` float32 directions on ``loaded`` elements (mean), the law sweeps,
+    and the history term (:func:`spectral_cost`)."""
+    dense = m <= 1024
+    if dense and 5 * loaded >= 2 * m:  # full rows
+        product_flops, product_bytes = 2.0 * m * m, 8.0 * m * m
+    else:  # the loaded elements' kernel columns
+        product_flops, product_bytes = 2.0 * loaded * m, 8.0 * loaded * m + 16.0 * m
+    residual = (iterations + 1) * (product_flops + 8 * m)
+    direction = iterations * 2.0 * loaded * m
+    law = (iterations + 1) * 30.0 * m
+    newton_flops = residual + direction + law
+    newton_bytes = (iterations + 1) * product_bytes + iterations * 4.0 * loaded * m
+    newton_bytes += (iterations + 1) * 6 * 8.0 * m  # z, b, r, F, k streamed per iteration
+    hist = spectral_cost(ng, shape, block)
+    return {
+        "newton_flops": newton_flops,
+        "newton_bytes": newton_bytes,
+        "history_flops": hist["flops"],
+        "history_bytes": hist["bytes"],
+    }
 
 
-def gemv_seconds(m: int, repeats: int = 2000, dtype=np.float64, symmetric: bool = False) -> float:
-    """Measured time [s] of one dense m x m matrix-vector product of ``dtype`` (``symmetric``:
-    the kernel's dsymv, :func:`contact.solver._product`) with the matrix hot in cache (best
-    of five rounds): the lower bound of one chord product."""
-    a = np.random.default_rng(1).random((m, m)).astype(dtype)
-    v = np.ones(m, dtype)
-    if symmetric:
-        a = a + a.T
-
-        def product():
-            return _product(a, v, True, DSYMV)
-    else:
-
-        def product():
-            return a @ v
-
-    product()
-    best = np.inf
-    for _ in range(5):
-        t = time.perf_counter()
-        for _ in range(repeats // 5):
-            product()
-        best = min(best, (time.perf_counter() - t) / (repeats // 5))
-    return best
+def floor_seconds(cost: dict, rates: dict) -> dict:
+    """The floor [s] of one step: each part at the larger of its flop bound (measured matrix
+    product rate) and byte bound (Newton: the DGEMV bandwidth of cache-resident matrices;
+    history: the DAXPY bandwidth of its working set)."""
+    newton = max(cost["newton_flops"] / rates["flops"], cost["newton_bytes"] / rates["dgemv"])
+    history = max(cost["history_flops"] / rates["flops"], cost["history_bytes"] / rates["daxpy"])
+    return {"newton": newton, "history": history, "step": newton + history}
 
 
-def step_floor(
-    m: int,
-    iterations: float,
-    factorisations: float,
-    history: dict,
-    rates: tuple[float, float],
-    symmetric: bool = True,
-) -> dict:
-    """Floor [s] of one time step of this algorithm: the chord products at their measured
-    rate (:func:`gemv_seconds`), refactorisations at the dense-flop rate, the history term at
-    the larger of its flop and byte bounds (``history`` from :func:`spectral_cost`,
-    ``rates`` = (flop/s, byte/s) from :func:`machine_rates`)."""
-    peak_flops, bandwidth = rates
-    newton = (iterations + 1) * gemv_seconds(m, symmetric=symmetric)
-    newton += iterations * gemv_seconds(m, dtype=np.float32)
-    newton += factorisations * 3.0 * m**3 / peak_flops
-    hist = max(history["flops"] / peak_flops, history["bytes"] / bandwidth)
-    return {"newton": newton, "history": hist, "step": newton + hist}
-
-
-def _stepping(
-    ny: int,
-    nx: int,
-    z1: np.ndarray,
-    preload: float,
-    amplitude: float,
-    steps: int,
-    predictor: str = "quadratic",
-):
-    """Set up a :class:`TimeStepper` (timed apart) and time ``steps`` steps of a 500 Hz
-    harmonic approach about ``preload`` with the warm start ``predictor``."""
+def _problem(ny: int, nx: int, z1: np.ndarray, preload: float):
     g = _zener(_static_kernel(ny, nx))
-    settings = SolverSettings(stiffness=False, store_fields=False, predictor=predictor)
-    t = time.perf_counter()
     law = SpringLaws.from_law(LAW, ny * nx, 3e-4)
-    stepper = TimeStepper(g, DT, z1, (ny, nx), law, settings, initial_approach=preload)
-    setup = time.perf_counter() - t
-    delta = harmonic(preload, amplitude, 500.0, steps + 16, DT)
-    for d in delta[:16]:  # warm-up: first factorisation, caches
-        stepper.step(float(d))
-    iterations, active = [], []
-    made = stepper.instantaneous.factorisations
-    t = time.perf_counter()
-    for d in delta[16:]:
-        state = stepper.step(float(d))
-        iterations.append(state.iterations)
-        active.append(int(state.active.sum()))
-    seconds = time.perf_counter() - t
-    factorisations = (stepper.instantaneous.factorisations - made) / steps
-    # the history term alone, with the forces of the run
-    kernel, force = stepper.kernel, stepper.past[-1].force.reshape(ny, nx)
-    t = time.perf_counter()
-    for _ in range(steps):
-        kernel.history()
-        kernel.push(force)
-    history_seconds = time.perf_counter() - t
-    symmetric = stepper.instantaneous.symmetric
-    return (
-        g,
-        seconds,
-        setup,
-        float(np.mean(iterations)),
-        active,
-        factorisations,
-        history_seconds,
-        symmetric,
-    )
+    settings = SolverSettings(stiffness=False, store_fields=False, predictor="adaptive")
+    rest = Compliance(DT * g.sum(axis=0), (ny, nx))
+    b = z1 - (float(np.max(z1)) - preload)
+    state = _solve_one(rest, b, law, np.arange(z1.size), [], settings)
+    return g, law, settings, state
 
 
-def time_all_active(steps: int = 2048, ny: int = 20, nx: int = 20) -> dict:
-    """The default solver path (quadratic warm start, as ``compute_contact``) and, beside it,
-    the adaptive predictor (``SolverSettings(predictor='adaptive')``)."""
-    z1 = np.zeros(ny * nx)  # flat: every element touches under the preload
-    run = _stepping(ny, nx, z1, 8e-5, 1e-5, steps)
-    g, seconds, setup, iterations, active, factorisations, history_seconds = run[:7]
-    symmetric = run[7]
-    adaptive = _stepping(ny, nx, z1, 8e-5, 1e-5, steps, predictor="adaptive")
-    rate, rate_adaptive = steps / seconds, steps / adaptive[1]
-    m = ny * nx
-    hist = spectral_cost(g.shape[0], (ny, nx))
-    newton_flops, newton_bytes = _newton_cost(m, iterations, factorisations, symmetric)
-    rates = machine_rates()
-    floor = step_floor(m, iterations, factorisations, hist, rates, symmetric)
-    floor_adaptive = step_floor(m, adaptive[3], adaptive[5], hist, rates, symmetric)
-    return {
-        "steps_per_second": rate,
-        "floor_steps_per_second": 1.0 / floor["step"],
-        "adaptive_steps_per_second": rate_adaptive,
-        "adaptive_floor_steps_per_second": 1.0 / floor_adaptive["step"],
-        "fraction_of_floor": floor["step"] * rate,
-        "adaptive_fraction_of_floor": floor_adaptive["step"] * rate_adaptive,
-        "slower_than_real_time": FS / rate,
-        "adaptive_slower_than_real_time": FS / rate_adaptive,
-        "seconds": seconds,
-        "setup_seconds": setup,
-        "steps": steps,
-        "history_only_steps_per_second": steps / history_seconds,
-        "active_min": int(min(active)),
-        "newton_iterations_mean": iterations,
-        "adaptive_newton_iterations_mean": adaptive[3],
-        "factorisations_per_step": factorisations,
-        "symmetric_g1": symmetric,
-        "flops": (hist["flops"] + newton_flops) * steps,
-        "bytes": (hist["bytes"] + newton_bytes) * steps,
-        "flops_per_step_history": hist["flops"],
-        "bytes_per_step_history": hist["bytes"],
-        "flops_per_step_newton": newton_flops,
-        "bytes_per_step_newton": newton_bytes,
-        "history_block": hist["block"],
-        "machine_flops_per_second": rates[0],
-        "machine_bytes_per_second": rates[1],
-        "floor_seconds": floor["step"] * steps,
-        "history_floor_steps_per_second": 1.0 / floor["history"],
-        "newton_floor_steps_per_second": 1.0 / floor["newton"],
-    }
-
-
-def time_partial(steps: int = 1024, n: int = 20) -> dict:
-    """Time stepping on a rough 20 x 20 window in partial contact (~25 of 400 elements): the
-    contact set changes at most steps, each change hands the step to the Python Newton path
-    with a fresh (small) factorisation."""
-    z1 = _rough(n, n, seed=2)
-    g, seconds, setup, iterations, active, factorisations, _ = _stepping(
-        n, n, z1, 8e-5, 2e-5, steps
-    )[:7]
-    return {
-        "seconds": seconds,
-        "steps_per_second": steps / seconds,
-        "active_mean": float(np.mean(active)),
-        "newton_iterations_mean": iterations,
-        "factorisations_per_step": factorisations,
-        "setup_seconds": setup,
-        "steps": steps,
-    }
-
-
-def time_footprint(steps: int = 64) -> dict:
-    ny, nx = 100, 150
+def _time_engine(g, law, settings, state, z1, shape, delta, runs: int) -> dict:
+    """Median steps/s of ``runs`` runs of the engine over ``delta`` (each from the same rest
+    state; 16 warm-up steps first), with iterations, loaded elements and memory."""
+    rates, cpu_rates, iterations, loaded = [], [], [], []
     tracemalloc.start()
-    z1 = _rough(ny, nx, seed=3)
-    run = _stepping(ny, nx, z1, 6e-5, 5e-6, steps)
-    g, seconds, setup, iterations, active, factorisations, history_seconds = run[:7]
+    t = time.perf_counter()
+    engine = Engine(g, DT, z1, shape, law, predictor=settings.predictor)
+    setup = time.perf_counter() - t
+    for _ in range(runs):
+        engine = Engine(
+            g,
+            DT,
+            z1,
+            shape,
+            law,
+            predictor=settings.predictor,
+            initial=(state.force, state.compression),
+        )
+        m = z1.size
+        empty = [np.zeros((0, m))] * 3
+        warm = np.zeros((16, 4))
+        engine.run(delta[:16], np.zeros(16, bool), *empty, warm)
+        summary = np.zeros((delta.size - 16, 4))
+        t, cpu = time.perf_counter(), time.process_time()
+        done = engine.run(delta[16:], np.zeros(delta.size - 16, bool), *empty, summary)
+        seconds = time.perf_counter() - t
+        cpu_rates.append((delta.size - 16) / (time.process_time() - cpu))
+        if done < delta.size - 16:
+            raise RuntimeError(f"bench case failed at step {done}")
+        rates.append((delta.size - 16) / seconds)
+        iterations.append(float(summary[:, 2].mean()))
+        loaded.append(float(summary[:, 1].mean()))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return {
-        "seconds": seconds,
+        "steps_per_second": float(np.median(rates)),
+        "steps_per_second_runs": rates,
+        "cpu_steps_per_second": float(np.median(cpu_rates)),
+        "iterations": float(np.median(iterations)),
+        "loaded": float(np.median(loaded)),
         "setup_seconds": setup,
-        "steps": steps,
-        "steps_per_second": steps / seconds,
-        "history_only_steps_per_second": steps / history_seconds,
-        "elements": ny * nx,
-        "active_mean": float(np.mean(active)),
-        "newton_iterations_mean": iterations,
         "peak_memory_mib": peak / 2**20,
-        "green_function_mib": g.nbytes / 2**20,
-        "flops_per_step_history": spectral_cost(g.shape[0], (ny, nx))["flops"],
+        "block": engine.block,
+        "refreshes": engine.refreshes,
     }
+
+
+def _time_reference(g, law, settings, z1, shape, preload, delta, runs: int) -> tuple:
+    """Median steps/s (wall clock, CPU time) of the readable reference path
+    (:class:`TimeStepper`, Python per step)."""
+    rates, cpu_rates = [], []
+    for _ in range(runs):
+        stepper = TimeStepper(g, DT, z1, shape, law, settings, initial_approach=preload)
+        for d in delta[:4]:
+            stepper.step(float(d))
+        t, cpu = time.perf_counter(), time.process_time()
+        for d in delta[4:]:
+            stepper.step(float(d))
+        rates.append((delta.size - 4) / (time.perf_counter() - t))
+        cpu_rates.append((delta.size - 4) / (time.process_time() - cpu))
+    return float(np.median(rates)), float(np.median(cpu_rates))
+
+
+def _case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs=5, reference_runs=3):
+    shape = (ny, nx)
+    g, law, settings, state = _problem(ny, nx, z1, preload)
+    delta = harmonic(preload, amplitude, 500.0, steps + 16, DT)
+    fast = _time_engine(g, law, settings, state, z1, shape, delta, runs)
+    reference, reference_cpu = _time_reference(
+        g, law, settings, z1, shape, preload, delta[: reference_steps + 4], reference_runs
+    )
+    rates = machine_rates()
+    cost = engine_cost(
+        ny * nx, fast["loaded"], fast["iterations"], g.shape[0], shape, fast["block"]
+    )
+    floor = floor_seconds(cost, rates)
+    rate = fast["steps_per_second"]
+    return {
+        "seconds": steps / rate,
+        "floor_seconds": floor["step"] * steps,
+        "steps_per_second": rate,
+        "reference_steps_per_second": reference,
+        "speed_up": rate / reference,
+        "cpu_steps_per_second": fast["cpu_steps_per_second"],
+        "reference_cpu_steps_per_second": reference_cpu,
+        "real_time_factor": rate / FS,
+        "floor_steps_per_second": 1.0 / floor["step"],
+        "fraction_of_floor": rate * floor["step"],
+        "newton_floor_steps_per_second": 1.0 / floor["newton"],
+        "history_floor_steps_per_second": 1.0 / floor["history"],
+        "flops_per_step": cost["newton_flops"] + cost["history_flops"],
+        "bytes_per_step": cost["newton_bytes"] + cost["history_bytes"],
+        **{f"{k}_per_step": v for k, v in cost.items()},
+        "machine_flops_per_second": rates["flops"],
+        "machine_daxpy_bytes_per_second": rates["daxpy"],
+        "machine_dgemv_bytes_per_second": rates["dgemv"],
+        "newton_iterations_mean": fast["iterations"],
+        "active_mean": fast["loaded"],
+        "kept_inverse_rebuilds": fast["refreshes"],
+        "steps_per_second_runs": fast["steps_per_second_runs"],
+        "peak_memory_mib": fast["peak_memory_mib"],
+        "max_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "setup_seconds": fast["setup_seconds"],
+        "history_block": fast["block"],
+        "steps": steps,
+    }
+
+
+def time_all_active(steps: int = 4096) -> dict:
+    """20 x 20, flat window: all 400 elements in contact throughout."""
+    return _case(20, 20, np.zeros(400), 8e-5, 1e-5, steps, 512)
+
+
+def time_partial(steps: int = 4096) -> dict:
+    """20 x 20 rough window in partial contact: the contact set changes most steps."""
+    return _case(20, 20, _rough(20, 20, seed=2), 8e-5, 2e-5, steps, 512)
+
+
+def time_footprint(steps: int = 256) -> dict:
+    """150 x 100 rough window in partial contact (footprint scale)."""
+    return _case(
+        100, 150, _rough(100, 150, seed=3), 6e-5, 5e-6, steps, 16, runs=3, reference_runs=1
+    )
 
 
 CASES: list[BenchCase] = [
@@ -336,19 +309,21 @@ CASES: list[BenchCase] = [
     ),
     BenchCase(
         "solver.time_20x20_all_active",
-        "time stepping, 20x20 all active, Ng = 256, 2048 steps (target 51,200 steps/s)",
+        "time stepping, 20x20 all active, Ng = 256 (target 10,000 steps/s; real time 51,200)",
         time_all_active,
-        target_seconds=2048 / FS,
+        target_seconds=4096 / 10000,
     ),
     BenchCase(
         "solver.time_20x20_partial",
-        "time stepping, 20x20 rough window in partial contact, Ng = 256, 1024 steps",
+        "time stepping, 20x20 rough window in partial contact, Ng = 256 (target 15,000 steps/s)",
         time_partial,
+        target_seconds=4096 / 15000,
     ),
     BenchCase(
         "solver.time_footprint_150x100",
-        "time stepping, 150x100 elements, Ng = 256, partial contact: steps/s and memory",
+        "time stepping, 150x100 elements, Ng = 256, partial contact (target 500 steps/s, 2 GiB)",
         time_footprint,
+        target_seconds=256 / 500,
         slow=True,
     ),
 ]

@@ -117,7 +117,7 @@ def trace_dataset(
     cfg: ContactConfig,
     inputs: dict[str, str] | None = None,
 ) -> xr.Dataset:
-    """contact.nc (DESIGN.md) from a run's recorded steps."""
+    """contact.nc from a run's recorded steps."""
     a = trace.arrays()
     n = len(trace)
     ny, nx = shape

@@ -1,7 +1,7 @@
 """Loading of the tread block: the approach delta per solved step (paper sec. 3).
 
 The approach ``delta`` [m] moves the tread's undeformed surface towards the road; ``delta = 0``
-when the highest matching point first touches (DESIGN.md). Two kinds of loading:
+when the highest matching point first touches. Two kinds of loading:
 
 - a quasi-static ramp: ``approach_steps`` equal steps from 0 to ``max_approach`` and, if
   ``unload``, back to 0. With the static method each approach is one solve; with time stepping each

@@ -2,16 +2,17 @@
 rigid rough road (body 1) and the viscoelastic tread (body 2), static or by time stepping
 (Andersson & Kropp 2008, doi:10.1016/j.jsv.2008.04.013, sec. 2.3-2.5, 3).
 
-Notation (DESIGN.md): elements e on an ny x nx grid, flat index ``e = iy * nx + ix``; road heights
+Notation: elements e on an ny x nx grid, flat index ``e = iy * nx + ix``; road heights
 ``z1_e = z_max_e``; the tread's undeformed surface at ``z2 = max(z1) - delta``. With the history
 term ``w_old`` (eq. 14, 29) and the instantaneous compliance ``G1 = dt g[0]`` over offsets, each
 time step solves for the spring compressions zeta (eq. 28, 31)
 
     r(zeta) = zeta - b + G1 F(zeta) = 0,        b = z1 - z2 - w_old,                   (32)
 
-by Newton-Raphson with the Jacobian ``I + G1 diag(k)`` (eq. 33, 21; eq. 22 as corrected in
-DESIGN.md), where F(zeta) and k(zeta) are the spring laws (zero for zeta <= 0). The system is
-semismooth: only elements with k > 0 enter the linear solve, the others follow explicitly, and the
+by Newton-Raphson with the Jacobian ``I + G1 diag(k)`` (eq. 33, 21), where F(zeta) and k(zeta)
+are the spring laws (zero for zeta <= 0). For one element this step is the scalar iteration of
+the paper, whose eq. (22) has a misprint: eq. (22) of the paper must read
+``zeta^{a+1} = zeta^a - f/(1 + k(zeta^a) g(1) dt)``, as eq. (21) says. The system is semismooth: only elements with k > 0 enter the linear solve, the others follow explicitly, and the
 set is revised every iteration (the outer active-set loop of sec. 3 merged into the Newton loop).
 The linear solve uses the symmetric form ``(I + S G S) u = -S r`` with ``S = diag(sqrt k)``, then
 ``D dzeta = S u`` and ``dzeta = -r - G D dzeta`` on all elements. A backtracking line search on
@@ -19,12 +20,9 @@ The linear solve uses the symmetric form ``(I + S G S) u = -S r`` with ``S = dia
 and in force ``|k r|_inf <= tol |F|_inf`` (with a floor at the rounding level). Each step starts
 from the extrapolation of the previous compressions (time stepping: quadratic, or adaptive up to
 fifth order, :class:`Predictor`); time stepping reuses a factorised Jacobian across iterations
-and steps while it still contracts the residual four-fold (chord iteration), and for tabulated
-laws on small grids runs those iterations in a compiled (numba) kernel
-(:func:`solve_springs_step_compiled`): the same iterations as the Python path, with the chord
-direction from a float32 Woodbury correction (it only steers; the residual is float64), the
-residual products from one triangle of the symmetric G1 (BLAS dsymv) and the table search
-warm-started. Its cost per step is counted in ``contact.bench_solver``.
+and steps while it still contracts the residual four-fold (chord iteration). This module is the
+readable reference; the compiled engine :mod:`tyreroad.contact.solver.engine` runs the same
+mathematics with the whole time step in native code, and the tests hold the two together.
 
 The rigid formulation has no springs: each element is closed (penetration p = b - G F = 0,
 F >= 0) or open (F = 0, p <= 0), solved exactly by a primal-dual active-set loop (Hintermueller,
