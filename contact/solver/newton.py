@@ -12,7 +12,8 @@ time step solves for the spring compressions zeta (eq. 28, 31)
 by Newton-Raphson with the Jacobian ``I + G1 diag(k)`` (eq. 33, 21), where F(zeta) and k(zeta)
 are the spring laws (zero for zeta <= 0). For one element this step is the scalar iteration of
 the paper, whose eq. (22) has a misprint: eq. (22) of the paper must read
-``zeta^{a+1} = zeta^a - f/(1 + k(zeta^a) g(1) dt)``, as eq. (21) says. The system is semismooth: only elements with k > 0 enter the linear solve, the others follow explicitly, and the
+``zeta^{a+1} = zeta^a - f/(1 + k(zeta^a) g(1) dt)``, as eq. (21) says. The system is
+semismooth: only elements with k > 0 enter the linear solve, the others follow explicitly, and the
 set is revised every iteration (the outer active-set loop of sec. 3 merged into the Newton loop).
 The linear solve uses the symmetric form ``(I + S G S) u = -S r`` with ``S = diag(sqrt k)``, then
 ``D dzeta = S u`` and ``dzeta = -r - G D dzeta`` on all elements. A backtracking line search on
