@@ -1,7 +1,8 @@
 """The history term of the time-domain contact problem (Andersson & Kropp 2008, eqs. 14 and 29).
 
 With the 0-based Green's functions (``g[0]`` is the paper's g(1); ``g[j] dt = s((j+1) dt) -
-s(j dt)`` for the step response s), the displacement of element e at time step N splits into the part caused by the force of step N itself and the part
+s(j dt)`` for the step response s), the displacement of element e at time step N splits into the
+part caused by the force of step N itself and the part
 caused by earlier forces:
 
     w_e[N] = dt * sum_m g[0, e-m] F_m[N]  +  w_old_e[N],
