@@ -198,6 +198,11 @@ class Engine:
         for j in range(ng):
             kernel_hat[j] = spectrum(g[j]) * (dt * scale)
         self.kernel_hat = kernel_hat
+        # a kernel symmetric under g(o) = g(-o) (reciprocity with translation invariance) has a
+        # real spectrum: the in-block sum then reads 8 instead of 16 bytes of kernel per point
+        # and lag and multiplies a complex by a real
+        real = np.max(np.abs(kernel_hat.imag)) <= 1e-12 * np.max(np.abs(kernel_hat.real))
+        self.kernel_near = np.ascontiguousarray(kernel_hat.real) if real else np.zeros((0, py, pxr))
         nfft = scipy.fft.next_fast_len(self.block + ng - 1)
         self.nfft = nfft
         self.kernel_hat_t = np.empty((nfft, py, pxr), dtype=complex)
@@ -362,6 +367,7 @@ class Engine:
     def _history(self):
         return (
             self.kernel_hat,
+            self.kernel_near,
             self.kernel_hat_t,
             self.block_buf,
             self.far,
@@ -509,7 +515,9 @@ def _destroy(plans: list[int]) -> None:
 def _history_w(hist, out):  # pragma: no cover - compiled
     """w_old [m] of the coming step into ``out`` (M,): far history plus the lags inside the
     running block, back to the grid (:meth:`SpectralHistory.history`)."""
-    kernel_hat, _, block_buf, far, _, real, spec, plans, execute, counters, ny, nx = hist
+    kernel_hat, kernel_near, _, block_buf, far, _, real, spec, plans, execute, counters, ny, nx = (
+        hist
+    )
     ring_len = far.shape[0]
     count = counters[1]
     slot = far[counters[0] % ring_len]
@@ -517,12 +525,20 @@ def _history_w(hist, out):  # pragma: no cover - compiled
     for p in range(rows):
         for q in range(cols):
             spec[p, q] = slot[p, q]
-    for i in range(1, count + 1):
-        kern = kernel_hat[i]
-        buf = block_buf[count - i]
-        for p in range(rows):
-            for q in range(cols):
-                spec[p, q] += kern[p, q] * buf[p, q]
+    if kernel_near.shape[0] > 0:  # real kernel spectra
+        for i in range(1, count + 1):
+            kern_r = kernel_near[i]
+            buf = block_buf[count - i]
+            for p in range(rows):
+                for q in range(cols):
+                    spec[p, q] += kern_r[p, q] * buf[p, q]
+    else:
+        for i in range(1, count + 1):
+            kern = kernel_hat[i]
+            buf = block_buf[count - i]
+            for p in range(rows):
+                for q in range(cols):
+                    spec[p, q] += kern[p, q] * buf[p, q]
     execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
     for iy in range(ny):
         for ix in range(nx):
@@ -533,9 +549,10 @@ def _history_w(hist, out):  # pragma: no cover - compiled
 def _history_push(hist, force):  # pragma: no cover - compiled
     """Record the solved forces [N] (M,) of the step just finished; convolve a finished block
     with the whole kernel into the far-history ring (:meth:`SpectralHistory.push`, ``_flush``)."""
-    kernel_hat, kernel_hat_t, block_buf, far, work, real, spec, plans, execute, counters, ny, nx = (
-        hist
-    )
+    kernel_hat, _, kernel_hat_t, block_buf, far, work, real, spec, plans, execute, counters = hist[
+        :11
+    ]
+    ny, nx = hist[11], hist[12]
     ring_len = far.shape[0]
     block = block_buf.shape[0]
     ng = kernel_hat.shape[0]
