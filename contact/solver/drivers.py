@@ -1,5 +1,11 @@
 """Solver drivers: quasi-static curves through the static compliance, and time stepping
 (the paper's protocol, sec. 2.5 and 3), both on the same per-step solves.
+
+Time stepping has two paths: the compiled engine (:mod:`tyreroad.contact.solver.engine`, the
+whole run in native code; the default where it applies) and the readable reference
+(:class:`TimeStepper`: one Python call per step of :func:`_solve_one`), which the tests hold the
+engine to. Module layout: public API (settings, traces, drivers), with one compiled kernel (the
+predictor's order choice) in its own section.
 """
 
 from __future__ import annotations
@@ -128,6 +134,7 @@ class Predictor:
         self.count += 1
 
 
+# --- compiled kernel: the Predictor's order choice (plain form in its docstring) ----------------
 @numba.njit(cache=True)
 def _best_order(weights, recent, solved):  # pragma: no cover - compiled
     """argmin over p of max_e |(weights[p] @ recent)_e - solved_e| (:meth:`Predictor.push`;
