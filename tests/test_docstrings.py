@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # The repository folders that install as the tyreroad namespace (pyproject.toml package-dir).
 PACKAGE_FOLDERS = ("tyreroad", "tread_model", "contact", "pipeline", "data")
 # Pending: the solver branch rewrites these modules and writes their docstrings with them.
-PENDING = ("contact/solver/", "contact/interface/laws.py")
+PENDING: tuple[str, ...] = ()
 
 SECTION_HEADERS = {
     "Parameters",

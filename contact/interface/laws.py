@@ -40,7 +40,15 @@ class SpringLaw(Protocol):
     ``compression`` [m] of flat elements ``index``; zero for compression <= 0."""
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force [N] and stiffness [N m-1] at ``compression`` (Q,) [m] of elements ``index``."""
+        """Force [N] and stiffness [N m-1] at ``compression`` (Q,) [m] of elements ``index``.
+
+        Parameters
+        ----------
+        compression : ndarray (Q,)
+            Spring compressions [m].
+        index : ndarray (Q,) of int
+            Flat element index of each query.
+        """
         ...
 
 
@@ -57,7 +65,15 @@ class LinearSprings:
     stiffness: float | np.ndarray
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force [N] and stiffness [N m-1] at ``compression`` [m] of elements ``index``."""
+        """Force [N] and stiffness [N m-1] at ``compression`` [m] of elements ``index``.
+
+        Parameters
+        ----------
+        compression : ndarray (Q,)
+            Spring compressions [m].
+        index : ndarray (Q,) of int
+            Flat element index of each query (selects a per-element stiffness).
+        """
         stiffness = np.asarray(self.stiffness, float)
         k = stiffness[index] if stiffness.ndim else np.full(np.shape(compression), float(stiffness))
         k = np.where(compression > 0, k, 0.0)
@@ -80,7 +96,15 @@ class PowerLawSprings:
     exponent: float = 1.5
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force [N] and stiffness [N m-1] at ``compression`` [m] (``index`` unused)."""
+        """Force [N] and stiffness [N m-1] at ``compression`` [m].
+
+        Parameters
+        ----------
+        compression : ndarray (Q,)
+            Spring compressions [m].
+        index : ndarray (Q,) of int
+            Flat element index of each query (unused: one law for all elements).
+        """
         z = np.maximum(compression, 0.0)
         force = self.coefficient * z**self.exponent
         stiffness = self.exponent * self.coefficient * z ** (self.exponent - 1.0)
@@ -92,7 +116,17 @@ def evaluate_law(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Force [N] and stiffness [N m-1] of elements ``index`` at ``compression`` [m]:
     :meth:`SpringLaws.evaluate` (the compiled evaluation), or an analytic law asked only where
-    zeta > 0."""
+    zeta > 0.
+
+    Parameters
+    ----------
+    law : SpringLaw
+        :class:`SpringLaws` or an analytic test law.
+    compression : ndarray (Q,)
+        Spring compressions [m].
+    index : ndarray (Q,) of int
+        Flat element index of each query.
+    """
     if isinstance(law, SpringLaws):
         return law.evaluate(compression, index)
     touching = compression > 0
@@ -164,7 +198,16 @@ class SpringLaws:
 
     @classmethod
     def from_dataset(cls, ds: xr.Dataset, representation: str | None = None) -> SpringLaws:
-        """The laws of a springs dataset, in its ``representation`` attribute unless given."""
+        """The laws of a springs dataset.
+
+        Parameters
+        ----------
+        ds : xarray.Dataset
+            A springs.nc dataset (``law_compression``, ``law_force``, ``law_stiffness``,
+            ``z_max``, ``z_min``; ``law_polynomial`` and ``polynomial_end`` for polynomials).
+        representation : {'table', 'polynomial'} or None
+            Representation to evaluate; default the dataset's ``representation`` attribute.
+        """
         rep = representation or str(ds.attrs.get("representation", "table"))
         n_el = ds.sizes["y"] * ds.sizes["x"]
 
@@ -205,6 +248,20 @@ class SpringLaws:
         integral of the table's k); ``representation='polynomial'`` also fits k by a polynomial
         of ``degree`` on the same range (:func:`fit_polynomial`). The saturation compression is
         taken as ``end`` (an analytic law has no layer thickness).
+
+        Parameters
+        ----------
+        law : SpringLaw
+            The analytic law to sample.
+        size : int
+            Number of elements M.
+        end : float or ndarray (M,)
+            Last sampled compression [m].
+        samples : int
+            Samples per element.
+        representation : {'table', 'polynomial'}
+        degree : int
+            Polynomial degree (``representation='polynomial'``).
         """
         ends = np.array(np.broadcast_to(np.asarray(end, float), (size,)))
         comp = ends[:, None] * np.linspace(0.0, 1.0, samples)[None, :]
@@ -264,8 +321,16 @@ class SpringLaws:
         return self._arrays
 
     def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Force [N] and stiffness [N m-1] at ``compression`` (Q,) [m] of elements ``index``
-        (Q,), by the compiled :func:`law_value` (table intervals by bisection)."""
+        """Force [N] and stiffness [N m-1] of elements ``index``, by the compiled sweep of
+        :func:`law_value` (table intervals by bisection).
+
+        Parameters
+        ----------
+        compression : ndarray (Q,)
+            Spring compressions [m].
+        index : int or ndarray (Q,) of int
+            Flat element index of each query.
+        """
         z = np.ascontiguousarray(compression, dtype=float).ravel()
         idx = np.array(np.broadcast_to(index, z.shape), dtype=np.int64)
         force, stiff = np.empty_like(z), np.empty_like(z)
@@ -276,7 +341,15 @@ class SpringLaws:
         self, compression: np.ndarray, index: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Plain per-query version of :meth:`evaluate` (the readable reference): the same
-        formulas, the table interval found by ``searchsorted``."""
+        formulas, the table interval found by ``searchsorted``.
+
+        Parameters
+        ----------
+        compression : ndarray (Q,)
+            Spring compressions [m].
+        index : ndarray (Q,) of int
+            Flat element index of each query.
+        """
         f = np.zeros(len(compression))
         k = np.zeros(len(compression))
         kind, _, _, _, coef, ends, f_ends, k_ends = self._arrays
@@ -306,7 +379,15 @@ class SpringLaws:
 # --- representations ----------
 def table_force(compression: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
     """Force of the ``table`` representation at its own samples [N]: the integral of ``k``
-    piecewise linear between samples (trapezoid sums) along the last axis."""
+    piecewise linear between samples (trapezoid sums) along the last axis.
+
+    Parameters
+    ----------
+    compression : ndarray (..., S)
+        Increasing law samples [m].
+    stiffness : ndarray (..., S)
+        Stiffness at the samples [N m-1].
+    """
     dz = np.diff(compression, axis=-1)
     inc = 0.5 * dz * (stiffness[..., 1:] + stiffness[..., :-1])
     return np.concatenate([np.zeros(compression.shape[:-1] + (1,)), np.cumsum(inc, -1)], -1)
@@ -314,7 +395,17 @@ def table_force(compression: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
 
 def fit_polynomial(compression: np.ndarray, stiffness: np.ndarray, degree: int) -> np.ndarray:
     """Least-squares polynomial of ``k`` in ``s = zeta / zeta_end`` per row [N m-1]:
-    coefficients (n_el, degree + 1), ``k = sum_n c_n s^n`` (paper sec. 2.6)."""
+    coefficients (n_el, degree + 1), ``k = sum_n c_n s^n`` (paper sec. 2.6).
+
+    Parameters
+    ----------
+    compression : ndarray (n_el, S)
+        Law samples [m]; the last of each row is ``zeta_end``.
+    stiffness : ndarray (n_el, S)
+        Stiffness at the samples [N m-1].
+    degree : int
+        Polynomial degree (the paper: 10).
+    """
     s = compression / compression[:, -1:]
     coef = np.empty((compression.shape[0], degree + 1))
     # same s for all rows when the compression grids are similar: one pseudo-inverse
@@ -329,8 +420,17 @@ def fit_polynomial(compression: np.ndarray, stiffness: np.ndarray, degree: int) 
 
 
 def polynomial_law(coef: np.ndarray, s: np.ndarray, end: np.ndarray):
-    """``(F, k)`` of the polynomial law: ``coef`` (n, degree + 1), ``s`` (n, P) normalised
-    compressions, ``end`` (n, 1) = ``zeta_end`` [m]; ``F = zeta_end sum c_n s^{n+1}/(n+1)``."""
+    """``(F [N], k [N m-1])`` of the polynomial law, ``F = zeta_end sum c_n s^{n+1}/(n+1)``.
+
+    Parameters
+    ----------
+    coef : ndarray (n, degree + 1)
+        Coefficients c_n [N m-1].
+    s : ndarray (n, P)
+        Normalised compressions ``zeta / zeta_end`` [1].
+    end : ndarray (n, 1)
+        ``zeta_end`` [m].
+    """
     degree = coef.shape[-1] - 1
     k = np.zeros_like(s)
     f = np.zeros_like(s)
@@ -383,9 +483,20 @@ def _interpolate(z, z0, z1, f0, k0, k1):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def law_value(law, e, z, lo):  # pragma: no cover - compiled
-    """(F [N], k [N m-1]) of element e at compression z [m]; ``lo`` is the table interval
-    holding z (ignored for polynomials and outside the table). 0 for z <= 0, the linear
-    continuation beyond the law's end. The sweeps below repeat this body inline."""
+    """(F [N], k [N m-1]) of one element: 0 for z <= 0, the linear continuation beyond the
+    law's end. The sweeps below repeat this body inline.
+
+    Parameters
+    ----------
+    law : tuple
+        :meth:`SpringLaws.arrays`.
+    e : int
+        Flat element index.
+    z : float
+        Compression [m].
+    lo : int
+        Table interval holding z (ignored for polynomials and outside the table).
+    """
     kind, comp, force, stiff, coef, end, f_end, k_end = law
     if z <= 0.0:
         return 0.0, 0.0
@@ -444,7 +555,18 @@ def _evaluate_index(law, z, index, force, stiff):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def evaluate_all(law, z, force, stiff, interval):  # pragma: no cover - compiled
-    """force[e], stiff[e] = law of element e at z[e] for all elements, the table search warm
-    started from ``interval[e]`` (updated in place): the values equal :func:`_evaluate_index`'s
-    to the last bit (the walk ends on the interval the bisection finds; same arithmetic)."""
+    """Laws of all elements, the table search warm started: equal to :func:`_evaluate_index`'s
+    values to the last bit (the walk ends on the interval the bisection finds; same arithmetic).
+
+    Parameters
+    ----------
+    law : tuple
+        :meth:`SpringLaws.arrays`.
+    z : ndarray (M,)
+        Compression of each element [m].
+    force, stiff : ndarray (M,)
+        Output: force [N] and stiffness [N m-1].
+    interval : ndarray (M,) of int64
+        Table interval of each element at the last call (updated in place).
+    """
     _sweep(law, z, np.arange(z.size), force, stiff, interval, True)

@@ -81,7 +81,17 @@ def machine_rates(n: int = 400, repeats: int = 10, working_set: int = 8 * 2**20)
     """This machine's throughput, measured once (best of several rounds): ``flops`` [flop/s] of
     an n x n dense matrix product; ``daxpy`` [byte/s], y += a x over ``working_set`` bytes
     (8 MB ~ the history's spectra: read 2, write 1); ``dgemv`` [byte/s], an n x n matrix-vector
-    product with the matrix in cache (what the Newton products stream)."""
+    product with the matrix in cache (what the Newton products stream).
+
+    Parameters
+    ----------
+    n : int
+        Matrix size of the product and matrix-vector tests.
+    repeats : int
+        Products per timing round.
+    working_set : int
+        Bytes of the DAXPY vectors.
+    """
     rng = np.random.default_rng(0)
     a = rng.random((n, n))
     a @ a
@@ -112,6 +122,7 @@ def machine_rates(n: int = 400, repeats: int = 10, working_set: int = 8 * 2**20)
 
 
 def static_curve() -> dict:
+    """The static method's 200-step curve on a rough 20 x 20 window: seconds and iterations."""
     n = 20
     compliance = Compliance(_static_kernel(n, n), (n, n))
     z1 = _rough(n, n)
@@ -135,7 +146,23 @@ def static_curve() -> dict:
 def engine_cost(m: int, loaded: float, iterations: float, ng: int, shape, block: int) -> dict:
     """Flops and bytes per time step of the engine as run: ``iterations + 1`` residual products
     with G1 and ``iterations`` float32 directions on ``loaded`` elements (mean), the law sweeps,
-    and the history term (:func:`spectral_cost`)."""
+    and the history term (:func:`spectral_cost`).
+
+    Parameters
+    ----------
+    m : int
+        Elements M.
+    loaded : float
+        Mean loaded elements per step.
+    iterations : float
+        Mean Newton iterations per step.
+    ng : int
+        Green's function samples Ng.
+    shape : (ny, nx)
+        Element grid.
+    block : int
+        History block length.
+    """
     dense = m <= 1024
     if dense and 5 * loaded >= 2 * m:  # full rows
         product_flops, product_bytes = 2.0 * m * m, 8.0 * m * m
@@ -159,7 +186,15 @@ def engine_cost(m: int, loaded: float, iterations: float, ng: int, shape, block:
 def floor_seconds(cost: dict, rates: dict) -> dict:
     """The floor [s] of one step: each part at the larger of its flop bound (measured matrix
     product rate) and byte bound (Newton: the DGEMV bandwidth of cache-resident matrices;
-    history: the DAXPY bandwidth of its working set)."""
+    history: the DAXPY bandwidth of its working set).
+
+    Parameters
+    ----------
+    cost : dict
+        From :func:`engine_cost`.
+    rates : dict
+        From :func:`machine_rates`.
+    """
     newton = max(cost["newton_flops"] / rates["flops"], cost["newton_bytes"] / rates["dgemv"])
     history = max(cost["history_flops"] / rates["flops"], cost["history_bytes"] / rates["daxpy"])
     return {"newton": newton, "history": history, "step": newton + history}
@@ -284,17 +319,35 @@ def _case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs=5, refere
 
 
 def time_all_active(steps: int = 4096) -> dict:
-    """20 x 20, flat window: all 400 elements in contact throughout."""
+    """20 x 20, flat window: all 400 elements in contact throughout.
+
+    Parameters
+    ----------
+    steps : int
+        Timed steps per run.
+    """
     return _case(20, 20, np.zeros(400), 8e-5, 1e-5, steps, 512)
 
 
 def time_partial(steps: int = 4096) -> dict:
-    """20 x 20 rough window in partial contact: the contact set changes most steps."""
+    """20 x 20 rough window in partial contact: the contact set changes most steps.
+
+    Parameters
+    ----------
+    steps : int
+        Timed steps per run.
+    """
     return _case(20, 20, _rough(20, 20, seed=2), 8e-5, 2e-5, steps, 512)
 
 
 def time_footprint(steps: int = 256) -> dict:
-    """150 x 100 rough window in partial contact (footprint scale)."""
+    """150 x 100 rough window in partial contact (footprint scale).
+
+    Parameters
+    ----------
+    steps : int
+        Timed steps per run.
+    """
     return _case(
         100, 150, _rough(100, 150, seed=3), 6e-5, 5e-6, steps, 16, runs=3, reference_runs=1
     )

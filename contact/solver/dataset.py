@@ -26,7 +26,15 @@ CONTACT_VARIABLES = tuple(
 # --- datasets -----------------------------------------------------------------------------------
 def central_kernel(kernel: np.ndarray, ny: int, nx: int) -> np.ndarray:
     """The offsets (2 ny - 1, 2 nx - 1) around zero of a kernel on a larger centred offset grid
-    (last two axes)."""
+    (last two axes).
+
+    Parameters
+    ----------
+    kernel : ndarray (..., 2 Ky - 1, 2 Kx - 1)
+        Kernel on centred offsets.
+    ny, nx : int
+        Element grid of the solve (ny <= Ky, nx <= Kx).
+    """
     cy = (kernel.shape[-2] - 1) // 2
     cx = (kernel.shape[-1] - 1) // 2
     return kernel[..., cy - (ny - 1) : cy + ny, cx - (nx - 1) : cx + nx]
@@ -48,7 +56,15 @@ def _springs_modulus_frequency(springs: xr.Dataset) -> float:
 
 def check_compatible(greens: xr.Dataset, springs: xr.Dataset) -> None:
     """Raise :class:`DatasetError` unless ``springs`` was built on the same elements and tread as
-    ``greens`` and its window fits the Green's offsets."""
+    ``greens`` and its window fits the Green's offsets.
+
+    Parameters
+    ----------
+    greens : xarray.Dataset
+        greens.nc.
+    springs : xarray.Dataset
+        springs.nc.
+    """
     gname, sname = _source(greens, "greens"), _source(springs, "springs")
     for key in ("element_size", "thickness", "poisson_ratio", "base"):
         if key not in greens.attrs or key not in springs.attrs:
@@ -117,7 +133,21 @@ def trace_dataset(
     cfg: ContactConfig,
     inputs: dict[str, str] | None = None,
 ) -> xr.Dataset:
-    """contact.nc from a run's recorded steps."""
+    """contact.nc from a run's recorded steps.
+
+    Parameters
+    ----------
+    trace : Trace
+        The recorded steps.
+    shape : (ny, nx)
+        Element grid.
+    x, y : ndarray
+        Element centres [m].
+    cfg : ContactConfig
+        The contact stage's config (stored as attributes).
+    inputs : dict
+        sha256 of the input datasets.
+    """
     a = trace.arrays()
     n = len(trace)
     ny, nx = shape
@@ -174,7 +204,23 @@ def compute_contact(
     ``base_dir``, if given, is the folder a relative ``history_file`` is taken from
     (:meth:`tyreroad.config.Section.resolve_paths`; a config read by ``load_config`` is
     resolved already); ``law`` overrides the springs' laws
-    (default ``contact.springs.SpringLaws.from_dataset(springs)``)."""
+    (default ``contact.springs.SpringLaws.from_dataset(springs)``).
+
+    Parameters
+    ----------
+    greens : xarray.Dataset
+        greens.nc.
+    springs : xarray.Dataset
+        springs.nc.
+    cfg : ContactConfig
+        Formulation, method, loading and solver settings.
+    progress : callable or None
+        progress(done, total, label).
+    base_dir : Path or None
+        Directory against which a relative ``history_file`` resolves.
+    law : SpringLaw or None
+        Interfacial laws replacing the dataset's.
+    """
     check_compatible(greens, springs)
     ny, nx = springs.sizes["y"], springs.sizes["x"]
     shape = (ny, nx)
@@ -241,14 +287,26 @@ def compute_contact(
 
 def read_contact(path: str | Path) -> xr.Dataset:
     """Read and validate a contact.nc against :data:`tyreroad.schema.CONTACT` (variables, dims,
-    units, the ``formulation`` attribute); :class:`DatasetError` otherwise."""
+    units, the ``formulation`` attribute); :class:`DatasetError` otherwise.
+
+    Parameters
+    ----------
+    path : str or Path
+        A contact.nc file.
+    """
     return read_dataset(path, CONTACT)
 
 
 def saturation_note(ds: xr.Dataset) -> str | None:
     """A warning for the user when springs ran past the end of their tabulated law (springs.nc
     ``saturation_fraction`` of ``z_max - z_min``), where the law is only a linear continuation;
-    None when no element saturated. The CLI and ``tyreroad run`` print it."""
+    None when no element saturated. The CLI and ``tyreroad run`` print it.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A contact.nc dataset.
+    """
     if "saturated_elements" not in ds:
         return None
     counts = np.asarray(ds["saturated_elements"].values)

@@ -49,6 +49,7 @@ class Trace:
     time: list = field(default_factory=list)
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded lists as arrays, by field name."""
         return {f.name: np.asarray(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
     def __len__(self) -> int:
@@ -125,7 +126,13 @@ class Predictor:
         return self.weights[min(self.order, self.count - 1)] @ self.recent
 
     def push(self, compression: np.ndarray) -> None:
-        """Record a solved step's compression [m] and choose the order for the next."""
+        """Record a solved step's compression [m] and choose the order for the next.
+
+        Parameters
+        ----------
+        compression : ndarray (M,)
+            The solved step's compressions [m].
+        """
         if self.adaptive and self.count >= 2:  # orders 0 .. count - 1 could have predicted it
             usable = min(self.count, self.recent.shape[0])
             self.order = _best_order(self.weights[:usable], self.recent, compression)
@@ -259,7 +266,24 @@ def run_static(
     times: np.ndarray | None = None,
 ) -> Trace:
     """Quasi-static curve with the static compliance: one solve per approach [m] (method
-    'static'). ``z1`` (M,) road heights at the matching points [m]."""
+    'static'). ``z1`` (M,) road heights at the matching points [m].
+
+    Parameters
+    ----------
+    compliance : Compliance
+        Static compliance g_static [m N-1].
+    z1 : ndarray (M,)
+        Road heights at the matching points [m].
+    approaches : ndarray
+        Approach of each solve [m].
+    law : SpringLaw or None
+        Interfacial laws (None: rigid).
+    settings : SolverSettings
+    progress : callable or None
+        progress(done, total, label).
+    times : ndarray or None
+        Time of each step [s], recorded if given.
+    """
     index = np.arange(z1.size)
     top = float(np.max(z1))
     trace = Trace()
@@ -341,7 +365,13 @@ class TimeStepper:
 
     def step(self, delta: float) -> StepSolution:
         """Advance one time step to approach ``delta`` [m]; the returned solution has
-        ``converged`` False (and the history is not advanced) if Newton failed."""
+        ``converged`` False (and the history is not advanced) if Newton failed.
+
+        Parameters
+        ----------
+        delta : float
+            Approach of the step [m].
+        """
         b = self.z1 - (self.top - delta) - self.kernel.history().ravel()
         start = self.predictor.predict()
         state = _solve_one(
@@ -377,7 +407,34 @@ def run_time(
 ) -> Trace:
     """Time stepping through ``loading`` (approach per step, which steps to record), see
     :class:`TimeStepper`. ``static``: compliance for the tangent stiffness of recorded steps
-    (default dt * sum_j g[j])."""
+    (default dt * sum_j g[j]).
+
+    Parameters
+    ----------
+    g : ndarray (Ng, 2 ny - 1, 2 nx - 1)
+        Green's functions [m N-1 s-1].
+    dt : float
+        Time step [s].
+    z1 : ndarray (M,)
+        Road heights at the matching points [m].
+    shape : (ny, nx)
+        Element grid.
+    loading : Loading
+        Approach per step and the steps to record.
+    law : SpringLaw or None
+        Interfacial laws (None: rigid). The compiled engine takes SpringLaws; an analytic law runs
+        the reference path.
+    settings : SolverSettings
+        ``compiled`` selects the engine.
+    static : Compliance or None
+        Compliance for the tangent stiffness of recorded steps.
+    history : {'spectral', 'dense'}
+        History kernel of the reference path (the engine is spectral).
+    history_options : dict or None
+        E.g. ``{'block': B}``.
+    progress : callable or None
+        progress(done, total, label).
+    """
     g = np.asarray(g, float)
     if settings.compiled and history == "spectral" and engine_supports(law, settings.formulation):
         return _run_compiled(

@@ -84,7 +84,15 @@ STATUS_CONVERGED, STATUS_FAILED = 0, 1
 def engine_supports(law, formulation: str) -> bool:
     """Whether the compiled engine runs this case: the rigid formulation, or springs with a
     :class:`~tyreroad.contact.interface.laws.SpringLaws` (table or polynomial; an analytic test
-    law must be sampled first by :meth:`SpringLaws.from_law`)."""
+    law must be sampled first by :meth:`SpringLaws.from_law`).
+
+    Parameters
+    ----------
+    law : SpringLaw or None
+        The interfacial laws.
+    formulation : str
+        'springs' or 'rigid'.
+    """
     return formulation == "rigid" or isinstance(law, SpringLaws)
 
 
@@ -256,7 +264,15 @@ class Engine:
 
     def fill(self, force: np.ndarray, compression: np.ndarray) -> None:
         """Take the rest state ``force`` [N], ``compression`` [m] (M,) as having acted at every
-        earlier step (the far history of the next Ng steps) and as the predictor's past."""
+        earlier step (the far history of the next Ng steps) and as the predictor's past.
+
+        Parameters
+        ----------
+        force : ndarray (M,)
+            Rest forces [N].
+        compression : ndarray (M,)
+            Rest compressions [m].
+        """
         ny, nx = self.shape
         py, px = self.pad
         grid = np.zeros((py, px))
@@ -303,6 +319,19 @@ class Engine:
         recorded step of ``approach``, in order). Returns the next step: ``< stop`` is the step
         that failed (its free compression is :attr:`b`): :meth:`grow` and run it again, or solve
         it elsewhere and :meth:`accept` it.
+
+        Parameters
+        ----------
+        approach : ndarray (n,)
+            Approach of every step of the run [m].
+        record : ndarray (n,) of bool
+            Steps whose element fields are kept.
+        force_out, compression_out, stiffness_out : ndarray (n_record, M)
+            Output rows of the recorded steps (0 rows: none kept).
+        summary : ndarray (n, 4)
+            Output per step: total force [N], active elements, iterations, residual [m].
+        start, stop : int
+            Steps to run.
         """
         stop = approach.size if stop is None else int(stop)
         rec_row = int(np.count_nonzero(record[:start]))
@@ -355,7 +384,17 @@ class Engine:
 
     def accept(self, force: np.ndarray, compression: np.ndarray, stiffness: np.ndarray) -> None:
         """Finish a step solved elsewhere (the reference, after a failed step): push its forces
-        into the history and its compressions into the predictor."""
+        into the history and its compressions into the predictor.
+
+        Parameters
+        ----------
+        force : ndarray (M,)
+            Forces [N] of the step.
+        compression : ndarray (M,)
+            Compressions [m].
+        stiffness : ndarray (M,)
+            Spring stiffnesses [N m-1].
+        """
         self.force[:] = force
         self.compression[:] = compression
         self.stiffness[:] = stiffness

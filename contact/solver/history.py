@@ -39,7 +39,15 @@ _CHUNK_BYTES = 32 * 2**20  # temporaries of the time FFTs are kept below this si
 
 
 def check_kernel(g: np.ndarray, shape: tuple[int, int]) -> tuple[int, int, int]:
-    """Validate a time kernel ``g (Ng, 2 ny - 1, 2 nx - 1)`` for an element grid ``shape``."""
+    """Validate a time kernel ``g (Ng, 2 ny - 1, 2 nx - 1)`` for an element grid ``shape``.
+
+    Parameters
+    ----------
+    g : ndarray
+        Kernel (Ng, 2 ny - 1, 2 nx - 1) [m N-1 s-1].
+    shape : (ny, nx)
+        Element grid.
+    """
     ny, nx = shape
     if g.ndim != 3 or g.shape[1:] != (2 * ny - 1, 2 * nx - 1):
         raise ValueError(
@@ -69,15 +77,28 @@ class DenseHistory:
         self.past: list[np.ndarray] = []  # past[-j] is the force of lag j
 
     def reset(self) -> None:
+        """Forget all pushed forces."""
         self.past.clear()
 
     def fill(self, force: np.ndarray) -> None:
         """Forget the past and take ``force`` [N] (ny, nx) as having acted at every earlier step
-        (a system at rest under a constant load)."""
+        (a system at rest under a constant load).
+
+        Parameters
+        ----------
+        force : ndarray (ny, nx)
+            Forces [N].
+        """
         self.past = [np.array(force, dtype=float).reshape(self.ny, self.nx)] * (self.ng - 1)
 
     def push(self, force: np.ndarray) -> None:
-        """Record the solved force [N] (ny, nx) of the step just finished."""
+        """Record the solved force [N] (ny, nx) of the step just finished.
+
+        Parameters
+        ----------
+        force : ndarray (ny, nx)
+            Forces [N].
+        """
         self.past.append(np.array(force, dtype=float).reshape(self.ny, self.nx))
         if len(self.past) > self.ng - 1:
             self.past.pop(0)
@@ -134,7 +155,13 @@ def default_block(ng: int) -> int:
     the direct in-block sum (B/2 lags per step) against the block FFT amortised over B steps,
     then moved (within a factor 2) to the nearest B whose time FFT length B + Ng - 1 is fast
     (:func:`_is_fast_length`; Ng = 256: B = 65 and length 320 rather than B = 72 and
-    330 = 2 3 5 11, ~10 % faster per step as measured)."""
+    330 = 2 3 5 11, ~10 % faster per step as measured).
+
+    Parameters
+    ----------
+    ng : int
+        Green's function samples Ng.
+    """
     if ng <= 2:
         return 1
     balanced = max(1, min(ng, int(round(math.sqrt(ng * math.log2(ng) * 2.5)))))
@@ -220,6 +247,7 @@ class SpectralHistory:
         self.reset()
 
     def reset(self) -> None:
+        """Forget all pushed forces."""
         self.steps = 0
         self._count = 0  # forces in the running block
         self._block_buf[:] = 0.0
@@ -234,7 +262,13 @@ class SpectralHistory:
     def fill(self, force: np.ndarray) -> None:
         """Forget the past and take ``force`` [N] (ny, nx) as having acted at every earlier step
         (a system at rest under a constant load): the far history of the coming step N + t is
-        sum_{j > t} G_hat[j] F_hat, a reversed cumulative sum of the kernel."""
+        sum_{j > t} G_hat[j] F_hat, a reversed cumulative sum of the kernel.
+
+        Parameters
+        ----------
+        force : ndarray (ny, nx)
+            Forces [N].
+        """
         self.reset()
         spec = self._transform(force).copy()
         tail = np.zeros_like(spec)  # sum_{j > t} G_hat[j], accumulated from the last lag down
@@ -243,7 +277,13 @@ class SpectralHistory:
             np.multiply(tail, spec, out=self._far[t])
 
     def push(self, force: np.ndarray) -> None:
-        """Record the solved force [N] (ny, nx) of the step just finished."""
+        """Record the solved force [N] (ny, nx) of the step just finished.
+
+        Parameters
+        ----------
+        force : ndarray (ny, nx)
+            Forces [N].
+        """
         self._real[:] = 0.0
         self._real[: self.ny, : self.nx] = np.reshape(force, (self.ny, self.nx))
         self._fwd.execute()
@@ -348,6 +388,15 @@ def spectral_cost(ng: int, shape: tuple[int, int], block: int | None = None) -> 
     points 5 n log2 n, a real FFT half that) and the bytes of kernel and state streamed from
     memory per step (complex128: 16 bytes). Returns a dict with ``flops``, ``bytes`` and the
     parts.
+
+    Parameters
+    ----------
+    ng : int
+        Green's function samples Ng.
+    shape : (ny, nx)
+        Element grid.
+    block : int or None
+        Block length (default :func:`default_block`).
     """
     ny, nx = shape
     block = int(block or default_block(ng))
@@ -373,7 +422,15 @@ def spectral_cost(ng: int, shape: tuple[int, int], block: int | None = None) -> 
 
 def ring_cost(ng: int, shape: tuple[int, int]) -> dict:
     """Operation count per step of the simpler alternative, a ring buffer of past force spectra
-    with sum_j G_hat[j] F_hat[N-j] every step (for comparison in the bench)."""
+    with sum_j G_hat[j] F_hat[N-j] every step (for comparison in the bench).
+
+    Parameters
+    ----------
+    ng : int
+        Green's function samples Ng.
+    shape : (ny, nx)
+        Element grid.
+    """
     ny, nx = shape
     py, px = _fast_len(2 * ny - 1), _fast_len(2 * nx - 1)
     nspec = py * (px // 2 + 1)
@@ -382,7 +439,21 @@ def ring_cost(ng: int, shape: tuple[int, int]) -> dict:
 
 
 def make_history(kind: str, g: np.ndarray, dt: float, shape: tuple[int, int], **kwargs):
-    """``"dense"`` (reference) or ``"spectral"`` (fast) history kernel."""
+    """``"dense"`` (reference) or ``"spectral"`` (fast) history kernel.
+
+    Parameters
+    ----------
+    kind : str
+        'dense' or 'spectral'.
+    g : ndarray (Ng, 2 ny - 1, 2 nx - 1)
+        Green's functions [m N-1 s-1].
+    dt : float
+        Time step [s].
+    shape : (ny, nx)
+        Element grid.
+    **kwargs
+        Options of :class:`SpectralHistory` (``block``, ``threads``).
+    """
     if kind == "dense":
         return DenseHistory(g, dt, shape)
     if kind == "spectral":

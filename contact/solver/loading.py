@@ -43,13 +43,33 @@ class Loading:
 
 
 def ramp_approaches(max_approach: float, approach_steps: int, unload: bool = False) -> np.ndarray:
-    """Approaches [m] of a quasi-static ramp: 0, max/n, ..., max and, with ``unload``, back to 0."""
+    """Approaches [m] of a quasi-static ramp: 0, max/n, ..., max and, with ``unload``, back to 0.
+
+    Parameters
+    ----------
+    max_approach : float
+        Largest approach [m].
+    approach_steps : int
+        Steps from 0 to it.
+    unload : bool
+        Also back to 0.
+    """
     up = np.linspace(0.0, max_approach, approach_steps + 1)
     return np.concatenate([up, up[-2::-1]]) if unload else up
 
 
 def hold_each(approaches: np.ndarray, steps_per_approach: int, dt: float) -> Loading:
-    """Time-stepping version of a ramp: each approach held for ``steps_per_approach`` steps."""
+    """Time-stepping version of a ramp: each approach held for ``steps_per_approach`` steps.
+
+    Parameters
+    ----------
+    approaches : ndarray
+        Approaches [m].
+    steps_per_approach : int
+        Time steps each is held.
+    dt : float
+        Time step [s].
+    """
     approach = np.repeat(np.asarray(approaches, float), steps_per_approach)
     record = np.zeros(approach.size, dtype=bool)
     record[steps_per_approach - 1 :: steps_per_approach] = True
@@ -58,7 +78,19 @@ def hold_each(approaches: np.ndarray, steps_per_approach: int, dt: float) -> Loa
 
 
 def pressed_at_speed(speed: float, max_approach: float, steps: int, dt: float) -> np.ndarray:
-    """delta(t) = min(speed t, max_approach) at t = dt, 2 dt, ... [m]."""
+    """delta(t) = min(speed t, max_approach) at t = dt, 2 dt, ... [m].
+
+    Parameters
+    ----------
+    speed : float
+        Approach speed [m s-1].
+    max_approach : float
+        Held from there on [m].
+    steps : int
+        Time steps.
+    dt : float
+        Time step [s].
+    """
     t = dt * np.arange(1, steps + 1)
     return np.minimum(speed * t, max_approach)
 
@@ -66,14 +98,42 @@ def pressed_at_speed(speed: float, max_approach: float, steps: int, dt: float) -
 def harmonic(
     preload: float, amplitude: float, frequency: float, steps: int, dt: float
 ) -> np.ndarray:
-    """delta(t) = preload + amplitude sin(2 pi frequency t) at t = dt, 2 dt, ... [m]."""
+    """delta(t) = preload + amplitude sin(2 pi frequency t) at t = dt, 2 dt, ... [m].
+
+    Parameters
+    ----------
+    preload : float
+        Mean approach [m].
+    amplitude : float
+        Amplitude [m].
+    frequency : float
+        Frequency [Hz].
+    steps : int
+        Time steps.
+    dt : float
+        Time step [s].
+    """
     t = dt * np.arange(1, steps + 1)
     return preload + amplitude * np.sin(2.0 * np.pi * frequency * t)
 
 
 def impulse(preload: float, amplitude: float, width: float, steps: int, dt: float) -> np.ndarray:
     """delta(t) = preload + a Hann pulse of peak ``amplitude`` [m] and length ``width`` [s],
-    starting at t = 0; a pulse shorter than two steps is one sample of height ``amplitude``."""
+    starting at t = 0; a pulse shorter than two steps is one sample of height ``amplitude``.
+
+    Parameters
+    ----------
+    preload : float
+        Approach before and after [m].
+    amplitude : float
+        Peak of the pulse [m].
+    width : float
+        Pulse length [s].
+    steps : int
+        Time steps.
+    dt : float
+        Time step [s].
+    """
     t = dt * np.arange(1, steps + 1)
     if width < 2 * dt:
         pulse = np.where(np.arange(steps) == 0, 1.0, 0.0)
@@ -84,7 +144,15 @@ def impulse(preload: float, amplitude: float, width: float, steps: int, dt: floa
 
 def read_history_file(path: Path, dt: float) -> np.ndarray:
     """Read a two-column text file (time [s], approach [m]) and sample it at t = dt, 2 dt, ...
-    up to its last time, by linear interpolation."""
+    up to its last time, by linear interpolation.
+
+    Parameters
+    ----------
+    path : Path
+        Two-column text file: time [s], approach [m].
+    dt : float
+        Time step [s].
+    """
     if not path.exists():
         raise InputError(f"contact.history_file {path}: no such file", "check the path")
     try:
@@ -122,7 +190,17 @@ def read_history_file(path: Path, dt: float) -> np.ndarray:
 
 
 def loading_from_config(cfg: ContactConfig, dt: float, ng: int) -> Loading:
-    """The steps to solve for ``cfg`` with time step ``dt`` [s] and Ng-sample Green's functions."""
+    """The steps to solve for ``cfg`` with time step ``dt`` [s] and Ng-sample Green's functions.
+
+    Parameters
+    ----------
+    cfg : ContactConfig
+        The contact config.
+    dt : float
+        Time step [s].
+    ng : int
+        Green's function samples Ng.
+    """
     if cfg.loading == "ramp":
         approaches = ramp_approaches(cfg.max_approach, cfg.approach_steps, cfg.unload)
         if cfg.method == "static":

@@ -85,13 +85,30 @@ def solve_springs_step(
 ) -> StepSolution:
     """Solve ``zeta - b + G F(zeta) = 0`` (eq. 32) by damped semismooth Newton-Raphson.
 
-    compliance : G [m N-1] (``dt g[0]`` for a time step, ``g_static`` for the static method).
-    b : (M,) free compression z1 - z2 - w_old [m]. start : warm start zeta [m] (previous step).
-    chord : reuse the factorised Jacobian of an earlier iteration or step while the contact set
-    is unchanged and each iteration still reduces |r| four-fold (simplified Newton; the
+    ``chord`` reuses the factorised Jacobian of an earlier iteration or step while the contact
+    set is unchanged and each iteration still reduces |r| four-fold (simplified Newton; the
     convergence criteria are the same, only the iteration count differs).
     Returns the solution; ``converged`` False (with the last iterate) if the tolerances were not
     met in ``max_iterations``.
+
+    Parameters
+    ----------
+    compliance : Compliance
+        G [m N-1] (``dt g[0]`` for a time step, ``g_static`` for the static method).
+    b : ndarray (M,)
+        Free compression z1 - z2 - w_old [m].
+    law : SpringLaw
+        Interfacial laws.
+    index : ndarray (M,) of int
+        Flat element index of each unknown.
+    start : ndarray (M,) or None
+        Warm start zeta [m] (default b).
+    tolerance : float
+        Relative Newton tolerance.
+    max_iterations : int
+        Newton iterations.
+    chord : bool
+        Reuse the factorised Jacobian (chord iteration).
     """
     zeta = np.array(b if start is None else start, dtype=float)
     force, stiff = evaluate_law(law, zeta, index)
@@ -222,8 +239,16 @@ def solve_rigid_step(
     """Rigid contact (Lagrange multipliers = element forces): find F >= 0 with penetration
     p = b - G F <= 0 and F p = 0, exactly, by a primal-dual active-set loop.
 
-    compliance : G [m N-1]; b : (M,) free penetration z1 - z2 - w_old [m];
-    closed : warm start (previous closed set).
+    Parameters
+    ----------
+    compliance : Compliance
+        G [m N-1].
+    b : ndarray (M,)
+        Free penetration z1 - z2 - w_old [m].
+    closed : ndarray (M,) of bool or None
+        Warm start: the previous closed set.
+    max_iterations : int
+        Active-set passes before the NNLS fallback.
     """
     m = b.size
     closed = (b > 0) if closed is None else closed.copy()
@@ -255,7 +280,17 @@ def solve_rigid_step(
 
 
 def tangent_stiffness(compliance: Compliance, state: StepSolution, formulation: str) -> float:
-    """dF_total/d delta [N m-1] of the linearised system at ``state`` (see module docstring)."""
+    """dF_total/d delta [N m-1] of the linearised system at ``state`` (see module docstring).
+
+    Parameters
+    ----------
+    compliance : Compliance
+        The compliance of the linearised system [m N-1].
+    state : StepSolution
+        The solved step.
+    formulation : str
+        'springs' or 'rigid'.
+    """
     if formulation == "rigid":
         idx = np.flatnonzero(state.active)
         return float(np.sum(compliance.solve(idx, np.ones(idx.size))))

@@ -17,7 +17,15 @@ from tyreroad.contact.solver._kernels import DSYMV, _product
 # --- the influence operator -------------------------------------------------------------------
 def influence_matrix(kernel: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """Dense influence matrix [m N-1] ``G[e, m] = kernel[iy_e - iy_m + ny-1, ix_e - ix_m + nx-1]``
-    of a translation-invariant kernel on centred offsets (receiver minus source)."""
+    of a translation-invariant kernel on centred offsets (receiver minus source).
+
+    Parameters
+    ----------
+    kernel : ndarray (2 ny - 1, 2 nx - 1)
+        Kernel on centred offsets [m N-1].
+    shape : (ny, nx)
+        Element grid.
+    """
     return Compliance(kernel, shape, dense_limit=0).submatrix(np.arange(shape[0] * shape[1]))
 
 
@@ -63,6 +71,15 @@ class Compliance:
         self.chord_cache: tuple | None = None  # (kept inverse, float32 chord correction C)
 
     def submatrix(self, rows: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
+        """G[rows, cols] [m N-1] (receivers ``rows``, sources ``cols``, default ``rows``).
+
+        Parameters
+        ----------
+        rows : ndarray of int
+            Receiver elements.
+        cols : ndarray of int or None
+            Source elements (default ``rows``).
+        """
         cols = rows if cols is None else cols
         ny, nx = self.shape
         if self.matrix is not None:
@@ -72,7 +89,13 @@ class Compliance:
         return self.kernel[dy, dx]
 
     def matvec(self, force: np.ndarray) -> np.ndarray:
-        """Displacements [m] (M,) of all elements under element forces [N] (M,)."""
+        """Displacements [m] (M,) of all elements under element forces [N] (M,).
+
+        Parameters
+        ----------
+        force : ndarray (M,)
+            Element forces [N].
+        """
         if self.matrix is not None:
             if self.symmetric:  # one triangle, or the loaded rows (see _product)
                 return _product(self.matrix, np.ascontiguousarray(force, float), True, DSYMV)
@@ -157,7 +180,13 @@ class Compliance:
         return sol
 
     def cached_scale(self, idx: np.ndarray) -> np.ndarray | None:
-        """The scale of the factorised shifted system on ``idx``, if one is kept."""
+        """The scale of the factorised shifted system on ``idx``, if one is kept.
+
+        Parameters
+        ----------
+        idx : ndarray of int
+            Elements of the system.
+        """
         cache = self._cache
         if cache is not None and cache[1] is not None and np.array_equal(cache[0], idx):
             return cache[1]
@@ -187,9 +216,27 @@ class Compliance:
         self._cache = None
 
     def solve(self, idx: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-        """x with G[idx, idx] x = rhs (forces [N] giving displacements ``rhs`` [m])."""
+        """x with G[idx, idx] x = rhs (forces [N] giving displacements ``rhs`` [m]).
+
+        Parameters
+        ----------
+        idx : ndarray of int
+            Elements of the system.
+        rhs : ndarray
+            Displacements [m].
+        """
         return self._solve(idx, None, rhs)
 
     def solve_shifted(self, idx: np.ndarray, scale: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-        """u with (I + S G[idx, idx] S) u = rhs, S = diag(scale), scale = sqrt(k) [N^1/2 m^-1/2]."""
+        """u with (I + S G[idx, idx] S) u = rhs, S = diag(scale), scale = sqrt(k) [N^1/2 m^-1/2].
+
+        Parameters
+        ----------
+        idx : ndarray of int
+            Elements of the system.
+        scale : ndarray
+            sqrt(k) [N^1/2 m^-1/2].
+        rhs : ndarray
+            Right-hand side [m^1/2 N^1/2].
+        """
         return self._solve(idx, scale, rhs)
