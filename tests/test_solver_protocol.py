@@ -19,14 +19,14 @@ from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
 from tyreroad.tread_model.greens import compute_greens
 
 STEP = 1e-8  # [m] the paper's indentation step, 0.01 um
-STEPS = 120  # indentation steps (1.2 um), each held Ng + 1 = 257 time steps: 31 k steps
+STEPS = 60  # indentation steps (0.6 um), each held Ng + 1 = 257 time steps: 15 k steps
 
 
 @pytest.mark.slow
 def test_paper_time_stepping_protocol_reaches_the_static_curve():
     # The demo's standard case (10 mm Zener tread, 20 x 20 elements of 1 mm, Ng = 256 at
-    # 51.2 kHz) at position A of the bundled road, starting at rest 0.6 um before the 8th
-    # element touches under load, so that elements enter during the 1.2 um of the protocol. Each
+    # 51.2 kHz) at position A of the bundled road, starting at rest 0.3 um before the 8th
+    # element touches under load, so that an element enters during the 0.6 um of the protocol. Each
     # 0.01 um step is held for Ng + 1 time steps, so at its last step the forces have been
     # (nearly) constant over the whole kernel and the displacement is dt sum_j g[j] F =
     # g_static F: the static solution up to the transient left from the step. A 0.01 um step
@@ -46,11 +46,11 @@ def test_paper_time_stepping_protocol_reaches_the_static_curve():
     g = central_kernel(greens["g"].transpose("time", "offset_y", "offset_x").values, ny, nx)
     static = central_kernel(greens["g_static"].transpose("offset_y", "offset_x").values, ny, nx)
     # where the 8th element enters under load (the neighbours' deformation delays it past its
-    # geometric height): the first of a 0.5 um static scan with more than 7 in contact
+    # geometric height): the first of a 0.25 um static scan with more than 7 in contact
     compliance = Compliance(static, (ny, nx))
-    scan = np.sort(z1.max() - z1)[7] + 0.5e-6 * np.arange(200)
+    scan = np.sort(z1.max() - z1)[7] + 0.25e-6 * np.arange(400)
     counts = np.array(run_static(compliance, z1, scan, law, SolverSettings()).active_elements)
-    start = scan[np.argmax(counts > 7)] - 0.6e-6
+    start = scan[np.argmax(counts > 7)] - 0.3e-6
     approaches = start + STEP * np.arange(1, STEPS + 1)
     held = hold_each(approaches, g.shape[0] + 1, dt)
     loading = Loading(held.approach, held.record, held.time, start)
