@@ -50,6 +50,12 @@ class SyntheticRoadConfig(Section):
         length=2,
         gt=0,
     )
+    amplitude: float | None = option(
+        None, doc="'sinusoid' recipe: amplitude of z = A sin(2 pi x / wavelength)", units="m", ge=0
+    )
+    wavelength: float | None = option(
+        None, doc="'sinusoid' recipe: wavelength along x", units="m", gt=0
+    )
 
 
 @dataclass(frozen=True)

@@ -199,7 +199,50 @@ class ChippingRecipe:
         return dumps_toml({"road": {"synthetic": table}})
 
 
-RECIPES: dict[str, RoadRecipe | ChippingRecipe] = {
+@dataclasses.dataclass(frozen=True)
+class ProfileRecipe:
+    """A deterministic road for rolling studies: ``flat`` (amplitude 0, the smooth drum of every
+    rolling study) or a ``sinusoid`` along x, z = amplitude sin(2 pi x / wavelength), the same
+    across y (SI units). Exactly flat heights have rms 0, which the unit checks of road files
+    accept by design (0 is a flat test surface, not a unit mistake)."""
+
+    name: str
+    size: tuple[float, float] = (0.3, 0.05)  # [m] (Lx, Ly)
+    resolution: float = 0.25e-3  # [m]
+    amplitude: float = 0.0  # [m]
+    wavelength: float = 0.01  # [m]
+    seed: int = 2008  # unused (deterministic); kept so that every recipe reads the same keys
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(ny, nx) samples."""
+        return (
+            int(round(self.size[1] / self.resolution)),
+            int(round(self.size[0] / self.resolution)),
+        )
+
+    def to_toml(self) -> str:
+        """The recipe as a ``[road.synthetic]`` table (canonical text, hashed as the road's id)."""
+        table = {
+            "recipe": self.name,
+            "seed": self.seed,
+            "size": list(self.size),
+            "resolution": self.resolution,
+            "amplitude": self.amplitude,
+            "wavelength": self.wavelength,
+        }
+        return dumps_toml({"road": {"synthetic": table}})
+
+
+def profile_heights(recipe: ProfileRecipe) -> np.ndarray:
+    """Heights ``z[iy, ix]`` [m] of a :class:`ProfileRecipe` (samples at x = (ix + 1/2) dx)."""
+    ny, nx = recipe.shape
+    x = (np.arange(nx) + 0.5) * recipe.resolution
+    row = recipe.amplitude * np.sin(2 * np.pi * x / recipe.wavelength)
+    return np.repeat(row[None, :], ny, axis=0)
+
+
+RECIPES: dict[str, RoadRecipe | ChippingRecipe | ProfileRecipe] = {
     "dense_asphalt_0_8": RoadRecipe(
         name="dense_asphalt_0_8",
         size=(0.05, 0.05),
@@ -225,6 +268,8 @@ RECIPES: dict[str, RoadRecipe | ChippingRecipe] = {
         mpd=0.5e-3,
         seed=2008,
     ),
+    "flat": ProfileRecipe(name="flat"),
+    "sinusoid": ProfileRecipe(name="sinusoid", amplitude=20e-6, wavelength=0.01),
 }
 
 #: Keys of ``[road.synthetic]`` that only one kind of recipe reads.
@@ -264,6 +309,26 @@ def recipe_from_config(cfg: SyntheticRoadConfig) -> RoadRecipe | ChippingRecipe:
     if cfg.rms is not None and cfg.mpd is not None:
         raise ConfigError("[road.synthetic] gives both rms and mpd", "give one target: rms or mpd")
     base = RECIPES[cfg.recipe]
+    if isinstance(base, ProfileRecipe):
+        for key in (*_FOURIER_KEYS, *_CHIPPING_KEYS, "rms", "mpd"):
+            if getattr(cfg, key) is not None:
+                raise ConfigError(
+                    f"road.synthetic.{key} does not apply to recipe {cfg.recipe!r}",
+                    "remove it; this recipe reads size, resolution, amplitude, wavelength",
+                )
+        changes = {"size": tuple(cfg.size), "resolution": cfg.resolution, "seed": cfg.seed}
+        for key in ("amplitude", "wavelength"):
+            if getattr(cfg, key, None) is not None:
+                changes[key] = getattr(cfg, key)
+        recipe = dataclasses.replace(base, **changes)
+        check_recipe(recipe)
+        return recipe
+    for key in ("amplitude", "wavelength"):
+        if getattr(cfg, key, None) is not None:
+            raise ConfigError(
+                f"road.synthetic.{key} applies to the 'flat' and 'sinusoid' recipes only",
+                "remove it, or use recipe = 'sinusoid'",
+            )
     own, other = (
         (_CHIPPING_KEYS, _FOURIER_KEYS)
         if isinstance(base, ChippingRecipe)
@@ -308,7 +373,7 @@ def check_recipe(r: RoadRecipe | ChippingRecipe) -> None:
 
     Parameters
     ----------
-    r : RoadRecipe or ChippingRecipe
+    r : RoadRecipe, ChippingRecipe or ProfileRecipe
         The recipe.
 
     Raises
@@ -316,6 +381,14 @@ def check_recipe(r: RoadRecipe | ChippingRecipe) -> None:
     tyreroad.errors.ConfigError
         Naming the key at fault and a value that works.
     """
+    if isinstance(r, ProfileRecipe):
+        _check_samples(r)
+        if r.amplitude and r.wavelength < 4 * r.resolution:
+            raise ConfigError(
+                f"road.synthetic.wavelength = {r.wavelength} m is shorter than four samples",
+                "raise the wavelength or refine the resolution",
+            )
+        return
     if isinstance(r, ChippingRecipe):
         check_chipping_recipe(r)
         return
@@ -529,6 +602,9 @@ def generate_heights(recipe: RoadRecipe | ChippingRecipe) -> np.ndarray:
     """
     if isinstance(recipe, ChippingRecipe):
         return chipping_heights(recipe)
+    if isinstance(recipe, ProfileRecipe):
+        check_recipe(recipe)
+        return profile_heights(recipe)
     check_recipe(recipe)
     rng = np.random.default_rng(recipe.seed)
     z = gaussian_surface(

@@ -1,0 +1,317 @@
+"""Steady rolling on a smooth road in the wheel's frame: the Doppler (moving-frame) method.
+
+A load pattern p(xi, y) that is stationary in the frame of a wheel rolling at speed v along +x is,
+on the road, ``p(x - v t, y)``. Its Fourier component ``exp(i k_x x)`` therefore oscillates in
+time as ``exp(-i v k_x t)``: in the convention of the tread model (time factor ``exp(i omega t)``)
+each wavenumber is excited at the single frequency ``omega = -v k_x`` (Doppler). The steady
+displacement of the tread surface in the wheel frame is then one product per wavenumber,
+
+    W(k_x, k_y) = U_z(|k|, -v k_x) P(k_x, k_y),
+
+with U_z the layer's surface compliance (:func:`tyreroad.tread_model.layer.surface_compliance`,
+complex modulus E(omega), inertia included). Since U_z(k, -omega) is the complex conjugate of
+U_z(k, omega), the real-space kernel is real; it is not symmetric (the viscoelastic lag makes the
+response behind the load larger than ahead of it), which is where rolling resistance comes from.
+
+Discretisation (the element convention of the Green's functions): the force of element m is
+spread uniformly over its square of side a (transform ``sinc(k_x a/2) sinc(k_y a/2)``), the
+displacement is taken at the receiver's centre. The kernel is computed on an FFT grid ``q`` times
+finer than the elements over a periodic cell of length L (images of the creep wake, length ~ v
+times the retardation time, must decay within L: checked). The slowly converging high-wavenumber
+tail of ``1/k`` is handled as in the tread model: a static half-space part with a tail modulus
+E_t (the modulus at the element-scale Doppler frequency v pi / a) is subtracted in the wavenumber
+domain and added back in closed form (Love's uniformly loaded rectangle,
+:func:`tyreroad.tread_model.love.element_influence`); at k = 0 the subtracted ``1/k`` is replaced
+by its average over the k = 0 cell, so that the mean displacement of the periodic cell is that of
+the unbounded layer to O((a/L)^2).
+
+The contact of a rigid smooth wheel (parabolic profile, the small-angle form of the circle, as in
+the road-frame driver :mod:`tyreroad.contact.solver.rolling`) is then a real linear
+complementarity problem on the wheel-frame element grid: find F >= 0 with the gap
+``g = profile - delta + K F >= 0`` and F g = 0, with K non-symmetric. It is solved by a primal-dual
+active set (Hintermueller, Ito & Kunisch 2002, doi:10.1137/S1052623401383558) with LU solves of
+the closed set; under a load the approach is found by Newton on delta with the tangent
+``dF/d delta = 1^T K_cc^-1 1`` (piecewise linear in delta: finite convergence).
+Resistance: ``F_r = sum_e F_e xi_e / R`` (xi from the wheel centre; > 0 opposes the motion).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+
+from tyreroad.errors import InputError, SolverError
+from tyreroad.tread_model.layer import surface_compliance
+from tyreroad.tread_model.love import element_influence
+
+
+@dataclass(frozen=True)
+class TreadLayer:
+    """The tread as the moving-frame method needs it (SI units); ``modulus(omega [rad s-1])``
+    returns the complex Young's modulus [Pa] (negative omega: the complex conjugate)."""
+
+    thickness: float  # [m]
+    poisson_ratio: float  # [1]
+    density: float  # [kg m-3]
+    base: str
+    modulus: object  # tyreroad.tread_model.modulus.Modulus
+
+    def shear_speed(self) -> float:
+        """Slowest shear wave speed sqrt(G(0)/rho) [m s-1] (the relaxed modulus is the lowest)."""
+        e0 = float(np.real(self.modulus(np.zeros(1))[0]))
+        return math.sqrt(e0 / (2.0 * (1.0 + self.poisson_ratio)) / self.density)
+
+
+def _sinc(x: np.ndarray) -> np.ndarray:
+    return np.sinc(x / np.pi)
+
+
+def doppler_kernel(
+    layer: TreadLayer,
+    speed: float,
+    element_size: float,
+    shape: tuple[int, int],
+    oversampling: int = 4,
+    cell: float | None = None,
+) -> np.ndarray:
+    """Wheel-frame element kernel K [m N-1] of steady motion at ``speed`` [m s-1].
+
+    ``K[oy + ny - 1, ox + nx - 1]`` is the steady displacement at the centre of the element at
+    offset (ox, oy) elements (receiver minus source, wheel frame, x along the motion) per unit
+    force spread over the source element; shape (2 ny - 1, 2 nx - 1) for an ny x nx grid.
+    ``oversampling``: FFT points per element; ``cell`` [m]: side of the periodic cell (default:
+    8 times the grid's extent, and at least 40 times the creep wake v tau_max).
+    At speed 0 this is the static element kernel of the layer.
+    """
+    ny, nx = shape
+    a = float(element_size)
+    h = a / oversampling
+    extent = max(nx, ny) * a
+    wake = speed * _longest_time(layer.modulus)
+    # images of the creep wake (decaying like exp(-x / (v tau))) are ~exp(-12) at 12 wakes; a
+    # wake longer than the cell has crept only by ~L / (v tau) at the images: the cell is capped
+    length = max(8.0 * extent, min(12.0 * wake + 2.0 * extent, 16.0 * extent))
+    if cell is not None:
+        length = max(float(cell), 2 * extent)
+    n = scipy.fft.next_fast_len(int(math.ceil(length / h)))
+    kx = 2 * np.pi * scipy.fft.fftfreq(n, h)
+    ky = kx
+    kxx, kyy = np.meshgrid(kx, ky)  # [iy, ix]
+    kk = np.hypot(kxx, kyy)
+    omega = -speed * kxx
+    e = layer.modulus(omega.ravel()).reshape(omega.shape)
+    nu = layer.poisson_ratio
+    # tail modulus: the element-scale Doppler frequency; exact subtraction at speed 0
+    e_tail = float(np.real(layer.modulus(np.array([speed * np.pi / a]))[0]))
+    e_star_tail = e_tail / (1.0 - nu**2)
+    kpos = np.where(kk == 0.0, 1.0, kk)
+    with np.errstate(invalid="ignore", over="ignore"):
+        # U_z depends on |k| and omega = -v k_x only: the rows k_y and -k_y are equal
+        half = n // 2 + 1
+        u = np.empty(kk.shape, dtype=complex)
+        u[:half] = surface_compliance(
+            kpos[:half], omega[:half], layer.thickness, e[:half], nu, layer.density, layer.base
+        )
+        u[half:] = u[1 : n - half + 1][::-1]
+    diff = u - 2.0 / (e_star_tail * kpos)
+    dk = 2 * np.pi / (n * h)
+    # The column k_x = 0 is excited at omega = 0 (relaxed), but the relaxed band of a slow
+    # modulus is only |k_x| < 1/(v tau) wide, possibly far narrower than the cell dk: each entry
+    # of that column is the average of the difference over its cell in k_x (midpoint rule, 32
+    # points; an even count never hits k_x = 0), and the k = 0 entry over its square cell
+    # (32 x 32 points: the integrable 1/k singularity), so that the mean displacement of the
+    # periodic cell is that of the unbounded layer.
+    sub = ((np.arange(32) + 0.5) / 32 - 0.5) * dk
+    diff[:, 0] = _cell_mean(layer, speed, e_star_tail, sub[None, :], ky[:, None])
+    skx, sky = np.meshgrid(sub, sub)
+    diff[0, 0] = np.mean(_cell_mean(layer, speed, e_star_tail, skx, sky, axis=None))
+    load = _sinc(kxx * a / 2) * _sinc(kyy * a / 2)
+    fine = np.real(scipy.fft.ifft2(diff * load)) / h**2
+    oy = np.arange(-(ny - 1), ny)
+    ox = np.arange(-(nx - 1), nx)
+    regular = fine[(oy * oversampling % n)[:, None], (ox * oversampling % n)[None, :]]
+    love = element_influence(ox * a, oy * a, a, e_tail, nu)
+    return regular + love
+
+
+def _cell_mean(layer: TreadLayer, speed, e_star_tail, kx, ky, axis=-1) -> np.ndarray:
+    """Mean over the given sub-cell points of U_z(|k|, -v k_x) - 2/(E_t* |k|) [m3 N-1]."""
+    kx, ky = np.broadcast_arrays(kx, ky)
+    k = np.hypot(kx, ky)
+    omega = -speed * kx
+    with np.errstate(invalid="ignore", over="ignore"):
+        u = surface_compliance(
+            k,
+            omega,
+            layer.thickness,
+            layer.modulus(omega.ravel()).reshape(omega.shape),
+            layer.poisson_ratio,
+            layer.density,
+            layer.base,
+        )
+    return np.mean(u - 2.0 / (e_star_tail * k), axis=axis)
+
+
+def _longest_time(modulus) -> float:
+    """The longest relaxation/retardation time [s] of a modulus model (0 if none is known)."""
+    tau = getattr(modulus, "relaxation_time", None)
+    times = getattr(modulus, "times", None)
+    longest = 0.0
+    if tau is not None:
+        ratio = abs(
+            getattr(modulus, "unrelaxed", 1.0) / max(getattr(modulus, "relaxed", 1.0), 1e-300)
+        )
+        longest = float(tau) * max(ratio, 1.0)
+    if times is not None:
+        longest = max(longest, float(np.max(times)))
+    return longest
+
+
+@dataclass
+class SteadyRolling:
+    """Steady rolling in the wheel frame. ``force`` (ny, nx) [N] element forces; ``xi``, ``y``
+    (nx,), (ny,) element centres from the wheel centre [m]; ``approach`` delta [m];
+    ``total_force`` [N]; ``resistance_force`` [N]; ``coefficient`` = resistance / force;
+    ``centroid`` [m] pressure centroid along x from the wheel centre (> 0: ahead);
+    ``displacement`` (ny, nx) [m]."""
+
+    force: np.ndarray
+    xi: np.ndarray
+    y: np.ndarray
+    approach: float
+    total_force: float
+    resistance_force: float
+    coefficient: float
+    centroid: float
+    displacement: np.ndarray
+
+
+def solve_lcp(
+    kernel_matrix: np.ndarray,
+    b: np.ndarray,
+    closed: np.ndarray | None = None,
+    max_iterations: int = 200,
+) -> tuple[np.ndarray, np.ndarray]:
+    """F >= 0 with p = b - K F <= 0 and F p = 0 for a non-symmetric K [m N-1] (M x M) and free
+    penetration b [m]: primal-dual active set with LU solves. Returns (F, closed)."""
+    m = b.size
+    closed = (b > 0) if closed is None else closed.copy()
+    tol = 64 * np.finfo(float).eps * max(float(np.max(np.abs(b), initial=0.0)), 1e-300)
+    seen = set()
+    for _ in range(max_iterations):
+        force = np.zeros(m)
+        idx = np.flatnonzero(closed)
+        if idx.size:
+            force[idx] = scipy.linalg.solve(kernel_matrix[np.ix_(idx, idx)], b[idx])
+        pen = b - kernel_matrix @ force
+        new = np.where(closed, force > 0, pen > tol)
+        if np.array_equal(new, closed):
+            return force, closed
+        key = new.tobytes()
+        if key in seen:
+            break
+        seen.add(key)
+        closed = new
+    raise SolverError(
+        "the moving-frame contact problem did not settle (the active set cycles)",
+        "use a finer element grid or a lower speed",
+    )
+
+
+def wheel_profile(xi: np.ndarray, y: np.ndarray, radius: float, crown_radius: float) -> np.ndarray:
+    """Undeformed wheel height above its lowest point [m] (ny, nx): the parabola
+    xi^2/(2R) + y^2/(2R_y), the small-angle form of the circle (R_y = inf: a cylinder)."""
+    across = 0.0 if math.isinf(crown_radius) else y[:, None] ** 2 / (2 * crown_radius)
+    return xi[None, :] ** 2 / (2 * radius) + across
+
+
+def steady_rolling(
+    layer: TreadLayer,
+    speed: float,
+    radius: float,
+    crown_radius: float,
+    element_size: float,
+    shape: tuple[int, int],
+    load: float | None = None,
+    approach: float | None = None,
+    offset: float = 0.0,
+    oversampling: int = 4,
+    kernel: np.ndarray | None = None,
+    tolerance: float = 1e-10,
+) -> SteadyRolling:
+    """Steady rolling of a rigid smooth wheel over a smooth road at ``speed`` [m s-1]
+    (``speed = 0``: static), under a ``load`` [N] or at an ``approach`` [m], on an ny x nx
+    wheel-frame grid of elements of side ``element_size`` [m] centred on the wheel (shifted by
+    ``offset`` [m] along x: element centres at xi = (i - (nx-1)/2) a + offset). ``kernel``:
+    a precomputed :func:`doppler_kernel` for this speed and grid."""
+    if (load is None) == (approach is None):
+        raise InputError("give either a load or an approach", "set exactly one of them")
+    if speed < 0:
+        raise InputError(f"speed {speed} m/s is negative", "give a speed >= 0")
+    cs = layer.shear_speed()
+    if speed >= cs:
+        raise InputError(
+            f"speed {speed:g} m/s reaches the tread's shear wave speed {cs:.4g} m/s: the steady "
+            "moving-load solution of the layer is not unique beyond it",
+            "roll slower than the shear wave speed",
+        )
+    ny, nx = shape
+    a = element_size
+    xi = (np.arange(nx) - (nx - 1) / 2) * a + offset
+    y = (np.arange(ny) - (ny - 1) / 2) * a
+    if kernel is None:
+        kernel = doppler_kernel(layer, speed, a, shape, oversampling)
+    iy, ix = np.divmod(np.arange(ny * nx), nx)
+    mat = kernel[(iy[:, None] - iy[None, :]) + ny - 1, (ix[:, None] - ix[None, :]) + nx - 1]
+    profile = wheel_profile(xi, y, radius, crown_radius).ravel()
+
+    def solve(delta, closed):
+        return solve_lcp(mat, delta - profile, closed)
+
+    if approach is not None:
+        delta = float(approach)
+        force, closed = solve(delta, None)
+    else:
+        # start from the stiffness of the element under the wheel centre
+        delta = math.sqrt(load * float(kernel[ny - 1, nx - 1]) * 1e-3) + 1e-9
+        closed = None
+        for _ in range(100):
+            force, closed = solve(delta, closed)
+            total = force.sum()
+            idx = np.flatnonzero(closed)
+            if idx.size == 0:
+                delta *= 2.0
+                continue
+            stiff = float(np.sum(scipy.linalg.solve(mat[np.ix_(idx, idx)], np.ones(idx.size))))
+            if abs(total - load) <= tolerance * load:
+                break
+            delta += (load - total) / stiff
+        else:
+            raise SolverError("the approach under the load did not converge", "check the load")
+    force = force.reshape(ny, nx)
+    if (
+        force[:, 0].any()
+        or force[:, -1].any()
+        or (not math.isinf(crown_radius) and (force[0].any() or force[-1].any()))
+    ):
+        raise InputError(
+            "the contact reaches the edge of the wheel-frame grid",
+            "use more elements or a smaller load",
+        )
+    total = float(force.sum())
+    resistance = float(np.sum(force * xi[None, :]) / radius)
+    return SteadyRolling(
+        force,
+        xi,
+        y,
+        float(delta),
+        total,
+        resistance,
+        resistance / total if total > 0 else 0.0,
+        float(np.sum(force * xi[None, :]) / total) if total > 0 else 0.0,
+        (mat @ force.ravel()).reshape(ny, nx),
+    )

@@ -1,0 +1,696 @@
+"""Rolling contact in the road frame: a rigid wheel (belt) carrying the tread layer rolls over a
+road strip at constant speed, frictionless normal contact, no slip.
+
+Idealisation (stated here and in the README). Rolling without slip means the tread material that
+touches road element e stays over it during the passage, so in the road frame the element grid is
+the road strip, the tread's Green's functions are those of the stationary flat layer (the layer's
+curvature is neglected: R >> h), and only the belt moves. The undeformed tread surface over
+element e at time t is
+
+    z2_e(t) = z2_ref - delta(t) + (x_e - X(t))^2 / (2 R) + (y_e - Y)^2 / (2 R_y),
+
+a parabola: the small-angle form of the circle of radius R (and crown radius R_y; inf: a
+cylinder), accurate while the contact half-length is << R. X(t) = start + v t; z2_ref = the
+highest road element of the strip (delta = 0: the undeformed wheel bottom at that height). It
+neglects belt flexibility, the layer's curvature, tangential (friction) forces and slip.
+
+Each time step N solves the contact of the Andersson & Kropp model (2008,
+doi:10.1016/j.jsv.2008.04.013, eqs. 29-33: springs; or the rigid formulation) with the gap of
+the wheel at X_N, with the per-step solvers of :mod:`tyreroad.contact.solver.newton` on the
+instantaneous compliance G1 = dt g[0]. Loading: a prescribed approach, or a constant load (delta
+solved each step by Newton on the scalar equation sum F = load with the tangent stiffness of the
+step's linearised system, dF/d delta = 1^T S (I + S G1 S)^-1 S 1), or with ``wheel_mass`` a
+vertical degree of freedom m delta'' = load - sum F integrated by the implicit Newmark average
+acceleration rule (beta = 1/4, gamma = 1/2, unconditionally stable, no numerical damping), whose
+residual m a(delta) - load + F(delta) is solved by the same scalar Newton.
+
+Only elements near the wheel cost anything per step:
+
+* the **candidate window**: ``window`` columns of the strip (all rows) centred on the wheel; only
+  they can touch (checked every step: an edge column carrying force is an error, not a silent
+  truncation). The per-step solve and its factorisation live on this window; the compliance is
+  translation invariant, so one :class:`Compliance` serves every position.
+* the **history** (eq. 14, 29) is exact: the Green's functions have a finite reach in space (the
+  offsets of greens.nc, L columns; beyond them g is zero, as for the whole-strip solve) and in
+  time (Ng steps). Forces are sent to *segments*: a segment receives the forces of the steps
+  while the window's first column lies in its S columns and holds them in a partitioned spectral
+  convolution (:class:`tyreroad.contact.solver.history.SpectralHistory`) on its own grid of
+  S + window + L columns, which contains every receiver its forces can reach. It is dropped when
+  the window has moved past that reach or Ng steps after its last force. The history of the
+  window is the sum over the live segments (at most ~2-3); what leaves the window is kept exactly
+  as long as it acts. All segments share one set of kernel spectra.
+
+Outputs per step: X, delta, total force, the horizontal reaction (resistance)
+``F_r = sum_e F_e (x_e - X_{N-1/2}) / R`` and the power delivered to the tread
+``P = sum_e F_e[N] (w_e[N] - w_e[N-1]) / dt``. Both use the same discrete form: the force F[N] is
+held over the step ((N-1) dt, N dt] (the convention of g), so P dt is the exact work of the contact
+forces on the tread during the step, and the work of the wheel on the contact,
+``sum_e F_e[N] (z2_e[N-1] - z2_e[N]) = F_tot (delta_N - delta_{N-1}) + v dt F_r`` holds exactly
+with the mid-step position X_{N-1/2} (the parabola's difference of squares); the two differ by
+the work stored in the springs. At steady state the mean of P equals v times the mean F_r.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tyreroad.contact.interface.laws import SpringLaw
+from tyreroad.contact.solver.history import DenseHistory, SpectralHistory
+from tyreroad.contact.solver.newton import (
+    StepSolution,
+    solve_rigid_step,
+    solve_springs_step,
+    tangent_stiffness,
+)
+from tyreroad.contact.solver.operator import Compliance
+from tyreroad.errors import InputError, SolverError
+
+
+@dataclass(frozen=True)
+class Wheel:
+    """The rolling wheel. speed v [m s-1]; radius R [m]; crown_radius R_y [m] (inf: cylinder);
+    start: wheel centre x at t = 0 [m] (strip coordinates); lateral: wheel centre y [m] (None:
+    the middle of the strip); load [N] or approach [m] (exactly one); wheel_mass [kg] (0: none)."""
+
+    speed: float
+    radius: float
+    crown_radius: float = math.inf
+    start: float = 0.0
+    lateral: float | None = None
+    load: float | None = None
+    approach: float | None = None
+    wheel_mass: float = 0.0
+
+
+def wheel_height(x: np.ndarray, y: np.ndarray, centre_x: float, centre_y: float, wheel: Wheel):
+    """Height of the undeformed wheel surface above its lowest point [m] at (x, y) [m]: the
+    parabola (x - X)^2/(2R) + (y - Y)^2/(2R_y), the small-angle form of the circle."""
+    across = (
+        0.0 if math.isinf(wheel.crown_radius) else (y - centre_y) ** 2 / (2 * wheel.crown_radius)
+    )
+    return (x - centre_x) ** 2 / (2 * wheel.radius) + across
+
+
+def crop_kernel(kernel: np.ndarray, ny: int, nx: int) -> np.ndarray:
+    """A centred-offset kernel (..., 2 my - 1, 2 mx - 1) cropped or zero-padded to the offsets
+    of an ny x nx grid (..., 2 ny - 1, 2 nx - 1): offsets beyond the given ones are zero."""
+    my, mx = (kernel.shape[-2] + 1) // 2, (kernel.shape[-1] + 1) // 2
+    out = np.zeros(kernel.shape[:-2] + (2 * ny - 1, 2 * nx - 1))
+    cy, cx = min(my, ny), min(mx, nx)
+    out[..., ny - cy : ny + cy - 1, nx - cx : nx + cx - 1] = kernel[
+        ..., my - cy : my + cy - 1, mx - cx : mx + cx - 1
+    ]
+    return out
+
+
+class _Segment:
+    """One history segment: its grid starts at strip column ``first`` and has ``width`` columns;
+    it receives forces while ``receiving``."""
+
+    def __init__(self, history, first: int, width: int, receive_until: int):
+        self.history = history
+        self.first = first
+        self.width = width
+        self.receive_until = receive_until  # receives while the window's first column < this
+        self.last_force_step = -1
+
+
+class WindowedHistory:
+    """The exact history term of a moving window on a long strip (see the module docstring).
+
+    g : (Ng, 2 my - 1, 2 mx - 1) Green's functions [m N-1 s-1]; dt [s]; ny rows; window: columns
+    of the candidate window; segment: S, columns of window start per segment (default window +
+    reach); kind: 'spectral' or 'dense' (reference) per segment."""
+
+    def __init__(
+        self,
+        g: np.ndarray,
+        dt: float,
+        ny: int,
+        window: int,
+        segment: int | None = None,
+        kind: str = "spectral",
+    ):
+        self.ng = g.shape[0]
+        self.ny = ny
+        self.window = window
+        self.reach = (g.shape[-1] - 1) // 2  # L: the largest column offset g holds
+        self.segment = int(segment or (window + self.reach))
+        self.width = self.segment + window + self.reach
+        self.dt = dt
+        self.kind = kind
+        kernel = crop_kernel(np.asarray(g, float), ny, self.width)
+        if kind == "spectral":
+            self._template = SpectralHistory(kernel, dt, (ny, self.width))
+        elif kind == "dense":
+            self._template = DenseHistory(kernel, dt, (ny, self.width))
+        else:
+            raise ValueError(f"unknown history kind {kind!r}")
+        self.segments: list[_Segment] = []
+        self.steps = 0
+
+    def _new_history(self):
+        h = copy.copy(self._template)
+        if isinstance(h, SpectralHistory):  # fresh state, shared kernel spectra and plans
+            h._block_buf = np.zeros_like(self._template._block_buf)
+            h._far = np.zeros_like(self._template._far)
+            h._acc = np.zeros_like(self._template._acc)
+        else:
+            h.past = []
+        h.reset()
+        return h
+
+    def _open(self, first: int) -> _Segment:
+        seg = _Segment(self._new_history(), first, self.width, first + self.segment)
+        self.segments.append(seg)
+        return seg
+
+    def fill(self, first_column: int, force: np.ndarray) -> None:
+        """Start at rest: ``force`` (ny, window) at window column ``first_column`` as having
+        acted forever."""
+        seg = self._open(first_column)
+        grid = np.zeros((self.ny, self.width))
+        grid[:, : self.window] = force
+        seg.history.fill(grid)
+        seg.last_force_step = 0
+
+    def history(self, first_column: int) -> np.ndarray:
+        """w_old [m] (ny, window) of the coming step on the window at ``first_column``."""
+        out = np.zeros((self.ny, self.window))
+        for seg in self.segments:
+            lo = first_column - seg.first
+            if lo >= seg.width:
+                continue
+            part = seg.history.history()
+            hi = min(seg.width, lo + self.window)
+            out[:, : hi - lo] += part[:, lo:hi]
+        return out
+
+    def push(self, first_column: int, force: np.ndarray) -> None:
+        """Record the solved force (ny, window) of the window at ``first_column``."""
+        self.steps += 1
+        if not self.segments or first_column >= self.segments[-1].receive_until:
+            self._open(first_column)
+        receiver = self.segments[-1]
+        for seg in self.segments:
+            grid = np.zeros((self.ny, self.width))
+            if seg is receiver and np.any(force):
+                lo = first_column - seg.first
+                grid[:, lo : lo + self.window] = force
+                seg.last_force_step = self.steps
+            seg.history.push(grid)
+        # drop segments whose forces no longer reach the window or have faded out
+        self.segments = [
+            s
+            for s in self.segments
+            if s is receiver
+            or (first_column < s.first + s.width and self.steps - s.last_force_step < self.ng)
+        ]
+
+
+class WholeStripHistory:
+    """Reference: one history on the whole strip (the cost the window avoids)."""
+
+    def __init__(self, g: np.ndarray, dt: float, ny: int, nx: int, window: int, kind="spectral"):
+        kernel = crop_kernel(np.asarray(g, float), ny, nx)
+        cls = SpectralHistory if kind == "spectral" else DenseHistory
+        self.h = cls(kernel, dt, (ny, nx))
+        self.ny, self.nx, self.window = ny, nx, window
+
+    def fill(self, first_column: int, force: np.ndarray) -> None:
+        grid = np.zeros((self.ny, self.nx))
+        grid[:, first_column : first_column + self.window] = force
+        self.h.fill(grid)
+
+    def history(self, first_column: int) -> np.ndarray:
+        return self.h.history()[:, first_column : first_column + self.window]
+
+    def push(self, first_column: int, force: np.ndarray) -> None:
+        grid = np.zeros((self.ny, self.nx))
+        grid[:, first_column : first_column + self.window] = force
+        self.h.push(grid)
+
+
+@dataclass
+class RollingResult:
+    """Time series of a rolling run (arrays over steps) and force maps in the wheel frame."""
+
+    time: np.ndarray
+    wheel_position: np.ndarray
+    approach: np.ndarray
+    total_force: np.ndarray
+    resistance_force: np.ndarray
+    input_power: np.ndarray
+    active_elements: np.ndarray
+    spring_work: np.ndarray  # sum_e F_e[N] (zeta_e[N] - zeta_e[N-1]) [J] per step
+    frame_time: np.ndarray
+    frame_force: np.ndarray  # (frame, ny, window) [N]
+    frame_offset: np.ndarray  # x of the window's centre column minus X [m]
+    window_x: np.ndarray  # (window,) column centres relative to the centre column [m]
+    y: np.ndarray
+    dt: float
+    speed: float
+    radius: float
+    crown_radius: float
+    formulation: str
+    last_force: np.ndarray = field(default=None)  # (ny, window) [N] at the last step
+    last_first_column: int = 0
+
+
+def roll(
+    g: np.ndarray,
+    dt: float,
+    road: np.ndarray,
+    element_size: float,
+    wheel: Wheel,
+    steps: int,
+    law: SpringLaw | None = None,
+    formulation: str = "springs",
+    window: int | None = None,
+    frame_every: int = 0,
+    g_static: np.ndarray | None = None,
+    whole_strip: bool = False,
+    history_kind: str = "spectral",
+    tolerance: float = 1e-10,
+    load_tolerance: float = 1e-9,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> RollingResult:
+    """Roll ``wheel`` over a road strip for ``steps`` time steps of ``dt`` [s].
+
+    g : (Ng, 2 my - 1, 2 mx - 1) Green's functions [m N-1 s-1] on centred offsets; road :
+    (ny, nx) element heights z1 = z_max [m] of the strip, x_e = (ix + 1/2) a from the strip's
+    left edge, y_e = (iy + 1/2) a; law : interfacial springs (strip-flat element index) for
+    ``formulation = 'springs'``; window : candidate columns (default: twice the contact length
+    of the initial static state plus 4, at least 8); frame_every : record a force map every
+    this many steps (0: none); g_static : compliance of the initial rest state (default
+    dt sum_j g[j], the discrete system's own); whole_strip : reference mode (no window).
+    """
+    g = np.asarray(g, float)
+    ny, nx = road.shape
+    a = float(element_size)
+    v = float(wheel.speed)
+    if v <= 0:
+        raise InputError(f"rolling.speed = {v} m/s", "give a speed > 0 (rolling along +x)")
+    if (wheel.load is None) == (wheel.approach is None):
+        raise InputError(
+            "give rolling.load or rolling.approach, not both (or neither)", "keep exactly one"
+        )
+    if formulation == "springs" and law is None:
+        raise InputError("the springs formulation needs spring laws", "give --springs")
+    xe = (np.arange(nx) + 0.5) * a
+    ye = (np.arange(ny) + 0.5) * a
+    centre_y = float(ny * a / 2 if wheel.lateral is None else wheel.lateral)
+    z1 = np.asarray(road, float)
+    top = float(np.max(z1))
+    static_kernel = dt * g.sum(axis=0) if g_static is None else np.asarray(g_static, float)
+
+    def position(n: float) -> float:
+        return wheel.start + v * n * dt
+
+    # --- the rest state at X(0), which also sizes the window
+    def static_state(first: int, width: int, delta: float | None):
+        comp = Compliance(crop_kernel(static_kernel, ny, width), (ny, width))
+        cols = slice(first, first + width)
+        h = wheel_height(xe[cols][None, :], ye[:, None], position(0), centre_y, wheel)
+        base = (z1[:, cols] - top - h).ravel()
+        idx = _flat_index(ny, nx, first, width)
+        return _solve_loaded(
+            comp, base, law, idx, formulation, wheel.load, delta, tolerance, load_tolerance
+        )
+
+    x0_col = int(math.floor(position(0) / a))
+    if whole_strip:
+        window = nx
+    if window is None:
+        probe = min(nx, 48)
+        first = min(max(x0_col - probe // 2, 0), nx - probe)
+        state, _ = static_state(first, probe, wheel.approach)
+        touching = np.flatnonzero(state.force.reshape(ny, probe).any(axis=0))
+        length = touching.max() - touching.min() + 1 if touching.size else 4
+        window = max(8, 2 * int(length) + 4)
+    window = int(min(window, nx))
+
+    def first_column(n: float) -> int:
+        if whole_strip:
+            return 0
+        return int(round(position(n) / a - window / 2))
+
+    def check_inside(n: int, first: int) -> None:
+        if first < 0 or first + window > nx:
+            x_now = position(n)
+            raise InputError(
+                f"the wheel leaves the road strip at t = {n * dt:.6g} s (centre x = {x_now:.6g} "
+                f"m; the contact window needs [{first * a:.6g}, {(first + window) * a:.6g}] m, "
+                f"the strip is [0, {nx * a:.6g}] m)",
+                "start the wheel further in (rolling.start), roll a shorter rolling.distance, "
+                "or use a longer road",
+            )
+
+    first0 = first_column(0)
+    check_inside(0, first0)
+    rest, delta0 = static_state(first0, window, wheel.approach)
+    _check_edges(rest.force.reshape(ny, window), wheel, whole_strip, 0.0)
+
+    instantaneous = Compliance(crop_kernel(dt * g[0], ny, window), (ny, window))
+    if whole_strip:
+        history = WholeStripHistory(g, dt, ny, nx, window, history_kind)
+    else:
+        history = WindowedHistory(g, dt, ny, window, kind=history_kind)
+    history.fill(first0, rest.force.reshape(ny, window))
+
+    out = {k: np.zeros(steps) for k in (
+        "time", "wheel_position", "approach", "total_force", "resistance_force",
+        "input_power", "active_elements", "spring_work",
+    )}  # fmt: skip
+    frames_t, frames_f, frames_o = [], [], []
+    # state of the last step on the strip (for dw/dt and the warm starts)
+    w_prev = np.zeros((ny, nx))
+    zeta_prev = np.zeros((ny, nx))
+    cols0 = slice(first0, first0 + window)
+    w_prev[:, cols0] = (
+        Compliance(crop_kernel(static_kernel, ny, window), (ny, window)).matvec(rest.force)
+    ).reshape(ny, window)
+    zeta_prev[:, cols0] = rest.compression.reshape(ny, window)
+    f_prev_strip = np.zeros((ny, nx))
+    f_prev_strip[:, cols0] = rest.force.reshape(ny, window)
+    deltas = [delta0, delta0]
+    prev_state: StepSolution | None = rest
+    prev_first = first0
+    velocity = 0.0
+    acceleration = 0.0
+    mass = float(wheel.wheel_mass)
+    for n in range(1, steps + 1):
+        first = first_column(n)
+        check_inside(n, first)
+        cols = slice(first, first + window)
+        w_old = history.history(first)
+        h = wheel_height(xe[cols][None, :], ye[:, None], position(n), centre_y, wheel)
+        base = (z1[:, cols] - top - h - w_old).ravel()  # b = base + delta
+        idx = _flat_index(ny, nx, first, window)
+        start = None
+        if prev_state is not None and formulation == "springs":
+            shifted = np.zeros((ny, window))
+            shift = first - prev_first
+            old = prev_state.compression.reshape(ny, window)
+            if shift < window:
+                shifted[:, : window - shift] = old[:, shift:]
+            start = shifted.ravel()
+        guess = 2 * deltas[-1] - deltas[-2]
+        if wheel.approach is not None:
+            state, delta = _solve_loaded(
+                instantaneous,
+                base,
+                law,
+                idx,
+                formulation,
+                None,
+                wheel.approach,
+                tolerance,
+                load_tolerance,
+                start,
+            )
+        elif mass > 0:
+            state, delta = _solve_newmark(
+                instantaneous,
+                base,
+                law,
+                idx,
+                formulation,
+                wheel.load,
+                mass,
+                dt,
+                deltas[-1],
+                velocity,
+                acceleration,
+                guess,
+                tolerance,
+                load_tolerance,
+                start,
+            )
+            a_new = (wheel.load - state.force.sum()) / mass
+            velocity += 0.5 * dt * (acceleration + a_new)
+            acceleration = a_new
+        else:
+            state, delta = _solve_loaded(
+                instantaneous,
+                base,
+                law,
+                idx,
+                formulation,
+                wheel.load,
+                guess,
+                tolerance,
+                load_tolerance,
+                start,
+            )
+        force = state.force.reshape(ny, window)
+        _check_edges(force, wheel, whole_strip, n * dt)
+        w_now = w_old + instantaneous.matvec(state.force).reshape(ny, window)
+        power = float(np.sum(force * (w_now - w_prev[:, cols]))) / dt
+        zeta_now = state.compression.reshape(ny, window)
+        spring = (
+            float(np.sum(force * (zeta_now - zeta_prev[:, cols])))
+            if formulation == "springs"
+            else 0.0
+        )
+        x_mid = position(n - 0.5)
+        out["time"][n - 1] = n * dt
+        out["wheel_position"][n - 1] = position(n)
+        out["approach"][n - 1] = delta
+        out["total_force"][n - 1] = float(force.sum())
+        out["resistance_force"][n - 1] = (
+            float(np.sum(force * (xe[cols] - x_mid)[None, :])) / wheel.radius
+        )
+        out["input_power"][n - 1] = power
+        out["active_elements"][n - 1] = int(np.count_nonzero(force > 0))
+        out["spring_work"][n - 1] = spring
+        if frame_every and n % frame_every == 0:
+            frames_t.append(n * dt)
+            frames_f.append(force.copy())
+            frames_o.append(xe[first + window // 2] - position(n))
+        history.push(first, force)
+        w_prev[:, prev_first : prev_first + window] = 0.0
+        zeta_prev[:, prev_first : prev_first + window] = 0.0
+        w_prev[:, cols] = w_now
+        zeta_prev[:, cols] = zeta_now
+        deltas = [deltas[-1], delta]
+        prev_state, prev_first = state, first
+        if progress is not None and (n % 256 == 0 or n == steps):
+            progress(n, steps, "rolling")
+    return RollingResult(
+        **out,
+        frame_time=np.asarray(frames_t),
+        frame_force=np.asarray(frames_f).reshape(len(frames_t), ny, window),
+        frame_offset=np.asarray(frames_o),
+        window_x=(np.arange(window) - window // 2) * a,
+        y=ye - centre_y,
+        dt=dt,
+        speed=v,
+        radius=wheel.radius,
+        crown_radius=wheel.crown_radius,
+        formulation=formulation,
+        last_force=prev_state.force.reshape(ny, window).copy(),
+        last_first_column=prev_first,
+    )
+
+
+def _flat_index(ny: int, nx: int, first: int, width: int) -> np.ndarray:
+    iy, ix = np.divmod(np.arange(ny * width), width)
+    return iy * nx + ix + first
+
+
+def _check_edges(force: np.ndarray, wheel: Wheel, whole_strip: bool, t: float) -> None:
+    """The contact must stay inside the candidate window (and, for a crowned wheel, inside the
+    strip's width): otherwise the window would silently cut it."""
+    if not whole_strip and (force[:, 0].any() or force[:, -1].any()):
+        raise SolverError(
+            f"at t = {t:.6g} s the contact reaches the edge of the moving contact window: the "
+            "window cannot carry this load",
+            "raise rolling.window (columns of the contact window) or lower rolling.load",
+        )
+    if not math.isinf(wheel.crown_radius) and (force[0].any() or force[-1].any()):
+        raise SolverError(
+            f"at t = {t:.6g} s the contact reaches the side edge of the road strip: the strip "
+            "cannot carry this load",
+            "use a wider grid (more elements across), a smaller rolling.load, or a smaller "
+            "rolling.crown_radius",
+        )
+
+
+def _solve_at(comp, b, law, index, formulation, start, closed, tolerance) -> StepSolution:
+    if formulation == "rigid":
+        return solve_rigid_step(comp, b, closed)
+    state = solve_springs_step(comp, b, law, index, start, tolerance, 60, chord=False)
+    if not state.converged:
+        raise SolverError(
+            f"Newton-Raphson did not converge in a rolling step (residual {state.residual:.3g} m)",
+            "use a finer time step (greens.sampling_frequency) or loosen contact.tolerance",
+        )
+    return state
+
+
+def _solve_loaded(
+    comp, base, law, index, formulation, load, delta, tolerance, load_tolerance, start=None
+) -> tuple[StepSolution, float]:
+    """The step's solution at approach ``delta``, or, with a ``load``, at the approach where the
+    total force equals it (Newton on delta with the tangent stiffness, bisection safeguard)."""
+    if load is None:
+        return _solve_at(comp, base + delta, law, index, formulation, start, None, tolerance), delta
+    if not load > 0:
+        raise InputError(f"rolling.load = {load} N", "give a load > 0")
+    residual = lambda s: float(s.force.sum()) - load  # noqa: E731
+    return _scalar_newton(
+        comp,
+        base,
+        law,
+        index,
+        formulation,
+        residual,
+        0.0,
+        delta,
+        tolerance,
+        load_tolerance * load,
+        start,
+    )
+
+
+def _solve_newmark(
+    comp,
+    base,
+    law,
+    index,
+    formulation,
+    load,
+    mass,
+    dt,
+    delta_n,
+    velocity,
+    acceleration,
+    guess,
+    tolerance,
+    load_tolerance,
+    start,
+) -> tuple[StepSolution, float]:
+    """Newmark average acceleration for m delta'' = load - F(delta): the residual
+    m a(delta) - load + F(delta), a(delta) = 4/dt^2 (delta - delta_n - dt u_n) - a_n."""
+
+    def residual_at(s, d):
+        acc = 4.0 / dt**2 * (d - delta_n - dt * velocity) - acceleration
+        return mass * acc - load + float(s.force.sum())
+
+    return _scalar_newton(
+        comp,
+        base,
+        law,
+        index,
+        formulation,
+        None,
+        4.0 * mass / dt**2,
+        guess,
+        tolerance,
+        load_tolerance * load,
+        start,
+        residual_at,
+    )
+
+
+def _scalar_newton(
+    comp,
+    base,
+    law,
+    index,
+    formulation,
+    residual,
+    extra_stiffness,
+    delta,
+    tolerance,
+    force_tol,
+    start,
+    residual_at=None,
+) -> tuple[StepSolution, float]:
+    lo, hi = -math.inf, math.inf  # bracket of the root (the residual increases with delta)
+    closed = None
+    delta = float(delta) if delta is not None and np.isfinite(delta) else 0.0
+    for _ in range(80):
+        state = _solve_at(comp, base + delta, law, index, formulation, start, closed, tolerance)
+        r = residual_at(state, delta) if residual_at else residual(state)
+        if abs(r) <= force_tol:
+            return state, delta
+        if r > 0:
+            hi = min(hi, delta)
+        else:
+            lo = max(lo, delta)
+        stiff = extra_stiffness + (
+            tangent_stiffness(comp, state, formulation) if state.active.any() else 0.0
+        )
+        step = -r / stiff if stiff > 0 else math.inf
+        trial = delta + step
+        if not (lo < trial < hi):
+            if math.isfinite(lo) and math.isfinite(hi):
+                trial = 0.5 * (lo + hi)
+            elif math.isfinite(hi):  # no contact yet below: move up
+                trial = delta + max(abs(delta), 1e-7)
+            else:
+                trial = delta + max(abs(delta), 1e-7) if r < 0 else delta - max(abs(delta), 1e-7)
+        delta = trial
+        closed = state.active if formulation == "rigid" else None
+        if formulation == "springs":
+            start = state.compression
+    raise SolverError(
+        "the approach under the load did not converge within 80 Newton steps",
+        "check the load (can the window carry it?) or use a finer time step",
+    )
+
+
+# --- after the run -------------------------------------------------------------------------------
+def steady_state_start(result: RollingResult, memory: float, tolerance: float = 1e-3) -> float:
+    """Time [s] from which the run is taken as steady: the first time t >= ``memory`` (the Green's
+    functions' length Ng dt: the rest state's history has faded) after which the approach (under
+    a load) or the total force (prescribed approach) and the resistance stay within ``tolerance``
+    of the mean of the last quarter of the run relative to their scale (mean force, mean
+    |resistance| + tolerance x force x contact/R); on a rough road, where they never settle,
+    ``memory`` itself."""
+    t = result.time
+    primary = (
+        result.approach
+        if np.ptp(result.total_force) < 1e-9 * np.max(np.abs(result.total_force))
+        else result.total_force
+    )
+    n = t.size
+    tail = slice(3 * n // 4, n)
+    start = int(np.searchsorted(t, memory))
+    candidates = []
+    for series in (primary, result.resistance_force):
+        ref = float(np.mean(series[tail]))
+        scale = max(
+            abs(float(np.mean(primary[tail]))) if series is primary else 0.0, abs(ref), 1e-300
+        )
+        if series is result.resistance_force:
+            scale = max(scale, 1e-3 * float(np.mean(result.total_force[tail])) * 1e-2)
+        bad = np.flatnonzero(np.abs(series - ref) > tolerance * scale)
+        bad = bad[bad >= start]
+        if bad.size and bad[-1] >= 3 * n // 4:
+            return float(t[min(start, n - 1)])  # never settles: the memory criterion
+        candidates.append(bad[-1] + 1 if bad.size else start)
+    return float(t[min(max(candidates), n - 1)])
+
+
+def memory_time(g: np.ndarray, dt: float, tolerance: float = 1e-3) -> float:
+    """Time [s] after which the step response of the self term, s(t) = dt sum_{j < t/dt} g[j, 0],
+    stays within ``tolerance`` of its final value: how long past forces matter."""
+    ny, nx = (g.shape[1] + 1) // 2, (g.shape[2] + 1) // 2
+    step = dt * np.cumsum(g[:, ny - 1, nx - 1])
+    off = np.abs(step - step[-1]) > tolerance * abs(step[-1])
+    last = np.flatnonzero(off)
+    return float((last[-1] + 2) * dt) if last.size else dt
+
+
+def resistance_coefficient(result: RollingResult, steady_time: float) -> float:
+    """Mean resistance / mean total force over t >= ``steady_time``."""
+    part = result.time >= steady_time
+    return float(np.mean(result.resistance_force[part]) / np.mean(result.total_force[part]))

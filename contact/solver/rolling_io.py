@@ -1,0 +1,270 @@
+"""The rolling stage at its edges: the ``[rolling]`` config section, rolling.nc (the time series,
+wheel-frame force maps and the steady-state resistance coefficient), and the force spectra
+(narrow-band PSD, 1/3-octave band levels in dB re 1 N).
+
+The physics is in :mod:`tyreroad.contact.solver.rolling` (road frame, time stepping) and
+:mod:`tyreroad.contact.solver.moving_frame` (wheel frame, Doppler, smooth roads).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+import xarray as xr
+
+from tyreroad.config import Section, check, dumps_toml, option
+from tyreroad.contact.solver.rolling import (
+    RollingResult,
+    Wheel,
+    memory_time,
+    resistance_coefficient,
+    roll,
+    steady_state_start,
+)
+from tyreroad.errors import DatasetError, InputError
+from tyreroad.ncio import global_attrs, var_attrs
+
+
+@dataclass(frozen=True)
+class RollingConfig(Section):
+    """A wheel rolling over the road strip (road frame; see tyreroad.contact.solver.rolling)."""
+
+    NAME = "rolling"
+    speed: float = option(20.0, doc="rolling speed along +x", units="m/s", gt=0)
+    radius: float = option(0.3, doc="wheel radius in the rolling direction", units="m", gt=0)
+    crown_radius: float = option(
+        math.inf, doc="crown radius across the wheel (inf: a cylinder)", units="m", gt=0
+    )
+    load: float | None = option(1000.0, doc="constant axle load (or approach instead)", units="N")
+    approach: float | None = option(None, doc="prescribed approach instead of a load", units="m")
+    start: float = option(
+        0.02, doc="wheel centre x at t = 0 from the strip's lower-left corner", units="m", ge=0
+    )
+    distance: float = option(0.2, doc="distance rolled", units="m", gt=0)
+    lateral_offset: float = option(
+        0.0, doc="wheel centre y from the middle of the strip", units="m"
+    )
+    wheel_mass: float = option(
+        0.0, doc="wheel mass for a vertical degree of freedom (0: constant load)", units="kg", ge=0
+    )
+    frame_rate: float = option(
+        2000.0, doc="force maps in the wheel frame per second (0: none)", units="Hz", ge=0
+    )
+    window: int | None = option(
+        None, doc="columns of the moving contact window (default from the rest state)", ge=4
+    )
+
+    def __post_init__(self) -> None:
+        check(
+            not (self.load is not None and self.approach is not None),
+            "[rolling]",
+            "both load and approach are given",
+            "keep one: load = ... (constant axle load) or approach = ... (prescribed)",
+        )
+        check(
+            self.load is None or self.load > 0,
+            "rolling.load",
+            f"{self.load} N is not a load",
+            "give a load > 0 in newtons",
+        )
+        check(
+            self.approach is None or 0 < self.approach < 0.01,
+            "rolling.approach",
+            f"{self.approach} m is not a tread indentation",
+            "give the approach in metres, e.g. 1e-4",
+        )
+
+
+def rolling_from_dict(data: dict | None) -> RollingConfig:
+    """[rolling] from a TOML table; ``approach`` given alone replaces the default load."""
+    data = dict(data or {})
+    if "approach" in data and "load" not in data:
+        data["load"] = None
+    return RollingConfig.from_dict(data)
+
+
+def check_speed(speed: float, shear_speed: float) -> None:
+    """The formulation's limit: below the tread's (slowest) shear wave speed. Beyond it the
+    stationary layer radiates shear (and then Rayleigh) waves ahead of the contact, the steady
+    moving-load solution is no longer unique and the flat-layer, normal-contact idealisation
+    (no Mach cone, no tangential traction) does not describe the tyre."""
+    if speed >= shear_speed:
+        raise InputError(
+            f"rolling.speed = {speed:g} m/s is not below the tread's shear wave speed "
+            f"{shear_speed:.4g} m/s (at its relaxed modulus): the formulation holds only below it",
+            f"give rolling.speed < {shear_speed:.4g} m/s",
+        )
+
+
+def compute_rolling(
+    greens: xr.Dataset,
+    road: np.ndarray,
+    element_size: float,
+    cfg: RollingConfig,
+    formulation: str = "rigid",
+    law=None,
+    progress: Callable[[int, int, str], None] | None = None,
+    inputs: dict[str, str] | None = None,
+    config_toml: str = "",
+) -> xr.Dataset:
+    """Roll over the strip ``road`` (ny, nx) [m] element heights with the tread of ``greens``;
+    returns the rolling.nc dataset."""
+    a = float(greens.attrs["element_size"])
+    if not math.isclose(a, element_size, rel_tol=1e-9):
+        raise DatasetError(
+            f"greens.nc has elements of {a:g} m, the road strip {element_size:g} m",
+            "use greens and springs made with the same [grid] element_size",
+        )
+    shear = math.sqrt(
+        float(greens.attrs["youngs_modulus_static"])
+        / (2 * (1 + float(greens.attrs["poisson_ratio"])))
+        / float(greens.attrs["density"])
+    )
+    check_speed(cfg.speed, shear)
+    fs = float(greens.attrs["sampling_frequency"])
+    dt = 1.0 / fs
+    g = np.asarray(greens["g"].transpose("time", "offset_y", "offset_x").values, float)
+    ny, nx = road.shape
+    wheel = Wheel(
+        speed=cfg.speed,
+        radius=cfg.radius,
+        crown_radius=cfg.crown_radius,
+        start=cfg.start,
+        lateral=ny * a / 2 + cfg.lateral_offset,
+        load=cfg.load,
+        approach=cfg.approach,
+        wheel_mass=cfg.wheel_mass,
+    )
+    steps = max(2, int(round(cfg.distance / cfg.speed * fs)))
+    frame_every = int(round(fs / cfg.frame_rate)) if cfg.frame_rate > 0 else 0
+    result = roll(
+        g, dt, road, a, wheel, steps, law, formulation, cfg.window, frame_every, progress=progress
+    )
+    memory = memory_time(g, dt)
+    return rolling_dataset(result, memory, cfg, inputs or {}, config_toml)
+
+
+def rolling_dataset(
+    result: RollingResult, memory: float, cfg: RollingConfig, inputs: dict, config_toml: str
+) -> xr.Dataset:
+    """rolling.nc of a run (names and units as the contract fixes them)."""
+    contact_time = 2.0 * np.max(np.abs(result.window_x)) / result.speed
+    steady = steady_state_start(result, memory + contact_time)
+    mu = resistance_coefficient(result, steady)
+    data = {
+        "wheel_position": (("time",), result.wheel_position, var_attrs("m", "wheel centre x (X)")),
+        "approach": (("time",), result.approach, var_attrs("m", "approach delta")),
+        "total_force": (("time",), result.total_force, var_attrs("N", "total contact force")),
+        "resistance_force": (
+            ("time",),
+            result.resistance_force,
+            var_attrs("N", "horizontal reaction on the wheel, > 0 opposes the motion"),
+        ),
+        "input_power": (
+            ("time",),
+            result.input_power,
+            var_attrs("W", "power delivered to the tread through the contact, sum F dw/dt"),
+        ),
+        "active_elements": (
+            ("time",),
+            result.active_elements.astype(np.int32),
+            var_attrs("1", "elements in contact"),
+        ),
+        "element_force": (
+            ("frame", "y", "x"),
+            result.frame_force,
+            var_attrs("N", "element contact force in the wheel frame"),
+        ),
+        "frame_offset": (
+            ("frame",),
+            result.frame_offset,
+            var_attrs("m", "x of the map's centre column minus the wheel centre X"),
+        ),
+    }
+    coords = {
+        "time": ("time", result.time, var_attrs("s", "time")),
+        "frame_time": ("frame", result.frame_time, var_attrs("s", "time of the force map")),
+        "x": ("x", result.window_x, var_attrs("m", "x from the map's centre column (wheel frame)")),
+        "y": ("y", result.y, var_attrs("m", "y from the wheel centre")),
+    }
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update(
+        global_attrs(
+            "rolling",
+            config_toml,
+            inputs=inputs,
+            references=[
+                "rolling: rigid belt on a flat stationary layer in the road frame, checked "
+                "against the steady moving-frame (Doppler) solution"
+            ],
+            title="tyreroad rolling contact (road frame)",
+        )
+    )
+    ds.attrs.update(
+        rolling_resistance_coefficient=mu,
+        steady_state_time=steady,
+        speed=result.speed,
+        radius=result.radius,
+        crown_radius=result.crown_radius,
+        formulation=result.formulation,
+        time_step=result.dt,
+        idealisation=(
+            "rigid belt carrying a flat stationary layer, parabolic (small-angle) wheel profile, "
+            "frictionless normal contact, no slip"
+        ),
+    )
+    return ds
+
+
+def force_psd(force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Narrow-band PSD [N^2 Hz^-1] of the force fluctuation (mean removed; Welch, Hann window,
+    segments of up to 1/4 of the record, 50 % overlap) against frequency [Hz]."""
+    x = np.asarray(force, float) - np.mean(force)
+    nper = max(8, min(x.size, 2 ** int(math.floor(math.log2(max(x.size // 4, 8))))))
+    f, p = scipy.signal.welch(x, fs=1.0 / dt, window="hann", nperseg=nper, detrend=False)
+    return f, p
+
+
+def third_octave_levels(frequency: np.ndarray, psd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """1/3-octave band levels [dB re 1 N] of a one-sided PSD: L = 10 log10(integral of the PSD
+    over the band / (1 N)^2), bands with exact centres 1000 * 2^(n/3) Hz (IEC 61260 base-2),
+    edges at 2^(+-1/6) times the centre; bands fully inside the PSD's range only."""
+    df = frequency[1] - frequency[0]
+    n = np.arange(-30, 14)
+    centres = 1000.0 * 2.0 ** (n / 3)
+    lo, hi = centres * 2 ** (-1 / 6), centres * 2 ** (1 / 6)
+    keep = (lo >= frequency[1]) & (hi <= frequency[-1])
+    levels = []
+    for a, b in zip(lo[keep], hi[keep], strict=True):
+        inside = (frequency >= a) & (frequency < b)
+        power = float(np.sum(psd[inside]) * df)
+        levels.append(10 * math.log10(power) if power > 0 else -np.inf)
+    return centres[keep], np.asarray(levels)
+
+
+def read_rolling(path) -> xr.Dataset:
+    """Read a rolling.nc (checks the variables the plots and inspect need)."""
+    from tyreroad.ncio import open_dataset
+
+    ds = open_dataset(path)
+    for name in ("total_force", "resistance_force", "approach", "element_force"):
+        if name not in ds:
+            raise DatasetError(f"{path} has no {name}: not a rolling.nc", "pass a rolling.nc")
+    return ds
+
+
+__all__ = [
+    "RollingConfig",
+    "check_speed",
+    "compute_rolling",
+    "dumps_toml",
+    "force_psd",
+    "read_rolling",
+    "rolling_dataset",
+    "rolling_from_dict",
+    "third_octave_levels",
+]

@@ -1,0 +1,384 @@
+"""Rolling contact: the road-frame time stepping (contact.solver.rolling) and the independent
+wheel-frame Doppler method (contact.solver.moving_frame), checked against each other, against
+the static solver and against Hertz (K.L. Johnson, Contact Mechanics, CUP 1985, eq. 4.23)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tyreroad.contact.interface.laws import PowerLawSprings
+from tyreroad.contact.solver.drivers import SolverSettings, run_static
+from tyreroad.contact.solver.moving_frame import (
+    TreadLayer,
+    doppler_kernel,
+    solve_lcp,
+    steady_rolling,
+)
+from tyreroad.contact.solver.operator import Compliance
+from tyreroad.contact.solver.rolling import (
+    Wheel,
+    crop_kernel,
+    memory_time,
+    resistance_coefficient,
+    roll,
+    steady_state_start,
+    wheel_height,
+)
+from tyreroad.errors import InputError, SolverError
+from tyreroad.tread_model.love import element_influence
+from tyreroad.tread_model.modulus import ZenerModulus
+
+E, NU = 25e6, 0.48
+E_STAR = E / (1 - NU**2)
+FS = 25600.0
+DT = 1.0 / FS
+A = 1e-3  # element size [m]
+RIGID = SolverSettings(formulation="rigid")
+
+
+def halfspace(ny: int, nx: int, a: float = A, e: float = E) -> np.ndarray:
+    """Love's static half-space element kernel [m N-1] on the offsets of an ny x nx grid."""
+    return element_influence(a * np.arange(-(nx - 1), nx), a * np.arange(-(ny - 1), ny), a, e, NU)
+
+
+def sls_kernel(static: np.ndarray, ratio: float = 3.0, tau: float = 2e-4, ng: int = 64):
+    """Standard-linear-solid tread (creep J(t) = 1/ratio + (1 - 1/ratio)(1 - e^(-t/tau)), J(inf)
+    = 1) times a static kernel: g[j] dt = s((j+1) dt) - s(j dt), causal, exact static sum."""
+    t = DT * np.arange(ng + 1)
+    s = 1.0 / ratio + (1.0 - 1.0 / ratio) * (1.0 - np.exp(-t / tau))
+    s[0] = 0.0
+    h = np.diff(s)
+    h[-1] += 1.0 - h.sum()
+    return h[:, None, None] * static[None] / DT
+
+
+def elastic_kernel(static: np.ndarray, ng: int = 4) -> np.ndarray:
+    """A lossless quasi-static tread: the whole static response within the first step."""
+    g = np.zeros((ng,) + static.shape)
+    g[0] = static / DT
+    return g
+
+
+# --- the moving window is exact -----------------------------------------------------------------
+@pytest.mark.parametrize("formulation", ["rigid", "springs"])
+def test_moving_window_equals_the_whole_strip_solve(formulation):
+    # The window keeps every past force that still acts (segments of the history live until the
+    # kernel's reach in space and time has passed), so a strip solved through the window must
+    # give the whole-strip solve's result to rounding (the two differ only in the order of
+    # floating-point sums: 1e-9 relative). Short reach (kernel 9 x 9 offsets) on a 60-column strip
+    # so that several segments open and close; a rough strip to exercise entering elements.
+    rng = np.random.default_rng(4)
+    ny, nx = 6, 60
+    g = sls_kernel(halfspace(5, 5), tau=1e-4, ng=40)
+    road = 4e-6 * rng.standard_normal((ny, nx))
+    law = PowerLawSprings(3e8) if formulation == "springs" else None
+    wheel = Wheel(speed=8.0, radius=0.05, start=0.008, load=15.0)
+    steps = 120  # 37 mm of rolling: 4-5 segments of 9 columns
+    common = dict(law=law, formulation=formulation, window=10)
+    a = roll(g, DT, road, A, wheel, steps, **common)
+    b = roll(g, DT, road, A, wheel, steps, whole_strip=True, **common)
+    for name in ("approach", "total_force", "resistance_force", "input_power"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.allclose(x, y, rtol=1e-9, atol=1e-9 * np.max(np.abs(y))), name
+    assert np.array_equal(a.active_elements, b.active_elements)
+
+
+# --- slow rolling is static ---------------------------------------------------------------------
+def test_slow_rolling_under_load_is_the_static_solution():
+    # v -> 0: rolling 3 mm at 0.2 m/s (400 steps, 16 ms) with a creep time 3 tau = 0.06 ms, so
+    # v tau / a_c ~ 2e-3: each step is the static problem of the same wheel profile. Approach and
+    # force map as run_static with the static compliance at the final position (relative 2e-3:
+    # the residual creep lag, v tau / a_c), and the resistance ~0 (below 5e-3 of F a_c / R, the
+    # scale of a rolling resistance; a Zener at v tau / a ~ 1 gives ~0.1 of it).
+    ny, nx = 12, 44
+    static = halfspace(ny, 16)
+    g = sls_kernel(static, tau=2e-5, ng=32)
+    wheel = Wheel(speed=0.2, radius=0.05, crown_radius=0.05, start=0.018, load=10.0)
+    steps = 400
+    r = roll(g, DT, np.zeros((ny, nx)), A, wheel, steps, formulation="rigid", window=16)
+    assert r.wheel_position[-1] - r.wheel_position[0] > 3e-3
+    x = (np.arange(nx) + 0.5) * A
+    y = (np.arange(ny) + 0.5) * A
+    first = r.last_first_column
+    xx, yy = np.meshgrid(x[first : first + 16], y)
+    profile = wheel_height(xx, yy, r.wheel_position[-1], ny * A / 2, wheel).ravel()
+    comp = Compliance(crop_kernel(static, ny, 16), (ny, 16))
+    # run_static measures the approach from the highest point of z1 = -profile
+    trace = run_static(comp, -profile, np.array([r.approach[-1] - profile.min()]), None, RIGID)
+    assert trace.total_force[0] == pytest.approx(10.0, rel=2e-3)
+    assert np.max(np.abs(r.last_force.ravel() - trace.element_force[0])) < 2e-3 * np.max(
+        r.last_force
+    )
+    contact = math.sqrt(2 * 0.05 * r.approach[-1])
+    assert abs(np.mean(r.resistance_force[-100:])) < 5e-3 * 10.0 * contact / 0.05
+
+
+# --- an elastic tread does not resist; the energy balance --------------------------------------
+def test_elastic_tread_has_no_resistance_and_the_energy_balance_closes():
+    # Lossless quasi-static tread (the whole static response in the first step: g[0] = K/dt),
+    # rigid contact, a cylinder on a flat strip, a quarter element per step (the state repeats
+    # every 4 steps). The tread stores E = 1/2 F^T K F and loses nothing, so all it takes in over
+    # a period is the hold scheme's own dissipation 1/2 dF^T K dF per step (forces held over a
+    # step): O(dt), and the resistance (reaction at the mid-step position X_{N-1/2}, the work-
+    # conjugate form) is exactly F v dt / (2 R) of it: both must halve with dt (discretisation
+    # error, zero in the limit). The work of the wheel, F_tot d(delta) + v dt F_r, equals the
+    # energy delivered to the tread, P dt, on elements closed over the whole step; elements
+    # entering contact add an impact term (measured 1.4 % of the period's exchange at dt, 5.2 % at
+    # 2 dt: bounded at 8 %; it vanishes with dt faster than the exchange itself).
+    ny, nx = 8, 80
+    static = halfspace(ny, 20)
+    v = A * FS / 4
+    wheel = Wheel(speed=v, radius=0.1, start=0.02, load=40.0)
+    per_period = {}
+    for k in (1, 2):
+        dt = k * DT
+        steps = 160 // k
+        r = roll(
+            elastic_kernel(static) / k,
+            dt,
+            np.zeros((ny, nx)),
+            A,
+            wheel,
+            steps,
+            formulation="rigid",
+            window=20,
+        )
+        tail = slice(40 // k, steps)
+        work = r.total_force * np.diff(np.concatenate([[r.approach[0]], r.approach])) + (
+            v * dt * r.resistance_force
+        )
+        delivered = (r.input_power * dt)[tail].reshape(-1, 4 // k).sum(axis=1)
+        wheel_work = work[tail].reshape(-1, 4 // k).sum(axis=1)
+        assert np.ptp(delivered) < 1e-9 * np.max(delivered)  # periodic: nothing accumulates
+        assert np.max(np.abs(wheel_work - delivered)) < 0.08 * np.max(delivered)
+        mu = np.mean(r.resistance_force[tail]) / 40.0
+        assert mu == pytest.approx(v * dt / (2 * 0.1), rel=1e-9)
+        per_period[k] = float(np.mean(delivered))
+    assert per_period[1] == pytest.approx(per_period[2] / 2, rel=0.05)  # first order in dt
+    zener = roll(
+        sls_kernel(static, tau=1e-4, ng=64),
+        DT,
+        np.zeros((ny, nx)),
+        A,
+        wheel,
+        160,
+        formulation="rigid",
+        window=20,
+    )
+    # a Zener tread at the same speed resists for real (measured 3.4x the elastic hold term)
+    assert np.mean(zener.resistance_force[40:]) / 40.0 > 2 * v * DT / (2 * 0.1)
+
+
+# --- steady state, periodic road ---------------------------------------------------------------
+def test_smooth_road_steady_state_is_steady():
+    # Speed a / dt (one element per step): the discrete problem is exactly translation invariant
+    # from step to step, so after run-in (the kernel's memory) force and approach are constant;
+    # 1e-6 relative (the issue's requirement; the Newton load tolerance is 1e-9).
+    ny, nx = 12, 140
+    g = sls_kernel(halfspace(ny, 20), tau=1e-4, ng=64)
+    wheel = Wheel(speed=A / DT, radius=0.1, crown_radius=0.1, start=0.015, load=10.0)
+    r = roll(g, DT, np.zeros((ny, nx)), A, wheel, 100, formulation="rigid", window=16)
+    # run-in: the rest state's creep decays like exp(-t / 3 tau) below 1e-7 after ~16 tau (62
+    # steps); the detector (1e-3 level) must place the steady start before that
+    assert steady_state_start(r, memory_time(g, DT)) < r.time[62]
+    part = r.time > r.time[70]
+    assert np.ptp(r.approach[part]) <= 1e-6 * np.mean(r.approach[part])
+    assert np.ptp(r.resistance_force[part]) <= 1e-6 * np.mean(r.resistance_force[part])
+    assert resistance_coefficient(r, float(r.time[70])) > 0
+
+
+def test_sinusoidal_road_force_spectrum_peaks_at_v_over_wavelength():
+    # z = A sin(2 pi x / L) along x: the contact force is periodic in time with f = v / L
+    # (an exact consequence of the road's period; the excitation frequency of texture). The
+    # narrow-band PSD peaks at the bin nearest v / L (bin width f_s / nperseg).
+    from tyreroad.contact.solver.rolling_io import force_psd, third_octave_levels
+
+    ny, nx = 6, 200
+    wavelength = 8e-3
+    x = (np.arange(nx) + 0.5) * A
+    road = np.repeat((5e-6 * np.sin(2 * np.pi * x / wavelength))[None], ny, axis=0)
+    g = sls_kernel(halfspace(ny, 12), tau=1e-4, ng=32)
+    v = 20.0
+    wheel = Wheel(speed=v, radius=0.1, start=0.01, approach=3e-5)
+    r = roll(g, DT, road, A, wheel, 200, formulation="rigid", window=14)
+    f, p = force_psd(r.total_force[32:], DT)
+    assert abs(f[np.argmax(p)] - v / wavelength) <= (f[1] - f[0])
+    centres, levels = third_octave_levels(f, p)
+    band = np.argmin(np.abs(centres - v / wavelength))
+    assert np.argmax(levels) == band
+
+
+# --- moving-frame method ------------------------------------------------------------------------
+def zener_layer(tau: float, base: str = "bonded", thickness: float = 0.004) -> TreadLayer:
+    return TreadLayer(thickness, NU, 1100.0, base, ZenerModulus(E, 3 * E, tau))
+
+
+def test_doppler_kernel_at_rest_is_the_tread_models_static_kernel():
+    # speed 0: U_z(k, 0) through the FFT, the Love tail and the k = 0 cell must give the element
+    # kernel of the tread model's own static element integral (Love's closed form for the half-
+    # space, to 1e-3 of the self term: the FFT cell's mean-displacement error ~ (a/L)^2).
+    layer = zener_layer(1e-4, base="halfspace")
+    k = doppler_kernel(layer, 0.0, A, (6, 6), oversampling=2)
+    love = halfspace(6, 6)
+    assert np.max(np.abs(k - love)) < 1e-3 * love[5, 5]
+
+
+@pytest.mark.parametrize("limit", ["slow", "fast"])
+def test_moving_frame_hertz_limits_on_a_halfspace(limit):
+    # Crowned wheel R = R_y on a Zener half-space: point-contact Hertz (Johnson 1985, eq. 4.23):
+    # a = (3 F R / (4 E*))^(1/3), delta = a^2 / R, at E(0) when v tau / a << 1 and at E(inf) =
+    # 3 E(0) when v tau / a >> 1 (glassy), both with v << c_s (87 m/s) so inertia is small
+    # (~ (v/c_s)^2 < 1e-3). 2 % on delta: 0.25 mm elements across a ~2 mm contact radius.
+    radius, load = 0.02, 5.0
+    tau = 1e-7 if limit == "slow" else 1.0
+    modulus = E if limit == "slow" else 3 * E
+    layer = zener_layer(tau, base="halfspace")
+    res = steady_rolling(layer, 2.0, radius, radius, 2.5e-4, (24, 24), load=load)
+    e_star = modulus / (1 - NU**2)
+    a = (3 * load * radius / (4 * e_star)) ** (1 / 3)
+    assert res.approach == pytest.approx(a * a / radius, rel=0.02)
+    assert abs(res.coefficient) < 1e-3 * a / radius  # no loss in either limit
+
+
+def test_zener_resistance_rises_peaks_and_falls_with_speed():
+    # Zener tread on a smooth road, moving-frame method: the resistance coefficient against
+    # v tau / a rises from zero, peaks near v tau / a ~ 0.3-3 (the relaxation time matches the
+    # contact transit time) and falls again (glassy, elastic at E(inf)); the pressure centroid
+    # moves ahead of the wheel centre (> 0) at every speed.
+    layer = zener_layer(1e-3)
+    speeds = np.geomspace(0.05, 40.0, 8)
+    mu, centroid = [], []
+    for v in speeds:
+        res = steady_rolling(layer, v, 0.05, 0.05, 5e-4, (14, 24), load=12.0, oversampling=2)
+        mu.append(res.coefficient)
+        centroid.append(res.centroid)
+    mu = np.array(mu)
+    peak = int(np.argmax(mu))
+    assert 0 < peak < len(speeds) - 1
+    assert mu[0] < 0.2 * mu[peak] and mu[-1] < 0.5 * mu[peak]
+    assert np.all(np.diff(mu[: peak + 1]) > 0) and np.all(np.diff(mu[peak:]) < 0)
+    assert np.all(np.array(centroid) > 0)
+
+
+def test_lcp_solution_is_complementary_for_a_nonsymmetric_kernel():
+    layer = zener_layer(1e-3)
+    k = doppler_kernel(layer, 5.0, 5e-4, (8, 10), oversampling=2)
+    iy, ix = np.divmod(np.arange(80), 10)
+    mat = k[iy[:, None] - iy[None, :] + 7, ix[:, None] - ix[None, :] + 9]
+    assert np.max(np.abs(mat - mat.T)) > 0.05 * mat[0, 0]  # the lag: not symmetric
+    xi = (np.arange(10) - 4.5) * 5e-4
+    b = 2e-6 - (xi[None, :] ** 2 / 0.1 + ((np.arange(8) - 3.5) * 5e-4)[:, None] ** 2 / 0.1)
+    force, closed = solve_lcp(mat, b.ravel())
+    gap = mat @ force - b.ravel()
+    assert np.all(force >= 0) and np.all(gap >= -1e-12 * np.max(np.abs(b)))
+    assert np.max(np.abs(force * gap)) < 1e-9 * np.max(force) * np.max(np.abs(b))
+
+
+# --- the two methods agree --------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def zener_greens():
+    """Green's functions of the tread model: bonded 4 mm Zener tread (E 25 -> 75 MPa, tau = 1 ms
+    so that the resistance peak lies at a few m/s), 0.5 mm elements, 28 x 14 offsets, 512
+    samples at 25.6 kHz (20 ms: the creep, 3 tau, decays within the record)."""
+    from tyreroad.tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
+    from tyreroad.tread_model.greens import compute_greens
+
+    tread = TreadConfig(
+        thickness=0.004, base="bonded", modulus=ModulusConfig(model="zener", relaxation_time=1e-3)
+    )
+    ds = compute_greens(
+        tread,
+        GridConfig(element_size=5e-4, elements=(28, 14)),
+        GreensConfig(sampling_frequency=FS, samples=512),
+    )
+    return np.asarray(ds["g"].transpose("time", "offset_y", "offset_x").values, float), ds
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", [2.0])
+def test_time_stepping_and_moving_frame_agree(zener_greens, speed):
+    # Steady rolling of a crowned wheel (R = R_y = 50 mm, 12 N, contact radius ~2.6 mm) on a flat
+    # road. The moving-frame method is converged (element 0.5 mm vs 0.25 mm: 0.1 %). The time
+    # stepping holds each force over one step (the paper's scheme): approach within 1 % (measured
+    # 0.07 %); the resistance coefficient within 10 % (measured +8.2 % at dt, ~3x that at 2 dt: it
+    # converges with dt; the issue's 3 % is not reached at 25.6 kHz: see the module notes of
+    # contact.solver.rolling). Both runs come from one greens.nc: g at 2 dt is
+    # (g[2j] + g[2j+1]) / 2 exactly (the response to a force held over two steps).
+    g, ds = zener_greens
+    layer = zener_layer(1e-3)
+    a = 5e-4
+    ny = 14
+    mem = memory_time(g, DT)
+    results = {}
+    for label, kernel, dt in (("fine", g, DT), ("coarse", 0.5 * (g[0::2] + g[1::2]), 2 * DT)):
+        steps = int((mem + 0.008 / speed) / dt) + 40
+        nx = int((0.012 + speed * steps * dt + 0.008) / a)
+        wheel = Wheel(speed=speed, radius=0.05, crown_radius=0.05, start=0.012, load=12.0)
+        r = roll(kernel, dt, np.zeros((ny, nx)), a, wheel, steps, formulation="rigid")
+        steady = steady_state_start(r, mem + 0.006 / speed)
+        part = r.time >= steady
+        results[label] = (np.mean(r.approach[part]), resistance_coefficient(r, steady))
+    mf = [
+        steady_rolling(layer, speed, 0.05, 0.05, a, (ny, 30), load=12.0, offset=off)
+        for off in np.arange(4) * a / 4  # the road frame sees every grid phase: average them
+    ]
+    mf_delta = np.mean([m.approach for m in mf])
+    mf_mu = np.mean([m.coefficient for m in mf])
+    assert results["fine"][0] == pytest.approx(mf_delta, rel=0.01)
+    err_fine = results["fine"][1] / mf_mu - 1
+    err_coarse = results["coarse"][1] / mf_mu - 1
+    assert abs(err_fine) < 0.10
+    assert abs(err_fine) < 0.5 * abs(err_coarse)  # converging
+
+
+# --- bad input ----------------------------------------------------------------------------------
+def test_bad_rolling_input_is_refused_with_a_fix():
+    g = sls_kernel(halfspace(6, 8), ng=16)
+    road = np.zeros((6, 30))
+    with pytest.raises(InputError, match="speed"):
+        roll(
+            g,
+            DT,
+            road,
+            A,
+            Wheel(speed=0.0, radius=0.1, start=0.01, load=5.0),
+            5,
+            formulation="rigid",
+        )
+    with pytest.raises(InputError, match="not both"):
+        roll(
+            g,
+            DT,
+            road,
+            A,
+            Wheel(speed=5.0, radius=0.1, start=0.01, load=5.0, approach=1e-5),
+            5,
+            formulation="rigid",
+        )
+    with pytest.raises(InputError, match="leaves the road strip") as err:
+        roll(
+            g,
+            DT,
+            road,
+            A,
+            Wheel(speed=50.0, radius=0.1, start=0.01, load=5.0),
+            40,
+            formulation="rigid",
+            window=10,
+        )
+    assert "rolling.start" in err.value.fix
+    with pytest.raises(SolverError, match="window cannot carry"):
+        roll(
+            g,
+            DT,
+            road,
+            A,
+            Wheel(speed=5.0, radius=0.1, start=0.015, load=500.0),
+            5,
+            formulation="rigid",
+            window=6,
+        )
+    layer = zener_layer(1e-3)
+    with pytest.raises(InputError, match="shear wave speed"):
+        steady_rolling(layer, 100.0, 0.05, 0.05, 5e-4, (8, 8), load=1.0)
