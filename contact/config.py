@@ -1,8 +1,10 @@
 """Config sections read by the contact stage: ``[road]``, ``[road.synthetic]``, ``[springs]``,
-``[contact]``. Defaults are the paper's standard case (Andersson & Kropp 2008, sec. 3)."""
+``[contact]``, and by the rolling stage: ``[rolling]``. Defaults are the paper's standard case
+(Andersson & Kropp 2008, sec. 3)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from tyreroad.config import Section, check, option
@@ -191,4 +193,58 @@ class ContactConfig(Section):
             "contact.max_approach",
             f"{self.max_approach} m is far beyond any tread indentation",
             "give the approach in metres, e.g. 2e-4 for 0.2 mm",
+        )
+
+
+@dataclass(frozen=True)
+class RollingConfig(Section):
+    """A wheel rolling over the road strip (road frame; see tyreroad.contact.solver.rolling)."""
+
+    NAME = "rolling"
+    speed: float = option(20.0, doc="rolling speed along +x", units="m/s", gt=0)
+    radius: float = option(0.3, doc="wheel radius in the rolling direction", units="m", gt=0)
+    crown_radius: float = option(
+        math.inf, doc="crown radius across the wheel (inf: a cylinder)", units="m", gt=0
+    )
+    load: float | None = option(
+        None, doc="constant axle load (default 1000 N unless an approach is given)", units="N"
+    )
+    approach: float | None = option(None, doc="prescribed approach instead of a load", units="m")
+    start: float = option(
+        0.02, doc="wheel centre x at t = 0 from the strip's lower-left corner", units="m", ge=0
+    )
+    distance: float = option(0.2, doc="distance rolled", units="m", gt=0)
+    lateral_offset: float = option(
+        0.0, doc="wheel centre y from the middle of the strip", units="m"
+    )
+    wheel_mass: float = option(
+        0.0, doc="wheel mass for a vertical degree of freedom (0: constant load)", units="kg", ge=0
+    )
+    frame_rate: float = option(
+        2000.0, doc="force maps in the wheel frame per second (0: none)", units="Hz", ge=0
+    )
+    window: int | None = option(
+        None, doc="columns of the moving contact window (default from the rest state)", ge=4
+    )
+
+    def __post_init__(self) -> None:
+        if self.load is None and self.approach is None:
+            object.__setattr__(self, "load", 1000.0)  # the default: a constant axle load
+        check(
+            not (self.load is not None and self.approach is not None),
+            "[rolling]",
+            "both load and approach are given",
+            "keep one: load = ... (constant axle load) or approach = ... (prescribed)",
+        )
+        check(
+            self.load is None or self.load > 0,
+            "rolling.load",
+            f"{self.load} N is not a load",
+            "give a load > 0 in newtons",
+        )
+        check(
+            self.approach is None or 0 < self.approach < 0.01,
+            "rolling.approach",
+            f"{self.approach} m is not a tread indentation",
+            "give the approach in metres, e.g. 1e-4",
         )

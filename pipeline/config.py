@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from tyreroad.config import Section, dumps_toml, nearest, option, resolve_path
-from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
+from tyreroad.contact.config import ContactConfig, RoadConfig, RollingConfig, SpringsConfig
 from tyreroad.errors import ConfigError
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
 
@@ -47,6 +47,7 @@ SECTIONS: dict[str, type[Section]] = {
     "road": RoadConfig,
     "springs": SpringsConfig,
     "contact": ContactConfig,
+    "rolling": RollingConfig,
     "cache": CacheConfig,
     "sweep": SweepConfig,
 }
@@ -67,6 +68,7 @@ class Config:
     road: RoadConfig = field(default_factory=RoadConfig)
     springs: SpringsConfig = field(default_factory=SpringsConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
+    rolling: RollingConfig | None = None  # [rolling]: only when the config rolls a wheel
     cache: CacheConfig = field(default_factory=CacheConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     base_dir: Path = field(default_factory=Path.cwd)

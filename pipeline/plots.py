@@ -609,6 +609,25 @@ def springs_figures(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = N
     return plot_road_window(ds, out_dir, road) + plot_stiffness_functions(ds, out_dir)
 
 
+def rolling_figures(ds: xr.Dataset, out_dir: Path) -> list[Path]:
+    """The figures of a rolling.nc (:mod:`tyreroad.pipeline.rolling_plots`).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A rolling dataset.
+    out_dir : Path
+        Folder for the figures.
+
+    Returns
+    -------
+    list of Path
+    """
+    from tyreroad.pipeline.rolling_plots import plot_rolling
+
+    return plot_rolling(ds, out_dir)
+
+
 def contact_figures(ds: xr.Dataset, out_dir: Path) -> list[Path]:
     """Figures of a contact.nc: the three relations, force maps, the time history if any.
 
@@ -669,6 +688,10 @@ def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
         return contact_figures(ds, out_dir)
     if kind == "road" and "height" in ds:
         return plot_road(ds, out_dir)
+    if kind == "rolling":
+        from tyreroad.pipeline.rolling_plots import plot_rolling
+
+        return plot_rolling(ds, out_dir)
     what = f"a tyreroad {kind} dataset" if kind else "not a tyreroad dataset"
     raise DatasetError(
         f"nothing to plot: this is {what}", "pass a greens.nc, springs.nc, contact.nc or sweep.nc"

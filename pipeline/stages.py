@@ -933,5 +933,80 @@ CONTACT = Stage(
     ),
 )
 
+
+def compute_rolling_stage(
+    greens: xr.Dataset, springs: xr.Dataset | None, config: Config, progress
+) -> xr.Dataset:
+    """rolling.nc from greens.nc, the strip (springs.nc, or ``[road]``/``[grid]`` for the rigid
+    formulation) and ``[rolling]``.
+
+    Parameters
+    ----------
+    greens : xr.Dataset
+        The tread's Green's functions (any grid: their offsets are the tread's reach).
+    springs : xr.Dataset or None
+        The strip's interfacial laws (the springs formulation needs them).
+    config : Config
+        The whole config (``[rolling]``, ``[contact]``, and without springs ``[road]``,
+        ``[grid]``).
+    progress : callable or None
+        ``progress(done, total, what)``.
+
+    Returns
+    -------
+    xr.Dataset
+    """
+    import numpy as np
+
+    from tyreroad.contact.solver.rolling_io import compute_rolling, road_strip
+    from tyreroad.errors import ConfigError
+
+    if config.rolling is None:
+        raise ConfigError(
+            "the config has no [rolling] section",
+            "add [rolling] with speed, radius, load (or approach), start, distance",
+        )
+    formulation = config.contact.formulation
+    law = None
+    inputs = {"greens": greens.attrs.get("sha256", "")} if "sha256" in greens.attrs else {}
+    if springs is not None:
+        road = np.asarray(springs["z_max"].transpose("y", "x").values, float)
+        element_size = float(springs["x"].values[1] - springs["x"].values[0])
+        if formulation == "springs":
+            from tyreroad.contact.interface.laws import SpringLaws
+
+            law = SpringLaws.from_dataset(springs)
+    else:
+        if formulation == "springs":
+            raise ConfigError(
+                "[contact] formulation = 'springs' needs the interfacial springs of the strip",
+                "give --springs springs.nc (tyreroad springs CONFIG), or set [contact] "
+                "formulation = 'rigid'",
+            )
+        road = road_strip(config, config.base_dir)
+        element_size = config.grid.element_size
+    text = config.section_toml("road", "grid", "contact", "rolling")
+    return compute_rolling(
+        greens, road, element_size, config.rolling, formulation, law, progress, inputs, text
+    )
+
+
+ROLLING = Stage(
+    name="rolling",
+    sections=("rolling", "contact", "road", "grid"),
+    compute=compute_rolling_stage,
+    read=_read("tyreroad.contact.solver.rolling_io", "read_rolling"),
+    upstream=("greens", "springs"),
+    optional_upstream=("springs",),
+    hashes=(road_hashes,),
+    figures=_figures("rolling_figures"),
+    command=Command(
+        "roll",
+        "a wheel rolling over the road strip -> rolling.nc",
+        "TOML config ([rolling], [contact]; [road], [grid] without --springs)",
+    ),
+    when=lambda config: config.rolling is not None,
+)
+
 #: The stages of ``tyreroad run``, in order; the CLI's stage subcommands.
-REGISTRY = Registry([GREENS, SPRINGS, CONTACT])
+REGISTRY = Registry([GREENS, SPRINGS, CONTACT, ROLLING])

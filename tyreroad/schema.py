@@ -523,7 +523,65 @@ CONTACT = Schema(
     ),
 )
 
-SCHEMAS: dict[str, Schema] = {s.kind: s for s in (GREENS, SPRINGS, CONTACT)}
+ROLLING = Schema(
+    kind="rolling",
+    file="rolling.nc",
+    summary=(
+        "A wheel rolling over the road strip (`tyreroad roll`): per time step the wheel "
+        "position, approach, total force, resistance and the power delivered to the tread; "
+        "contact force maps in the wheel frame at a frame rate; the steady-state resistance "
+        "coefficient."
+    ),
+    variables=(
+        Variable("wheel_position", ("time",), "m", "wheel centre x (X)", required=True),
+        Variable("approach", ("time",), "m", "approach delta", required=True),
+        Variable("total_force", ("time",), "N", "total contact force", required=True),
+        Variable(
+            "resistance_force",
+            ("time",),
+            "N",
+            "horizontal reaction on the wheel, > 0 opposes the motion",
+            required=True,
+        ),
+        Variable(
+            "input_power",
+            ("time",),
+            "W",
+            "power delivered to the tread through the contact, sum F dw/dt",
+            required=True,
+        ),
+        Variable("active_elements", ("time",), "1", "elements in contact", required=True),
+        Variable(
+            "element_force",
+            ("frame", "y", "x"),
+            "N",
+            "element contact force in the wheel frame",
+            required=True,
+        ),
+        Variable(
+            "frame_offset", ("frame",), "m", "x of the map's centre column minus the wheel centre X"
+        ),
+        Variable("time", ("time",), "s", "time", required=True, coordinate=True),
+        Variable("frame_time", ("frame",), "s", "time of the force map", coordinate=True),
+        Variable("x", ("x",), "m", "x from the map's centre column (wheel frame)", coordinate=True),
+        Variable("y", ("y",), "m", "y from the wheel centre", coordinate=True),
+    ),
+    attributes=(
+        Attribute(
+            "rolling_resistance_coefficient",
+            "mean resistance / mean total force over the steady part [1]",
+            True,
+        ),
+        Attribute("steady_state_time", "time from which the run is steady [s]", True),
+        Attribute("speed", "rolling speed [m s-1]", True),
+        Attribute("radius", "wheel radius R [m]", True),
+        Attribute("crown_radius", "crown radius R_y [m] (inf: a cylinder)", True),
+        Attribute("formulation", "springs or rigid", True),
+        Attribute("time_step", "time step dt [s]"),
+    ),
+)
+
+SCHEMAS: dict[str, Schema] = {s.kind: s for s in (GREENS, SPRINGS, CONTACT, ROLLING)}
 
 
 def read_dataset(path: str | os.PathLike, schema: Schema) -> xr.Dataset:

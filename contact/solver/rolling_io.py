@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal
 import xarray as xr
 
-from tyreroad.config import Section, check, dumps_toml, option
+from tyreroad.config import dumps_toml
+from tyreroad.contact.config import RollingConfig
 from tyreroad.contact.solver.rolling import (
     RollingResult,
     Wheel,
@@ -27,64 +27,6 @@ from tyreroad.contact.solver.rolling import (
 )
 from tyreroad.errors import DatasetError, InputError
 from tyreroad.ncio import global_attrs, var_attrs
-
-
-@dataclass(frozen=True)
-class RollingConfig(Section):
-    """A wheel rolling over the road strip (road frame; see tyreroad.contact.solver.rolling)."""
-
-    NAME = "rolling"
-    speed: float = option(20.0, doc="rolling speed along +x", units="m/s", gt=0)
-    radius: float = option(0.3, doc="wheel radius in the rolling direction", units="m", gt=0)
-    crown_radius: float = option(
-        math.inf, doc="crown radius across the wheel (inf: a cylinder)", units="m", gt=0
-    )
-    load: float | None = option(1000.0, doc="constant axle load (or approach instead)", units="N")
-    approach: float | None = option(None, doc="prescribed approach instead of a load", units="m")
-    start: float = option(
-        0.02, doc="wheel centre x at t = 0 from the strip's lower-left corner", units="m", ge=0
-    )
-    distance: float = option(0.2, doc="distance rolled", units="m", gt=0)
-    lateral_offset: float = option(
-        0.0, doc="wheel centre y from the middle of the strip", units="m"
-    )
-    wheel_mass: float = option(
-        0.0, doc="wheel mass for a vertical degree of freedom (0: constant load)", units="kg", ge=0
-    )
-    frame_rate: float = option(
-        2000.0, doc="force maps in the wheel frame per second (0: none)", units="Hz", ge=0
-    )
-    window: int | None = option(
-        None, doc="columns of the moving contact window (default from the rest state)", ge=4
-    )
-
-    def __post_init__(self) -> None:
-        check(
-            not (self.load is not None and self.approach is not None),
-            "[rolling]",
-            "both load and approach are given",
-            "keep one: load = ... (constant axle load) or approach = ... (prescribed)",
-        )
-        check(
-            self.load is None or self.load > 0,
-            "rolling.load",
-            f"{self.load} N is not a load",
-            "give a load > 0 in newtons",
-        )
-        check(
-            self.approach is None or 0 < self.approach < 0.01,
-            "rolling.approach",
-            f"{self.approach} m is not a tread indentation",
-            "give the approach in metres, e.g. 1e-4",
-        )
-
-
-def rolling_from_dict(data: dict | None) -> RollingConfig:
-    """[rolling] from a TOML table; ``approach`` given alone replaces the default load."""
-    data = dict(data or {})
-    if "approach" in data and "load" not in data:
-        data["load"] = None
-    return RollingConfig.from_dict(data)
 
 
 def check_speed(speed: float, shear_speed: float) -> None:
@@ -246,15 +188,29 @@ def third_octave_levels(frequency: np.ndarray, psd: np.ndarray) -> tuple[np.ndar
     return centres[keep], np.asarray(levels)
 
 
-def read_rolling(path) -> xr.Dataset:
-    """Read a rolling.nc (checks the variables the plots and inspect need)."""
-    from tyreroad.ncio import open_dataset
+def road_strip(cfg, base_dir=None) -> np.ndarray:
+    """Element heights z_max [m] (ny, nx) of the strip ``[road]`` origin / ``[grid]`` of a
+    config (the rigid formulation's road when no springs.nc is given)."""
+    from tyreroad.contact.interface.springs import discretise
+    from tyreroad.contact.road.windows import load_road
 
-    ds = open_dataset(path)
-    for name in ("total_force", "resistance_force", "approach", "element_force"):
-        if name not in ds:
-            raise DatasetError(f"{path} has no {name}: not a rolling.nc", "pass a rolling.nc")
-    return ds
+    road = load_road(cfg.road, base_dir)
+    samples = discretise(
+        road,
+        cfg.road.origin,
+        cfg.grid.element_size,
+        cfg.grid.elements,
+        cfg.road.max_missing_fraction,
+    )
+    nx, ny = cfg.grid.elements
+    return np.asarray(samples.z_max, float).reshape(ny, nx)
+
+
+def read_rolling(path) -> xr.Dataset:
+    """Read and validate a rolling.nc (:data:`tyreroad.schema.ROLLING`)."""
+    from tyreroad.schema import ROLLING, read_dataset
+
+    return read_dataset(path, ROLLING)
 
 
 __all__ = [
@@ -265,6 +221,5 @@ __all__ = [
     "force_psd",
     "read_rolling",
     "rolling_dataset",
-    "rolling_from_dict",
     "third_octave_levels",
 ]
