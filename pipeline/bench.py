@@ -30,6 +30,7 @@ MODULES = (
     "tyreroad.tread_model.bench",
     "tyreroad.contact.interface.bench",
     "tyreroad.contact.solver.bench",
+    "tyreroad.contact.solver.bench_rolling",
 )
 KEY_METRICS = 4  # metrics per row in the table; the JSON has them all
 

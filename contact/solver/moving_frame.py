@@ -315,3 +315,32 @@ def steady_rolling(
         float(np.sum(force * xi[None, :]) / total) if total > 0 else 0.0,
         (mat @ force.ravel()).reshape(ny, nx),
     )
+
+
+def resistance_curve(
+    layer: TreadLayer,
+    speeds: np.ndarray,
+    radius: float,
+    crown_radius: float,
+    element_size: float,
+    shape: tuple[int, int],
+    load: float,
+    oversampling: int = 2,
+    workers: int = 2,
+) -> np.ndarray:
+    """Rolling resistance coefficient [1] at each of ``speeds`` [m s-1] by the moving-frame
+    method, as a dask sweep (one task per speed; ``workers`` local processes, 0: serial)."""
+    import dask
+
+    tasks = [
+        dask.delayed(steady_rolling)(
+            layer, float(v), radius, crown_radius, element_size, shape, load=load,
+            oversampling=oversampling,
+        )
+        for v in speeds
+    ]
+    if workers:
+        results = dask.compute(*tasks, scheduler="processes", num_workers=workers)
+    else:
+        results = dask.compute(*tasks, scheduler="synchronous")
+    return np.array([r.coefficient for r in results])

@@ -1,0 +1,153 @@
+"""Benchmark cases of rolling contact (``tyreroad bench``).
+
+- ``rolling.block_20x20``: a crowned wheel rolling a 20 x 20-element contact window (1 mm
+  elements) over a rough strip, nonlinear springs (F = c zeta^1.5), 256-sample Zener Green's
+  functions at 51.2 kHz; the time-stepping loop's steps/s (target 5,000; that needs a compiled
+  per-step engine: this is the Python path of contact.solver.rolling).
+- ``rolling.footprint_window`` (slow): ~10,000 elements in the moving window (125 x 80 columns x
+  rows), rigid contact, steps/s (target 200) and peak memory.
+- ``rolling.moving_frame_20_speeds``: the moving-frame (Doppler) resistance-speed curve, 20
+  speeds (target < 10 s).
+
+Floor of a rolling step (per step, :func:`rolling_floor`): the history term of the live segments
+(:func:`tyreroad.contact.solver.history.spectral_cost` on a segment grid, times the ~2-3 live
+segments) plus the per-step solve, at least one product with the dense window compliance per
+Newton iteration (M^2 doubles streamed: 400 elements 1.3 MB; 10,000 elements do not fit a dense
+matrix and use FFT products, ~5 per iteration) and, under a load, ~3 solves for the approach.
+"""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+import numpy as np
+
+from tyreroad.bench import BenchCase
+from tyreroad.contact.interface.laws import PowerLawSprings, TabulatedSprings
+from tyreroad.contact.solver.bench import machine_rates
+from tyreroad.contact.solver.history import spectral_cost
+from tyreroad.contact.solver.rolling import Wheel, roll
+from tyreroad.tread_model.love import element_influence
+
+E, NU, A = 25e6, 0.48, 1e-3
+FS = 51200.0
+DT = 1.0 / FS
+
+
+def _zener(static: np.ndarray, ng: int = 256, ratio: float = 3.0, tau: float = 1e-4):
+    t = DT * np.arange(ng + 1)
+    s = 1.0 / ratio + (1.0 - 1.0 / ratio) * (1.0 - np.exp(-t / tau))
+    s[0] = 0.0
+    h = np.diff(s)
+    h[-1] += 1.0 - h.sum()
+    return h[:, None, None] * static[None] / DT
+
+
+def _static(ny: int, nx: int) -> np.ndarray:
+    return element_influence(A * np.arange(-(nx - 1), nx), A * np.arange(-(ny - 1), ny), A, E, NU)
+
+
+def rolling_floor(ny: int, window: int, reach: int, ng: int, iterations: float) -> dict:
+    """Seconds per step at the measured machine rates (see the module docstring)."""
+    flops_rate, bandwidth = machine_rates()
+    width = (window + reach) + window + reach
+    cost = spectral_cost(ng, (ny, width))
+    live = 2.5
+    history = live * max(cost["flops"] / flops_rate, cost["bytes"] / bandwidth)
+    m = ny * window
+    solve = iterations * 8.0 * m * m / bandwidth if m <= 2000 else iterations * 5 * (
+        2.5 * 4 * m * np.log2(4 * m) / flops_rate
+    )
+    return {"floor_seconds_per_step": history + solve, "history_floor": history,
+            "solve_floor": solve}  # fmt: skip
+
+
+def _run(ny, nx, window, steps, formulation, law, load, ng=256, radius=0.3, crown=0.1):
+    static = _static(min(ny, 20), 20)
+    g = _zener(static, ng)
+    rng = np.random.default_rng(3)
+    road = 2e-5 * rng.standard_normal((ny, nx))
+    wheel = Wheel(speed=20.0, radius=radius, crown_radius=crown, start=0.03, load=load)
+    # warm-up (compilation, plans) on a short run, then the timed one
+    roll(g, DT, road, A, wheel, 4, law, formulation, window)
+    tracemalloc.start()
+    t = time.perf_counter()
+    r = roll(g, DT, road, A, wheel, steps, law, formulation, window)
+    seconds = time.perf_counter() - t
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return r, seconds, peak, g
+
+
+def block_20x20() -> dict:
+    ny, window, steps = 20, 20, 200
+    law = TabulatedSprings.from_law(PowerLawSprings(2e8), ny * 400, 1e-4, 128)
+    r, seconds, peak, g = _run(
+        ny, 400, window, steps, "springs", law, 40.0, radius=0.05, crown=0.05
+    )
+    rate = steps / seconds
+    floor = rolling_floor(ny, window, 19, g.shape[0], 5.0)
+    return {
+        "seconds": seconds,
+        "steps_per_second": rate,
+        "target_steps_per_second": 5000.0,
+        "floor_steps_per_second": 1.0 / floor["floor_seconds_per_step"],
+        "fraction_of_floor": rate * floor["floor_seconds_per_step"],
+        "active_elements_mean": float(np.mean(r.active_elements)),
+        "peak_memory_mib": peak / 2**20,
+    }
+
+
+def footprint_window() -> dict:
+    ny, window, steps = 80, 125, 10
+    r, seconds, peak, g = _run(ny, 400, window, steps, "rigid", None, 3000.0, crown=0.5)
+    rate = steps / seconds
+    floor = rolling_floor(ny, window, 19, g.shape[0], 10.0)
+    return {
+        "seconds": seconds,
+        "steps_per_second": rate,
+        "target_steps_per_second": 200.0,
+        "floor_steps_per_second": 1.0 / floor["floor_seconds_per_step"],
+        "window_elements": ny * window,
+        "active_elements_mean": float(np.mean(r.active_elements)),
+        "peak_memory_mib": peak / 2**20,
+    }
+
+
+def moving_frame_curve() -> dict:
+    from tyreroad.contact.solver.moving_frame import TreadLayer, resistance_curve
+    from tyreroad.tread_model.modulus import ZenerModulus
+
+    layer = TreadLayer(0.004, NU, 1100.0, "bonded", ZenerModulus(E, 3 * E, 1e-3))
+    speeds = np.geomspace(0.1, 40.0, 20)
+    t = time.perf_counter()
+    mu = resistance_curve(layer, speeds, 0.05, 0.05, 5e-4, (14, 24), 12.0, workers=2)
+    seconds = time.perf_counter() - t
+    return {
+        "seconds": seconds,
+        "speeds": len(speeds),
+        "peak_coefficient": float(np.max(mu)),
+        "peak_speed": float(speeds[int(np.argmax(mu))]),
+    }
+
+
+CASES: list[BenchCase] = [
+    BenchCase(
+        "rolling.block_20x20",
+        "rolling, 20x20 window, springs, rough strip, Ng = 256: steps/s (target 5,000)",
+        block_20x20,
+    ),
+    BenchCase(
+        "rolling.footprint_window",
+        "rolling, 125x80 = 10,000-element window, rigid: steps/s (target 200) and memory",
+        footprint_window,
+        slow=True,
+    ),
+    BenchCase(
+        "rolling.moving_frame_20_speeds",
+        "moving-frame (Doppler) resistance-speed curve, 20 speeds",
+        moving_frame_curve,
+        target_seconds=10.0,
+    ),
+]
