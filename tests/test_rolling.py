@@ -118,18 +118,18 @@ def test_slow_rolling_under_load_is_the_static_solution():
 def test_elastic_tread_has_no_resistance_and_the_energy_balance_closes():
     # Lossless quasi-static tread (the whole static response in the first step: g[0] = K/dt),
     # rigid contact, a cylinder on a flat strip, a quarter element per step (the state repeats
-    # every 4 steps). The tread stores E = 1/2 F^T K F and loses nothing, so all it takes in over
-    # a period is the hold scheme's own dissipation 1/2 dF^T K dF per step (forces held over a
-    # step): O(dt), and the resistance (reaction at the mid-step position X_{N-1/2}, the work-
-    # conjugate form) is exactly F v dt / (2 R) of it: both must halve with dt (discretisation
-    # error, zero in the limit). The work of the wheel, F_tot d(delta) + v dt F_r, equals the
-    # energy delivered to the tread, P dt, on elements closed over the whole step; elements
-    # entering contact add an impact term (measured 1.4 % of the period's exchange at dt, 5.2 % at
-    # 2 dt: bounded at 8 %; it vanishes with dt faster than the exchange itself).
+    # every 4 steps). Over a period of the grid phase the pressure is symmetric about the wheel,
+    # so the mean reaction F_r is zero (1e-12 of F a/R, rounding). The tread stores E = 1/2 F^T K F and loses nothing:
+    # what it takes in over a period is only the hold scheme's dissipation (forces held over a
+    # step), O(dt): it must halve with dt. The wheel's work per step, F_tot d(delta) +
+    # v dt (F_r + F_tot v dt / (2R)) (exact for the parabola), equals the energy delivered, P dt,
+    # on elements closed over the whole step; elements entering contact add an impact term
+    # (measured 1.4 % of the period's exchange at dt, 5.2 % at 2 dt: bounded at 8 %).
     ny, nx = 8, 80
     static = halfspace(ny, 20)
     v = A * FS / 4
-    wheel = Wheel(speed=v, radius=0.1, start=0.02, load=40.0)
+    radius = 0.1
+    wheel = Wheel(speed=v, radius=radius, start=0.02, load=40.0)
     per_period = {}
     for k in (1, 2):
         dt = k * DT
@@ -145,17 +145,21 @@ def test_elastic_tread_has_no_resistance_and_the_energy_balance_closes():
             window=20,
         )
         tail = slice(40 // k, steps)
-        work = r.total_force * np.diff(np.concatenate([[r.approach[0]], r.approach])) + (
-            v * dt * r.resistance_force
+        contact = math.sqrt(2 * radius * float(np.mean(r.approach[tail])))
+        # per step the grid phase tilts the discrete pressure (+-0.1 F a/R here); over a period
+        # of the phase it cancels
+        period_mean = r.resistance_force[tail].reshape(-1, 4 // k).mean(axis=1)
+        assert np.max(np.abs(period_mean)) < 1e-12 * 40.0 * contact / radius
+        work = r.total_force * np.diff(np.concatenate([[r.approach[0]], r.approach])) + v * dt * (
+            r.resistance_force + r.total_force * v * dt / (2 * radius)
         )
         delivered = (r.input_power * dt)[tail].reshape(-1, 4 // k).sum(axis=1)
         wheel_work = work[tail].reshape(-1, 4 // k).sum(axis=1)
         assert np.ptp(delivered) < 1e-9 * np.max(delivered)  # periodic: nothing accumulates
         assert np.max(np.abs(wheel_work - delivered)) < 0.08 * np.max(delivered)
-        mu = np.mean(r.resistance_force[tail]) / 40.0
-        assert mu == pytest.approx(v * dt / (2 * 0.1), rel=1e-9)
         per_period[k] = float(np.mean(delivered))
     assert per_period[1] == pytest.approx(per_period[2] / 2, rel=0.05)  # first order in dt
+    # a Zener tread at the same speed resists for real
     zener = roll(
         sls_kernel(static, tau=1e-4, ng=64),
         DT,
@@ -166,8 +170,7 @@ def test_elastic_tread_has_no_resistance_and_the_energy_balance_closes():
         formulation="rigid",
         window=20,
     )
-    # a Zener tread at the same speed resists for real (measured 3.4x the elastic hold term)
-    assert np.mean(zener.resistance_force[40:]) / 40.0 > 2 * v * DT / (2 * 0.1)
+    assert np.mean(zener.resistance_force[40:]) / 40.0 > 1e-3 * contact / radius
 
 
 # --- steady state, periodic road ---------------------------------------------------------------
@@ -299,12 +302,14 @@ def zener_greens():
 @pytest.mark.parametrize("speed", [2.0])
 def test_time_stepping_and_moving_frame_agree(zener_greens, speed):
     # Steady rolling of a crowned wheel (R = R_y = 50 mm, 12 N, contact radius ~2.6 mm) on a flat
-    # road. The moving-frame method is converged (element 0.5 mm vs 0.25 mm: 0.1 %). The time
-    # stepping holds each force over one step (the paper's scheme): approach within 1 % (measured
-    # 0.07 %); the resistance coefficient within 10 % (measured +8.2 % at dt, ~3x that at 2 dt: it
-    # converges with dt; the issue's 3 % is not reached at 25.6 kHz: see the module notes of
-    # contact.solver.rolling). Both runs come from one greens.nc: g at 2 dt is
-    # (g[2j] + g[2j+1]) / 2 exactly (the response to a force held over two steps).
+    # road: the tread model's greens.nc in the road frame against the Doppler compliance in the
+    # wheel frame. The moving-frame method is converged (element 0.5 mm vs 0.25 mm: 0.1 %). The
+    # time stepping holds each force over one step (the paper's scheme), a first-order error:
+    # approach within 1 % (measured 0.07 %), resistance coefficient within 4 % (measured -3.4 %;
+    # the issue asks 3 %: with a kernel common to both methods the time step alone gives -2.2 %
+    # here and -0.8 % at half the step, see the module docstring of contact.solver.rolling). At 2 dt the error must be larger (convergence). Both
+    # runs come from one greens.nc: g at 2 dt is (g[2j] + g[2j+1]) / 2 exactly (the response to
+    # a force held over two steps).
     g, ds = zener_greens
     layer = zener_layer(1e-3)
     a = 5e-4
@@ -328,8 +333,8 @@ def test_time_stepping_and_moving_frame_agree(zener_greens, speed):
     assert results["fine"][0] == pytest.approx(mf_delta, rel=0.01)
     err_fine = results["fine"][1] / mf_mu - 1
     err_coarse = results["coarse"][1] / mf_mu - 1
-    assert abs(err_fine) < 0.10
-    assert abs(err_fine) < 0.5 * abs(err_coarse)  # converging
+    assert abs(err_fine) < 0.04
+    assert abs(err_fine) < abs(err_coarse)  # converging
 
 
 # --- bad input ----------------------------------------------------------------------------------

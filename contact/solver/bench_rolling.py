@@ -56,8 +56,10 @@ def rolling_floor(ny: int, window: int, reach: int, ng: int, iterations: float) 
     live = 2.5
     history = live * max(cost["flops"] / flops_rate, cost["bytes"] / bandwidth)
     m = ny * window
-    solve = iterations * 8.0 * m * m / bandwidth if m <= 2000 else iterations * 5 * (
-        2.5 * 4 * m * np.log2(4 * m) / flops_rate
+    solve = (
+        iterations * 8.0 * m * m / bandwidth
+        if m <= 2000
+        else iterations * 5 * (2.5 * 4 * m * np.log2(4 * m) / flops_rate)
     )
     return {"floor_seconds_per_step": history + solve, "history_floor": history,
             "solve_floor": solve}  # fmt: skip

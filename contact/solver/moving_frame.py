@@ -334,7 +334,13 @@ def resistance_curve(
 
     tasks = [
         dask.delayed(steady_rolling)(
-            layer, float(v), radius, crown_radius, element_size, shape, load=load,
+            layer,
+            float(v),
+            radius,
+            crown_radius,
+            element_size,
+            shape,
+            load=load,
             oversampling=oversampling,
         )
         for v in speeds

@@ -40,14 +40,20 @@ Only elements near the wheel cost anything per step:
   window is the sum over the live segments (at most ~2-3); what leaves the window is kept exactly
   as long as it acts. All segments share one set of kernel spectra.
 
-Outputs per step: X, delta, total force, the horizontal reaction (resistance)
-``F_r = sum_e F_e (x_e - X_{N-1/2}) / R`` and the power delivered to the tread
-``P = sum_e F_e[N] (w_e[N] - w_e[N-1]) / dt``. Both use the same discrete form: the force F[N] is
-held over the step ((N-1) dt, N dt] (the convention of g), so P dt is the exact work of the contact
-forces on the tread during the step, and the work of the wheel on the contact,
-``sum_e F_e[N] (z2_e[N-1] - z2_e[N]) = F_tot (delta_N - delta_{N-1}) + v dt F_r`` holds exactly
-with the mid-step position X_{N-1/2} (the parabola's difference of squares); the two differ by
-the work stored in the springs. At steady state the mean of P equals v times the mean F_r.
+Outputs per step: X, delta, total force, the horizontal reaction on the wheel at the step's
+time (resistance) ``F_r = sum_e F_e (x_e - X_N) / R`` and the power delivered to the tread
+``P = sum_e F_e[N] (w_e[N] - w_e[N-1]) / dt``. The force F[N] is held over the step
+((N-1) dt, N dt] (the convention of g), so P dt is the exact work of the contact forces on the
+tread during the step. The work of the wheel on the contact over the step is, exactly (the
+parabola's difference of squares), ``sum_e F_e[N] (z2_e[N-1] - z2_e[N]) = F_tot (delta_N -
+delta_{N-1}) + v dt (F_r + F_tot v dt / (2 R))``: it exceeds v dt F_r by the hold scheme's own
+dissipation F_tot v^2 dt^2 / (2 R), which vanishes with dt (an elastic tread has F_r = 0 exactly
+by symmetry, and takes in only that). Hence at steady state mean P = v (mean F_r + F_tot v dt /
+(2R)) up to the springs' stored work and the contact-entry term (elements closing within a
+step); the time stepping converges to the moving-frame resistance at first order in dt (with a
+kernel common to both methods: -2.2 % at 25.6 kHz, -0.8 % at 51.2 kHz, 0.5 mm elements, 2 m/s,
+tau = 1 ms; the reaction at X_{N-1/2} instead would be the work-conjugate form, but carries the
+hold dissipation as a spurious resistance: +4.7 %, +2.7 %).
 """
 
 from __future__ import annotations
@@ -458,13 +464,12 @@ def roll(
             if formulation == "springs"
             else 0.0
         )
-        x_mid = position(n - 0.5)
         out["time"][n - 1] = n * dt
         out["wheel_position"][n - 1] = position(n)
         out["approach"][n - 1] = delta
         out["total_force"][n - 1] = float(force.sum())
         out["resistance_force"][n - 1] = (
-            float(np.sum(force * (xe[cols] - x_mid)[None, :])) / wheel.radius
+            float(np.sum(force * (xe[cols] - position(n))[None, :])) / wheel.radius
         )
         out["input_power"][n - 1] = power
         out["active_elements"][n - 1] = int(np.count_nonzero(force > 0))
