@@ -119,7 +119,8 @@ def test_elastic_tread_has_no_resistance_and_the_energy_balance_closes():
     # Lossless quasi-static tread (the whole static response in the first step: g[0] = K/dt),
     # rigid contact, a cylinder on a flat strip, a quarter element per step (the state repeats
     # every 4 steps). Over a period of the grid phase the pressure is symmetric about the wheel,
-    # so the mean reaction F_r is zero (1e-12 of F a/R, rounding). The tread stores E = 1/2 F^T K F and loses nothing:
+    # so the mean reaction F_r is zero (1e-12 of F a/R, rounding). The tread stores
+    # E = 1/2 F^T K F and loses nothing:
     # what it takes in over a period is only the hold scheme's dissipation (forces held over a
     # step), O(dt): it must halve with dt. The wheel's work per step, F_tot d(delta) +
     # v dt (F_r + F_tot v dt / (2R)) (exact for the parabola), equals the energy delivered, P dt,
@@ -307,9 +308,9 @@ def test_time_stepping_and_moving_frame_agree(zener_greens, speed):
     # time stepping holds each force over one step (the paper's scheme), a first-order error:
     # approach within 1 % (measured 0.07 %), resistance coefficient within 4 % (measured -3.4 %;
     # the issue asks 3 %: with a kernel common to both methods the time step alone gives -2.2 %
-    # here and -0.8 % at half the step, see the module docstring of contact.solver.rolling). At 2 dt the error must be larger (convergence). Both
-    # runs come from one greens.nc: g at 2 dt is (g[2j] + g[2j+1]) / 2 exactly (the response to
-    # a force held over two steps).
+    # here and -0.8 % at half the step, see the module docstring of contact.solver.rolling).
+    # At 2 dt the error must be larger (convergence). Both runs come from one greens.nc: g at
+    # 2 dt is (g[2j] + g[2j+1]) / 2 exactly (the response to a force held over two steps).
     g, ds = zener_greens
     layer = zener_layer(1e-3)
     a = 5e-4
