@@ -227,9 +227,14 @@ def test_the_real_registry_keeps_the_keys_of_before():
         "contact", config.section_toml("contact"), {"greens_key": greens, "springs_key": springs}
     )
     assert [k[0] for k in keys.values()] == [greens, springs, contact]
-    assert REGISTRY.sections() == ("tread", "grid", "greens", "road", "springs", "contact")
-    assert [REGISTRY[s].output_name for s in REGISTRY] == ["greens.nc", "springs.nc", "contact.nc"]
-    assert [REGISTRY[s].command.name for s in REGISTRY] == ["green", "springs", "contact"]
+    # the rolling stage (registered after them) runs only for a config with [rolling]
+    assert REGISTRY.sections() == (
+        "tread", "grid", "greens", "road", "springs", "contact", "rolling"
+    )  # fmt: skip
+    assert [REGISTRY[s].output_name for s in REGISTRY] == [
+        "greens.nc", "springs.nc", "contact.nc", "rolling.nc"
+    ]  # fmt: skip
+    assert [REGISTRY[s].command.name for s in REGISTRY] == ["green", "springs", "contact", "roll"]
 
 
 def _bundled_road() -> Path:

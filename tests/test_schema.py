@@ -120,7 +120,7 @@ def test_schema_lookup_and_declarations():
     assert schema_of("greens") is GREENS and schema_of("out/springs.nc") is SPRINGS
     assert schema_of(Path("contact.nc")) is CONTACT
     with pytest.raises(KeyError):
-        schema_of("rolling.nc")
+        schema_of("no_such_kind.nc")
     for schema in SCHEMAS.values():
         for var in schema.variables:  # a coordinate is indexed by itself
             assert not var.coordinate or var.dims == (var.name,), var.name

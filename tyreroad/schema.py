@@ -562,7 +562,7 @@ ROLLING = Schema(
             "frame_offset", ("frame",), "m", "x of the map's centre column minus the wheel centre X"
         ),
         Variable("time", ("time",), "s", "time", required=True, coordinate=True),
-        Variable("frame_time", ("frame",), "s", "time of the force map", coordinate=True),
+        Variable("frame_time", ("frame",), "s", "time of the force map"),
         Variable("x", ("x",), "m", "x from the map's centre column (wheel frame)", coordinate=True),
         Variable("y", ("y",), "m", "y from the wheel centre", coordinate=True),
     ),

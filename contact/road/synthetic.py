@@ -235,7 +235,18 @@ class ProfileRecipe:
 
 
 def profile_heights(recipe: ProfileRecipe) -> np.ndarray:
-    """Heights ``z[iy, ix]`` [m] of a :class:`ProfileRecipe` (samples at x = (ix + 1/2) dx)."""
+    """Heights of a :class:`ProfileRecipe`, sampled at x = (ix + 1/2) dx.
+
+    Parameters
+    ----------
+    recipe : ProfileRecipe
+        The flat or sinusoid recipe.
+
+    Returns
+    -------
+    ndarray
+        ``z[iy, ix]`` [m].
+    """
     ny, nx = recipe.shape
     x = (np.arange(nx) + 0.5) * recipe.resolution
     row = recipe.amplitude * np.sin(2 * np.pi * x / recipe.wavelength)
