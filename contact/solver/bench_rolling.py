@@ -9,6 +9,13 @@
 - ``rolling.moving_frame_20_speeds``: the moving-frame (Doppler) resistance-speed curve, 20
   speeds (target < 10 s).
 
+Measured (2026-12, 2 cores shared with other jobs, load average ~10, OPENBLAS_NUM_THREADS=1,
+one run each): block 27 steps/s (floor ~1,300 steps/s: 2 % of it; the target 5,000 needs the
+compiled per-step engine); footprint window 0.24 steps/s with ~2,500 elements in contact (the
+rigid per-step solve by conjugate gradients, repeated by the load's Newton; floor ~57 steps/s;
+peak memory 1 GB); moving-frame curve of 20 speeds 19.5-22.6 s (target < 10 s; ~0.5-1.5 s per
+speed for the U_z grid and the LCP).
+
 Floor of a rolling step (per step, :func:`rolling_floor`): the history term of the live segments
 (:func:`tyreroad.contact.solver.history.spectral_cost` on a segment grid, times the ~2-3 live
 segments) plus the per-step solve, at least one product with the dense window compliance per
@@ -70,7 +77,7 @@ def _run(ny, nx, window, steps, formulation, law, load, ng=256, radius=0.3, crow
     g = _zener(static, ng)
     rng = np.random.default_rng(3)
     road = 2e-5 * rng.standard_normal((ny, nx))
-    wheel = Wheel(speed=20.0, radius=radius, crown_radius=crown, start=0.03, load=load)
+    wheel = Wheel(speed=20.0, radius=radius, crown_radius=crown, start=0.08, load=load)
     # warm-up (compilation, plans) on a short run, then the timed one
     roll(g, DT, road, A, wheel, 4, law, formulation, window)
     tracemalloc.start()
@@ -94,8 +101,8 @@ def block_20x20() -> dict:
         "seconds": seconds,
         "steps_per_second": rate,
         "target_steps_per_second": 5000.0,
-        "floor_steps_per_second": 1.0 / floor["floor_seconds_per_step"],
-        "fraction_of_floor": rate * floor["floor_seconds_per_step"],
+        "floor_steps_per_second": float(1.0 / floor["floor_seconds_per_step"]),
+        "fraction_of_floor": float(rate * floor["floor_seconds_per_step"]),
         "active_elements_mean": float(np.mean(r.active_elements)),
         "peak_memory_mib": peak / 2**20,
     }
@@ -110,7 +117,7 @@ def footprint_window() -> dict:
         "seconds": seconds,
         "steps_per_second": rate,
         "target_steps_per_second": 200.0,
-        "floor_steps_per_second": 1.0 / floor["floor_seconds_per_step"],
+        "floor_steps_per_second": float(1.0 / floor["floor_seconds_per_step"]),
         "window_elements": ny * window,
         "active_elements_mean": float(np.mean(r.active_elements)),
         "peak_memory_mib": peak / 2**20,
