@@ -388,3 +388,34 @@ def test_bad_rolling_input_is_refused_with_a_fix():
     layer = zener_layer(1e-3)
     with pytest.raises(InputError, match="shear wave speed"):
         steady_rolling(layer, 100.0, 0.05, 0.05, 5e-4, (8, 8), load=1.0)
+
+
+def test_wheel_mass_settles_to_the_constant_load_solution():
+    # With a wheel mass the approach is a degree of freedom (m delta'' = load - F, implicit
+    # Newmark): started at rest in static equilibrium, it is set swinging by the change from
+    # standing to rolling and must oscillate about the constant-load solution, so that over the
+    # last 3 ms the mean force is the load within 1 % and the mean approach the constant-load
+    # approach within 1 % (the swing, undamped by the scheme, is damped by the tread's loss).
+    ny, nx = 8, 160
+    g = sls_kernel(halfspace(ny, 16), tau=1e-4, ng=48)
+    common = dict(speed=2.0, radius=0.05, crown_radius=0.05, start=0.012, load=8.0)
+    steps = 300
+    loaded = roll(
+        g, DT, np.zeros((ny, nx)), A, Wheel(**common), steps, formulation="rigid", window=12
+    )
+    massive = roll(
+        g,
+        DT,
+        np.zeros((ny, nx)),
+        A,
+        Wheel(**common, wheel_mass=0.01),
+        steps,
+        formulation="rigid",
+        window=12,
+    )
+    tail = slice(steps - 77, steps)
+    assert np.ptp(massive.total_force) > 1e-3 * 8.0  # it does move
+    assert np.mean(massive.total_force[tail]) == pytest.approx(8.0, rel=0.01)
+    assert np.mean(massive.approach[tail]) == pytest.approx(
+        np.mean(loaded.approach[tail]), rel=0.01
+    )
