@@ -310,8 +310,8 @@ def test_time_stepping_and_moving_frame_agree(zener_greens, speed):
     # +0.95 %; the issue asks 3 %). With a kernel common to both methods the time step alone gives
     # -2.2 % at this dt and -0.8 % at dt/2 (coarser dt: more negative); with the tread model's
     # greens.nc the trend with dt is the other way, so part of the difference comes from the
-    # greens' time-domain record, not from the time stepping (open). Both runs come from one greens.nc: g at 2 dt is
-    # (g[2j] + g[2j+1]) / 2 exactly (the response to a force held over two steps).
+    # greens' time-domain record, not from the time stepping (open). Both runs come from one
+    # greens.nc: g at 2 dt is (g[2j] + g[2j+1]) / 2 exactly (a force held over two steps).
     g, ds = zener_greens
     layer = zener_layer(1e-3)
     a = 5e-4
