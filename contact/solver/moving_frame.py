@@ -45,7 +45,7 @@ import scipy.fft
 import scipy.linalg
 
 from tyreroad.errors import InputError, SolverError
-from tyreroad.tread_model.layer import surface_compliance
+from tyreroad.tread_model.layer import plane_strain_modulus, surface_compliance
 from tyreroad.tread_model.love import element_influence
 
 
@@ -107,7 +107,7 @@ def doppler_kernel(
     nu = layer.poisson_ratio
     # tail modulus: the element-scale Doppler frequency; exact subtraction at speed 0
     e_tail = float(np.real(layer.modulus(np.array([speed * np.pi / a]))[0]))
-    e_star_tail = e_tail / (1.0 - nu**2)
+    e_star_tail = float(plane_strain_modulus(e_tail, nu))
     kpos = np.where(kk == 0.0, 1.0, kk)
     with np.errstate(invalid="ignore", over="ignore"):
         # U_z depends on |k| and omega = -v k_x only: the rows k_y and -k_y are equal
