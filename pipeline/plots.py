@@ -837,16 +837,22 @@ def plot_rolling_spectrum(ds: xr.Dataset, out_dir: Path) -> list[Path]:
     steady = float(ds.attrs.get("steady_state_time", 0.0))
     part = ds["time"].values >= steady
     dt = float(ds.attrs["time_step"])
-    force = ds["total_force"].values[part]
+    # under a constant load without wheel mass the total force is the load at every step: then
+    # the fluctuating excitation is the horizontal one (the resistance force)
+    name = "total_force"
+    total = ds["total_force"].values
+    if np.ptp(total) <= 1e-6 * max(abs(float(np.mean(total))), 1e-300):
+        name = "resistance_force"
+    force = ds[name].values[part]
     if force.size < 16:
-        force = ds["total_force"].values
+        force = ds[name].values
     f, p = force_psd(force, dt)
     centres, levels = third_octave_levels(f, p)
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6))
     ax1.semilogy(f[1:], np.maximum(p[1:], 1e-300), lw=0.8)
     ax1.set_xlabel("frequency [Hz]")
     ax1.set_ylabel("force PSD [N^2/Hz]")
-    ax1.set_title("Contact force spectrum (steady part, mean removed)")
+    ax1.set_title(f"Spectrum of {name.replace('_', ' ')} (steady part, mean removed)")
     if centres.size:
         ax2.bar(np.arange(centres.size), np.where(np.isfinite(levels), levels, np.nan))
         ax2.set_xticks(np.arange(centres.size))
