@@ -8,6 +8,55 @@ from dataclasses import dataclass
 from tyreroad.config import Section, check, option
 
 
+def deepest_approach(cfg: ContactConfig) -> float:
+    """The largest approach a contact config asks for [m] (ramp, or a history's preload plus
+    amplitude).
+
+    Parameters
+    ----------
+    cfg : ContactConfig
+        The loading.
+    """
+    if cfg.loading == "history" and cfg.history in ("harmonic", "impulse"):
+        return cfg.preload + cfg.amplitude
+    if cfg.loading == "history" and cfg.history == "ramp":
+        return max(cfg.max_approach, cfg.speed * cfg.duration)
+    return cfg.max_approach
+
+
+# Largest approach as a fraction of the tread thickness: beyond a nominal compressive strain of
+# 50 % the small-strain (linear) layer model and the springs' punch solution mean nothing, and an
+# approach of the whole thickness would press the tread through to its base.
+MAX_APPROACH_FRACTION = 0.5
+
+
+def check_approach(cfg: ContactConfig, thickness: float, where: str = "the tread") -> None:
+    """Refuse an approach beyond ``MAX_APPROACH_FRACTION`` of the tread thickness.
+
+    Parameters
+    ----------
+    cfg : ContactConfig
+        The loading.
+    thickness : float
+        Tread thickness [m].
+    where : str
+        What the thickness belongs to (for the message).
+    """
+    deepest = deepest_approach(cfg)
+    if deepest > MAX_APPROACH_FRACTION * thickness:
+        from tyreroad.errors import ConfigError
+
+        deeper = "deeper than the tread" if deepest >= thickness else "over half of it"
+        raise ConfigError(
+            f"contact.max_approach: the approach reaches {deepest:g} m into {where} of "
+            f"thickness {thickness:g} m ({deeper}): a linear layer cannot be compressed by "
+            f"more than {100 * MAX_APPROACH_FRACTION:g} % of its thickness",
+            f"lower contact.max_approach (or preload + amplitude) below "
+            f"{MAX_APPROACH_FRACTION * thickness:g} m, typically a few percent of the thickness "
+            "(the paper: 2e-4 m into 0.01 m)",
+        )
+
+
 @dataclass(frozen=True)
 class SyntheticRoadConfig(Section):
     """A seeded random self-affine road (used when [road] names no file)."""

@@ -201,8 +201,13 @@ class Cache:
             info = json.loads(manifest.read_text())
             expected, size = info["sha256"], int(info["size"])
             version = info["manifest_version"]
+            stored_key, stored_stage = info["key"], info["stage"]
         except (OSError, ValueError, KeyError, TypeError):
             self._discard(stage, key, "unreadable manifest")
+            return None
+        if stored_key != key or stored_stage != stage:
+            # a valid entry of other inputs under this name (files swapped or copied by hand)
+            self._discard(stage, key, f"it holds the {stored_stage} entry {str(stored_key)[:12]}")
             return None
         if version != MANIFEST_VERSION:
             self._discard(stage, key, f"manifest version {version}, expected {MANIFEST_VERSION}")

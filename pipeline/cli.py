@@ -20,7 +20,7 @@ import warnings
 from pathlib import Path
 
 from tyreroad import __version__
-from tyreroad.errors import TyreroadError
+from tyreroad.errors import DatasetError, TyreroadError
 from tyreroad.progress import TerminalProgress
 
 
@@ -40,14 +40,23 @@ def _cmd_stage(args: argparse.Namespace) -> int:
     registry = _registry()
     stage = registry[args.stage]
     command = stage.command
-    check_output_path(args.output)
+    # every file the command reads (upstream datasets, file options) is safe from -o
+    given = [getattr(args, name, None) for name in stage.upstream]
+    for option in command.options:
+        if dict(option.kwargs).get("type") is Path:
+            given.append(getattr(args, option.flags[-1].lstrip("-").replace("-", "_"), None))
+    check_output_path(args.output, inputs=[args.config, *given])
     config = load_config(args.config)
     if command.prepare is not None:
         config = command.prepare(args, config)
+    if stage.name in ("greens", "springs"):
+        _check_budget(config, (stage.name,), args)
     upstream = {}
     for name in stage.upstream:
         path = getattr(args, name, None)
         upstream[name] = registry[name].read(path) if path is not None else None
+    if stage.name == "contact":
+        _check_contact_budget(config, upstream, args)
     if command.check is not None:
         for note in command.check(args, config, upstream):
             print(f"tyreroad {args.command}: warning: {note}", file=sys.stderr)
@@ -59,9 +68,17 @@ def _cmd_stage(args: argparse.Namespace) -> int:
 
 
 def _cmd_inspect(args: argparse.Namespace) -> int:
+    from tyreroad.integrity import problems
+    from tyreroad.ncio import open_dataset
     from tyreroad.pipeline.inspect import describe
 
     print(describe(args.file))
+    found = problems(open_dataset(args.file))
+    if found:
+        raise DatasetError(
+            f"{args.file} fails {len(found)} integrity check(s) (listed above)",
+            "the file is damaged or was edited; recreate it with the stage that made it",
+        )
     return 0
 
 
@@ -84,11 +101,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     [--scheduler tcp://H:P] [--workers N]``: all stages (or a [sweep]), cached, with figures."""
     # Here, above both run and sweep: run_sweep calls run_pipeline, so run.py must not import
     # sweep.py back.
+    from tyreroad.limits import check_config, check_workers
     from tyreroad.pipeline.config import load_config
-    from tyreroad.pipeline.run import run_pipeline
+    from tyreroad.pipeline.run import check_out_folder, run_pipeline
 
     config = load_config(args.config)
     use_cache = False if getattr(args, "no_cache", False) else None
+    workers = getattr(args, "workers", 2) if config.sweep.parameters else 1
+    if config.sweep.parameters:
+        check_workers(workers)
+    check_config(config, memory=args.memory_limit, time=args.time_limit, workers=max(workers, 1))
+    check_out_folder(args.out, [args.config])
     progress = TerminalProgress()
     if config.sweep.parameters:
         from tyreroad.pipeline.sweep import run_sweep
@@ -161,6 +184,34 @@ def _cmd_cache(args: argparse.Namespace) -> int:
     return main_cache(args, stages=tuple(_registry()))
 
 
+def _check_budget(cfg, stages: tuple[str, ...], args: argparse.Namespace) -> None:
+    from tyreroad.limits import check_config
+
+    check_config(cfg, stages, args.memory_limit, args.time_limit)
+
+
+def _check_contact_budget(cfg, upstream: dict, args: argparse.Namespace) -> None:
+    """The contact stage's estimate, from the grid and record of its datasets."""
+    from tyreroad.limits import contact_estimate, enforce, limits_with
+
+    greens, springs = upstream.get("greens"), upstream.get("springs")
+    if greens is None or springs is None:
+        return
+    elements = springs.sizes.get("x", 1) * springs.sizes.get("y", 1)
+    fs = float(greens.attrs["sampling_frequency"])
+    estimate = contact_estimate(cfg.contact, elements, greens.sizes["time"], fs)
+    enforce([estimate], limits_with(cfg.limits, args.memory_limit, args.time_limit))
+
+
+def _add_limits(p: argparse.ArgumentParser) -> None:
+    from tyreroad.limits import parse_bytes, positive_seconds
+
+    p.add_argument(
+        "--memory-limit", type=parse_bytes, help="memory budget, e.g. 8e9 or 8GB ([limits] memory)"
+    )
+    p.add_argument("--time-limit", type=positive_seconds, help="time budget [s] ([limits] time)")
+
+
 def _add_stage_command(sub, stage) -> None:
     """The subcommand of a registered stage: CONFIG, ``--<upstream>`` files, its options, -o."""
     command = stage.command
@@ -180,6 +231,7 @@ def _add_stage_command(sub, stage) -> None:
     for option in command.options:
         p.add_argument(*option.flags, **dict(option.kwargs))
     p.add_argument("-o", "--output", type=Path, default=Path(stage.output_name))
+    _add_limits(p)
     p.set_defaults(func=_cmd_stage, stage=stage.name)
 
 
@@ -203,6 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--scheduler", help="dask scheduler address tcp://HOST:PORT for a [sweep]")
     p.add_argument("--workers", type=int, default=2, help="local dask workers for a [sweep]")
+    _add_limits(p)
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("inspect", help="summary of a greens, springs or contact dataset")

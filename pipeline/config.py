@@ -14,6 +14,7 @@ from typing import Any
 from tyreroad.config import Section, dumps_toml, nearest, option, resolve_path
 from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
 from tyreroad.errors import ConfigError
+from tyreroad.limits import LimitsConfig
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
 
 
@@ -49,6 +50,7 @@ SECTIONS: dict[str, type[Section]] = {
     "contact": ContactConfig,
     "cache": CacheConfig,
     "sweep": SweepConfig,
+    "limits": LimitsConfig,
 }
 
 
@@ -69,6 +71,7 @@ class Config:
     contact: ContactConfig = field(default_factory=ContactConfig)
     cache: CacheConfig = field(default_factory=CacheConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
     base_dir: Path = field(default_factory=Path.cwd)
 
     def section_toml(self, *names: str) -> str:
@@ -136,7 +139,28 @@ def parse_config(data: dict[str, Any], base_dir: Path | None = None) -> Config:
     # The one place where config paths are resolved (~ and relative to the config's folder):
     # stages, cache keys and the config recorded in each dataset all see the same absolute path.
     resolved = {name: section.resolve_paths(base_dir) for name, section in sections.items()}
-    return Config(**resolved, base_dir=base_dir)
+    cfg = Config(**resolved, base_dir=base_dir)
+    cross_check(cfg, given=set(data))
+    return cfg
+
+
+def cross_check(cfg: Config, given: set[str]) -> None:
+    """The constraints between sections: the Green's function record against the tread's wave
+    transit, and (when [contact] is given) the approach against the tread thickness.
+
+    Parameters
+    ----------
+    cfg : Config
+        The whole config.
+    given : set of str
+        The sections the file gave (defaults of absent sections are not held against it).
+    """
+    from tyreroad.contact.config import check_approach
+    from tyreroad.tread_model.config import check_record
+
+    check_record(cfg.tread, cfg.grid, cfg.greens)
+    if "contact" in given and cfg.tread.base != "halfspace":
+        check_approach(cfg.contact, cfg.tread.thickness)
 
 
 def load_config(path: str | Path | None) -> Config:

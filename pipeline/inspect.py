@@ -280,6 +280,11 @@ def describe(path: str | os.PathLike) -> str:
             ) from None
         lines.append("numbers")
         lines += [f"  {line}" for line in body]
+    from tyreroad.integrity import problems
+
+    found = problems(ds, kind)
+    lines.append("checks   " + ("all passed" if not found else "FAILED:"))
+    lines += [f"  - {p}" for p in found]
     config = ds.attrs.get("config")
     if config:
         try:

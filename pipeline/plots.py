@@ -675,6 +675,27 @@ def plot_dataset(ds: xr.Dataset, out_dir: Path, road: xr.DataArray | None = None
     )
 
 
+def check_writable_folder(folder: Path, what: str) -> None:
+    """Refuse, before drawing, a figure folder that cannot be created or written.
+
+    Parameters
+    ----------
+    folder : Path
+        The figure folder.
+    what : str
+        The option that named it (for the message).
+    """
+    from tyreroad.ncio import check_output_path
+
+    probe = folder / ".tyreroad-write-probe"
+    existed = folder.exists()
+    try:
+        check_output_path(probe)
+    finally:
+        if not existed and folder.is_dir():
+            folder.rmdir()  # only probed: plot_dataset makes it again
+
+
 def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[Path]:
     """Figures of one dataset file into ``out_dir`` (default: beside the file).
 
@@ -697,6 +718,11 @@ def plot_file(path: str | Path, out_dir: str | Path | None = None) -> list[Path]
             f"{path}: not a tyreroad dataset (no tyreroad_kind attribute)",
             "pass a file written by tyreroad green/springs/contact/run",
         )
+    from tyreroad.integrity import require
+
+    require(ds, ds.attrs["tyreroad_kind"], path)
+    target = Path(out_dir) if out_dir else path.parent / f"{path.stem}_figures"
+    check_writable_folder(target, "--out")
     return plot_dataset(ds, Path(out_dir) if out_dir else path.parent / f"{path.stem}_figures")
 
 

@@ -50,6 +50,10 @@ def place_file(source: Path, target: Path) -> Path:
         ``target``.
     """
     target.parent.mkdir(parents=True, exist_ok=True)
+    if target.exists() and os.path.samefile(source, target):
+        # already this very file (a warm rerun): renaming a second link onto it would be a
+        # POSIX no-op that leaves the temporary link behind
+        return target
     tmp = target.parent / f".{target.name}.{os.getpid()}.link.tmp"
     if tmp.exists():
         tmp.unlink()
@@ -59,6 +63,8 @@ def place_file(source: Path, target: Path) -> Path:
         except OSError:
             shutil.copy2(source, tmp)
         os.replace(tmp, target)
+        if tmp.exists():  # rename onto a link of the same inode does nothing (POSIX)
+            tmp.unlink()
     except BaseException:
         if tmp.exists():
             tmp.unlink()

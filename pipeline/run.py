@@ -104,6 +104,15 @@ def run_pipeline(
     if use_cache:
         try:
             directory.mkdir(parents=True, exist_ok=True)
+            from tyreroad.ncio import check_output_path
+
+            check_output_path(directory / "greens" / ".probe")
+        except InputError as exc:
+            raise InputError(
+                f"cannot use the cache folder {directory}: {exc.problem}",
+                "pass --cache-dir DIR (or [cache] directory, or $TYREROAD_CACHE) naming a "
+                "writable folder, or run with --no-cache",
+            ) from None
         except OSError as exc:
             raise InputError(
                 f"cannot use the cache folder {directory}: {exc.strerror or exc}",
@@ -113,6 +122,12 @@ def run_pipeline(
     cache = Cache(directory, log=log)
     keys = stage_keys(config, registry)
     plan = [registry[name] for name in keys]
+    manifest = None
+    if out is not None:  # --out holds only the current config's datasets (pipeline.outdir)
+        from tyreroad.pipeline.outdir import prepare
+
+        names = {stage.name: stage.output_name for stage in plan}
+        manifest = prepare(out, names, {name: keys[name][0] for name in keys}, log)
     result: dict[str, Any] = {"stages": {}, "cache_dir": directory, "figures": []}
     stored: dict[str, Path] = {}  # where each upstream dataset lives (cache entry or out_dir)
 
@@ -142,6 +157,8 @@ def run_pipeline(
         stored[name] = path
         if out is not None and path.parent != out:
             path = place_file(path, output)
+        if manifest is not None:
+            manifest.record(stage.output_name, name, key, toml)
         result[name] = path
         result["stages"][name] = {"status": status, "seconds": round(seconds, 3), "key": key}
 
@@ -165,3 +182,36 @@ def _compute(
     # Upstream datasets are read only here: a cached stage never needs them.
     upstream = {name: registry[name].read(stored[name]) for name in stage.upstream}
     return run_stage(stage, config, upstream, progress, output)
+
+
+def check_out_folder(out: Path, inputs=()) -> Path:
+    """Refuse, before any work, an ``--out`` that is a file or cannot be written.
+
+    Parameters
+    ----------
+    out : Path
+        ``--out``.
+    inputs : iterable of Path
+        The command's inputs, which the folder's files may not be.
+
+    Returns
+    -------
+    Path
+        ``out``.
+    """
+    from tyreroad.ncio import check_output_path
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(
+            f"--out {out} is a file, not a folder",
+            f"give --out a folder (e.g. --out {out.with_suffix('')}-run); tyreroad writes "
+            "greens.nc, springs.nc, contact.nc and figures into it",
+        )
+    existed = out.exists()
+    try:
+        check_output_path(out / "run.json", inputs=inputs)
+    finally:
+        if not existed and out.is_dir():
+            out.rmdir()  # only probed: the run makes it again
+    return out

@@ -3,12 +3,14 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from tyreroad.config import Section, check, option
+from tyreroad.errors import ConfigError
 from tyreroad.tread_model.layer import BASES
 
 MODULUS_MODELS = ("constant", "zener", "fractional_zener", "prony", "table")
@@ -25,6 +27,87 @@ MODEL_KEYS = {
         "temperature", "wlf_c1", "wlf_c2", "table_representation", "kk_tolerance",
     },
 }  # fmt: skip
+
+
+# Plausible ranges of the tread's material constants, for unit slips (a modulus in MPa, a density
+# in g/cm^3): rubber compounds span ~0.1 MPa (soft gels) to ~1 GPa (glassy, far above the
+# transition); nothing softer than 10 kPa or stiffer than steel (200 GPa) is a tread.
+MODULUS_RANGE = (1e4, 2e11)  # [Pa]
+DENSITY_RANGE = (100.0, 20000.0)  # [kg/m^3]: foams .. tungsten-filled compounds
+THICKNESS_MIN = 1e-5  # [m]: a 10 um film is no tread layer
+ELEMENT_SIZE_MIN = 1e-6  # [m]: below any road scan's lateral resolution
+
+
+def check_modulus(where: str, value: float) -> None:
+    """Refuse a modulus outside MODULUS_RANGE, recognising a value given in MPa.
+
+    Parameters
+    ----------
+    where : str
+        The config key.
+    value : float
+        Its value [Pa].
+    """
+    lo, hi = MODULUS_RANGE
+    if lo <= value <= hi:
+        return
+    if lo <= value * 1e6 <= hi:
+        raise ConfigError(
+            f"{where} = {value:g} Pa is not the modulus of a tread compound (it looks like MPa)",
+            f"did you mean {value * 1e6:g} Pa? moduli are in Pa: write {where} = {value * 1e6:g}",
+        )
+    raise ConfigError(
+        f"{where} = {value:g} Pa is outside the moduli of tread compounds ({lo:g} .. {hi:g} Pa)",
+        f"give {where} in Pa, e.g. 25e6 for 25 MPa",
+    )
+
+
+def static_modulus(modulus: ModulusConfig) -> float | None:
+    """E at 0 Hz [Pa] of a modulus config, None for a table (read later).
+
+    Parameters
+    ----------
+    modulus : ModulusConfig
+        ``[tread.modulus]``.
+    """
+    if modulus.model == "constant":
+        return modulus.youngs_modulus
+    if modulus.model == "table":
+        return None
+    return modulus.relaxed
+
+
+def check_record(tread: TreadConfig, grid: GridConfig, greens: GreensConfig) -> None:
+    """Refuse a Green's function record shorter than the tread's slowest wave transit.
+
+    The response of the layer settles only after shear waves (speed ``c_s = sqrt(G/rho)``,
+    ``G = E0 / (2 (1 + nu))``, the relaxed modulus: the slowest) have crossed the layer and come
+    back, ``2 h / c_s`` (the element size for a half-space). A record ``samples /
+    sampling_frequency`` shorter than that cannot reach the static compliance, which the static
+    sum check would find only after the whole computation.
+
+    Parameters
+    ----------
+    tread, grid, greens : TreadConfig, GridConfig, GreensConfig
+        The sections of the tread-model stage.
+    """
+    e0 = static_modulus(tread.modulus)
+    if e0 is None:
+        return
+    c_s = math.sqrt(e0 / (2.0 * (1.0 + tread.poisson_ratio) * tread.density))
+    length = grid.element_size if tread.base == "halfspace" else 2.0 * tread.thickness
+    transit = length / c_s
+    record = greens.samples / greens.sampling_frequency
+    if record < transit:
+        raise ConfigError(
+            f"the Green's function record ({greens.samples} samples at "
+            f"{greens.sampling_frequency:g} Hz = {record:.3g} s) is shorter than the tread's "
+            f"slowest wave transit ({transit:.3g} s: shear waves at {c_s:.3g} m/s over "
+            f"{length:g} m), so g can never settle to the static compliance",
+            f"lower greens.sampling_frequency to <= {greens.samples / transit:.4g} Hz or raise "
+            f"greens.samples to >= {math.ceil(transit * greens.sampling_frequency)} (the paper: "
+            "256 at 51200 Hz)",
+        )
 
 
 class ConfigWarning(UserWarning):
@@ -132,6 +215,12 @@ class ModulusConfig(Section):
         return section
 
     def __post_init__(self) -> None:
+        used = MODEL_KEYS[self.model] & {"youngs_modulus", "relaxed", "unrelaxed"}
+        for key in sorted(used):
+            check_modulus(f"tread.modulus.{key}", getattr(self, key))
+        if self.model == "prony":
+            for i, value in enumerate(self.prony_moduli):
+                check_modulus(f"tread.modulus.prony_moduli[{i}]", value)
         if self.model in ("zener", "fractional_zener"):
             check(
                 self.unrelaxed > self.relaxed,
@@ -175,6 +264,25 @@ class TreadConfig(Section):
             f"{self.thickness} m is not a tread thickness",
             "give the thickness in metres, e.g. 0.01 for 10 mm",
         )
+        check(
+            self.thickness >= THICKNESS_MIN,
+            "tread.thickness",
+            f"{self.thickness:g} m is thinner than any tread layer (>= {THICKNESS_MIN:g} m)",
+            "give the thickness in metres, e.g. 0.01 for 10 mm",
+        )
+        lo, hi = DENSITY_RANGE
+        if not lo <= self.density <= hi:
+            if lo <= self.density * 1000.0 <= hi:
+                raise ConfigError(
+                    f"tread.density = {self.density:g} kg/m^3 is not a rubber density (it looks "
+                    "like g/cm^3)",
+                    f"did you mean {self.density * 1000:g} kg/m^3? write tread.density = "
+                    f"{self.density * 1000:g}",
+                )
+            raise ConfigError(
+                f"tread.density = {self.density:g} kg/m^3 is outside {lo:g} .. {hi:g} kg/m^3",
+                "give the density in kg/m^3, e.g. 1100 for rubber",
+            )
 
 
 @dataclass(frozen=True)
@@ -190,6 +298,13 @@ class GridConfig(Section):
             self.element_size < 0.1,
             "grid.element_size",
             f"{self.element_size} m is not a contact element size",
+            "give the element size in metres, e.g. 1e-3 for 1 mm",
+        )
+        check(
+            self.element_size >= ELEMENT_SIZE_MIN,
+            "grid.element_size",
+            f"{self.element_size:g} m is finer than any road scan resolves "
+            f"(>= {ELEMENT_SIZE_MIN:g} m)",
             "give the element size in metres, e.g. 1e-3 for 1 mm",
         )
 

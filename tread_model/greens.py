@@ -30,6 +30,7 @@ import xarray as xr
 
 from tyreroad.config import dumps_toml
 from tyreroad.errors import ConfigError, DatasetError
+from tyreroad.integrity import require
 from tyreroad.ncio import global_attrs, sha256_file
 from tyreroad.progress import ProgressCallback
 from tyreroad.schema import GREENS, read_dataset
@@ -704,4 +705,4 @@ def read_greens(path: str | Path) -> xr.Dataset:
             f"{path}: the time coordinate is not (j+1)/sampling_frequency",
             "recreate the file with 'tyreroad green'",
         )
-    return ds
+    return require(ds, "greens", path)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import errno
 import hashlib
 import os
 import tempfile
@@ -24,6 +25,10 @@ import xarray as xr
 
 from tyreroad import REFERENCE, __version__
 from tyreroad.errors import DatasetError, InputError
+
+# Refuse to start writing onto a filesystem with less space than this [B]: the smallest
+# dataset tyreroad writes is ~20 kB; netCDF/HDF5 reports a full disk only as "HDF error".
+MIN_FREE_SPACE = 1 << 20
 
 KINDS = ("greens", "springs", "contact", "road")
 
@@ -122,13 +127,15 @@ def _check_cf(ds: xr.Dataset) -> None:
         raise ValueError(f"variables without units/long_name: {missing}")
 
 
-def check_output_path(path: str | os.PathLike) -> Path:
+def check_output_path(path: str | os.PathLike, inputs: Iterable = ()) -> Path:
     """Fail early, before any computation, when ``path`` cannot be written as a file.
 
     Parameters
     ----------
     path : str or os.PathLike
         The output file.
+    inputs : iterable of path-like
+        The command's own input files (None entries ignored): ``path`` may not be one of them.
 
     Returns
     -------
@@ -138,9 +145,23 @@ def check_output_path(path: str | os.PathLike) -> Path:
     Raises
     ------
     tyreroad.errors.InputError
-        When ``path`` is a directory or its folder cannot be created or written to.
+        When ``path`` is a directory, names one of ``inputs`` (it would be overwritten), its
+        folder cannot be created or written to, or its disk is full.
     """
     path = Path(path)
+    for given in inputs:
+        if given is None:
+            continue
+        given = Path(given)
+        same = path.resolve() == given.resolve()
+        if not same and path.exists() and given.exists():
+            same = os.path.samefile(path, given)
+        if same:
+            raise InputError(
+                f"the output {path} is also an input of this command ({given}): writing it "
+                "would destroy the input",
+                "give -o a different file name",
+            )
     if path.is_dir():
         raise InputError(
             f"output {path} is a directory", f"give a file name, e.g. -o {path / 'out.nc'}"
@@ -152,12 +173,60 @@ def check_output_path(path: str | os.PathLike) -> Path:
             f"cannot create the output folder {path.parent} ({exc.strerror})",
             "choose an output path in a folder you can write to",
         ) from None
-    if not os.access(path.parent, os.W_OK):
+    if not os.access(path.parent, os.W_OK) or _read_only_mount(path.parent):
         raise InputError(
             f"the output folder {path.parent} is not writable",
             "choose an output path in a folder you can write to",
         )
+    try:
+        st = os.statvfs(path.parent)
+        free = st.f_bavail * st.f_frsize
+    except (OSError, AttributeError):
+        free = None
+    if free is not None and free < MIN_FREE_SPACE:
+        raise InputError(
+            f"cannot write {path}: the disk is full ({free} bytes free on {path.parent})",
+            "free space on that disk, or write elsewhere (-o / --out / --cache-dir)",
+        )
     return path
+
+
+def _read_only_mount(folder: Path) -> bool:
+    """Whether ``folder`` sits on a read-only filesystem (``access`` says so for root too, but a
+    bind mount can hide it; statvfs is the filesystem's own word)."""
+    try:
+        return bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):
+        return False
+
+
+def _disk_full(folder: Path, exc: BaseException) -> bool:
+    """Whether a failed write was (most likely) a full disk: ENOSPC, or the HDF5 library's
+    generic "NetCDF: HDF error" while the filesystem has (almost) no space left."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    if "HDF error" in str(exc) or isinstance(exc, OSError | RuntimeError):
+        try:
+            st = os.statvfs(folder)
+        except OSError:
+            return False
+        return st.f_bavail * st.f_frsize < 1 << 20
+    return False
+
+
+def _write_failed(path: Path, exc: BaseException) -> InputError | None:
+    """The user's error for a write that failed for a reason outside the program."""
+    if _disk_full(path.parent, exc):
+        return InputError(
+            f"cannot write {path}: the disk is full (no space left on {path.parent})",
+            "free space on that disk, or write elsewhere (-o / --out / --cache-dir)",
+        )
+    if isinstance(exc, PermissionError):
+        return InputError(
+            f"cannot write {path}: permission denied",
+            "choose an output path in a folder you can write to",
+        )
+    return None
 
 
 @contextlib.contextmanager
@@ -178,7 +247,10 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         The temporary file to write.
     """
     path = check_output_path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise (_write_failed(path, exc) or exc) from None
     os.close(fd)
     try:
         yield Path(tmp)
@@ -190,9 +262,12 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
         _fsync_folder(path.parent)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        error = _write_failed(path, exc) if isinstance(exc, Exception) else None
+        if error is not None:
+            raise error from None
         raise
 
 

@@ -344,14 +344,35 @@ def lubrication_kappa(
     m_over_estar = (1.0 - nu) ** 2 / (1.0 - 2.0 * nu)
     # G/M = (1-2nu) / (2(1-nu))
     z = lam * np.sqrt(1.5 * (1.0 - 2.0 * nu) / (1.0 - nu))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # exponentially scaled Bessel functions: no overflow for large z
-        ratio = np.where(
-            z < 1e-3,
-            z * z / 8.0,  # 1 - 2 I1/(z I0) = z^2/8 - z^4/96 + ...
-            1.0 - 2.0 * scipy.special.ive(1, z) / (z * scipy.special.ive(0, z)),
-        )
-    return 0.5 * np.pi * m_over_estar * lam * ratio
+    return 0.5 * np.pi * m_over_estar * lam * _bessel_deficit(z)
+
+
+# Beyond this argument I1(z)/I0(z) is taken from its asymptotic series: scipy's ive (AMOS)
+# returns NaN for z > ~1.07e9, which thin compressible layers reach (a/h ~ 1e9 at saturation),
+# and at z = 1e3 the four-term series already agrees with ive to 5e-16 (tests/test_punch.py).
+_BESSEL_ASYMPTOTIC = 1e3
+
+
+def _bessel_deficit(z: np.ndarray) -> np.ndarray:
+    """``1 - 2 I1(z) / (z I0(z))`` [1] for ``z >= 0``, finite for every finite ``z``.
+
+    Small ``z``: ``z^2/8 - ...``; moderate: exponentially scaled Bessel functions (no overflow);
+    large: ``I1/I0 = 1 - 1/(2z) - 1/(8z^2) - 1/(8z^3) - 25/(128 z^4) + O(z^-5)``
+    (Abramowitz & Stegun 9.7.1), since AMOS gives NaN past ``|z| ~ 1e9``.
+    """
+    z = np.asarray(z, dtype=float)
+    out = np.empty_like(z)
+    small = z < 1e-3
+    large = z > _BESSEL_ASYMPTOTIC
+    mid = ~(small | large)
+    out[small] = z[small] ** 2 / 8.0  # 1 - 2 I1/(z I0) = z^2/8 - z^4/96 + ...
+    zm = z[mid]
+    out[mid] = 1.0 - 2.0 * scipy.special.ive(1, zm) / (zm * scipy.special.ive(0, zm))
+    zl = z[large]
+    with np.errstate(over="ignore"):
+        ratio = 1.0 - 0.5 / zl - 0.125 / zl**2 - 0.125 / zl**3 - 25.0 / 128.0 / zl**4
+    out[large] = 1.0 - 2.0 * ratio / zl
+    return out
 
 
 @functools.lru_cache(maxsize=16)

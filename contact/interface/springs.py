@@ -657,6 +657,9 @@ def read_springs(path: str | Path) -> xr.Dataset:
     Raises
     ------
     DatasetError
-        Another kind of file, or a required variable, dim, unit or attribute missing or wrong.
+        Another kind of file, or a required variable, dim, unit or attribute missing or wrong;
+        or laws that are not finite and monotone (:mod:`tyreroad.integrity`).
     """
-    return read_dataset(path, SPRINGS)
+    from tyreroad.integrity import require
+
+    return require(read_dataset(path, SPRINGS), "springs", path)

@@ -228,6 +228,11 @@ def extrude_profile(road: xr.DataArray, width: float) -> xr.DataArray:
     return out
 
 
+# A scan with more drop-outs than this (or than [road] max_missing_fraction, if larger) is
+# refused before it is filled: the fill would invent most of the road.
+MAX_FILLED_FRACTION = 0.5
+
+
 def clean_road(road: xr.DataArray, cfg: RoadConfig) -> xr.DataArray:
     """Despike, fill drop-outs, detrend and (for a profile) extrude a road as ``[road]`` says.
 
@@ -255,6 +260,16 @@ def clean_road(road: xr.DataArray, cfg: RoadConfig) -> xr.DataArray:
         raise InputError(
             f"{road.attrs.get('source_file', 'road')}: every sample is missing",
             "check the road file",
+        )
+    fraction = float(miss.mean())
+    limit = max(cfg.max_missing_fraction, MAX_FILLED_FRACTION)
+    if cfg.fill_missing and fraction > limit:
+        # checked before the fill: a Laplace fill of most of a large scan takes minutes and GiB
+        raise InputError(
+            f"{road.attrs.get('source_file', 'road')}: {100 * fraction:.3g} % of the scan's "
+            f"samples are missing, more than {100 * limit:.3g} % that are filled",
+            "repair or crop the scan to its measured part, or raise [road] "
+            "max_missing_fraction if interpolating that much is acceptable",
         )
     if cfg.fill_missing:
         z = fill_missing(z)

@@ -112,6 +112,26 @@ def unit_factor(unit: str | None, where: str) -> float:
 # ------------------------------------------------------------------------------------------------
 # Reading
 # ------------------------------------------------------------------------------------------------
+_TEXT_SUFFIXES = (".txt", ".csv", ".asc", ".dat", ".xyz", ".tsv")
+
+
+def _refuse_binary_text(path: Path, suffix: str) -> None:
+    """A file named as text that holds binary bytes: refused here, since the text matrix parser
+    of SurfaceTopography can crash the interpreter on such input."""
+    if suffix not in _TEXT_SUFFIXES:
+        return
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 16)
+    if not head.strip():
+        raise InputError(f"{path}: the file is empty", "check the road file (no data)")
+    if b"\0" in head:
+        raise InputError(
+            f"{path}: named as a text file ({suffix}), but it holds binary data",
+            "give the scan in its own format (x3p, sdf, sur, plu, opd, gwy) or as a text "
+            "matrix / two-column profile",
+        )
+
+
 def read_road(
     path: str | Path, units: str | None = None, resolution: float | None = None
 ) -> xr.DataArray:
@@ -144,6 +164,7 @@ def read_road(
         )
     suffix = path.suffix.lower()
     _refuse_tyreroad_dataset(path)
+    _refuse_binary_text(path, suffix)
     if suffix in _NETCDF_SUFFIXES and _is_road_netcdf(path):
         road = _read_road_netcdf(path, units)
     elif suffix in _PROFILE_SUFFIXES and _looks_like_profile(path):
@@ -152,6 +173,15 @@ def read_road(
         road = _read_surface_topography(path, units, resolution)
     road.attrs["source_file"] = str(path.resolve())
     road.attrs["sha256"] = sha256_file(path)
+    if units is not None and road.attrs.get("units_from") == "file":
+        import warnings
+
+        warnings.warn(
+            f"{path} states its own unit ({road.attrs.get('height_unit', '?')}), which wins: "
+            f"--units / [road] units = {units!r} is ignored (remove it, or fix the file's unit)",
+            UserWarning,
+            stacklevel=2,
+        )
     check_plausible(
         road.values,
         road.attrs["resolution_x"],

@@ -176,6 +176,10 @@ def compute_contact(
     resolved already); ``law`` overrides the springs' laws
     (default ``contact.springs.SpringLaws.from_dataset(springs)``)."""
     check_compatible(greens, springs)
+    if "thickness" in greens.attrs and greens.attrs.get("base") != "halfspace":
+        from tyreroad.contact.config import check_approach
+
+        check_approach(cfg, float(greens.attrs["thickness"]), "the tread of the datasets")
     ny, nx = springs.sizes["y"], springs.sizes["x"]
     shape = (ny, nx)
     z1 = np.asarray(springs["z_max"].transpose("y", "x").values, float).ravel()
@@ -242,7 +246,9 @@ def compute_contact(
 def read_contact(path: str | Path) -> xr.Dataset:
     """Read and validate a contact.nc against :data:`tyreroad.schema.CONTACT` (variables, dims,
     units, the ``formulation`` attribute); :class:`DatasetError` otherwise."""
-    return read_dataset(path, CONTACT)
+    from tyreroad.integrity import require
+
+    return require(read_dataset(path, CONTACT), "contact", path)
 
 
 def saturation_note(ds: xr.Dataset) -> str | None:

@@ -1,0 +1,1053 @@
+"""Reliability: every bad input is refused before work starts, clearly, and nothing is lost.
+
+A table-driven catalogue of bad inputs across config, roads, datasets, solver, pipeline and the
+file system. Each case runs the real CLI in-process (``tyreroad.pipeline.cli.main``) under a
+timeout guard and asserts
+
+- exit status 2 and the CLI's two-line message (``tyreroad CMD: error: ...`` then
+  ``  fix: ...``), whose text names the fix (a per-case pattern);
+- no traceback;
+- no file changed, added or left behind in the case's folder (its cache included): the folder is
+  snapshotted (path -> sha256) before and after.
+
+Then a bounded property-based fuzz of configs (hypothesis) asserting no traceback and no hang,
+and (slow) SIGKILL of ``tyreroad run`` at 20 random moments asserting no corrupt or stale output
+and the identical result on rerun.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from tyreroad.pipeline.cli import main
+
+# The tiny stand-in case: 4 x 4 elements, 32 samples; every stage runs in seconds.
+TINY = """
+[grid]
+elements = [4, 4]
+[greens]
+samples = 32
+sampling_frequency = 25600.0
+[road]
+origin = [0.004, 0.004]
+[contact]
+approach_steps = 10
+"""
+
+# A case that hangs is a failure: no refusal may take longer than this [s] (the slowest
+# legitimate refusal reads a small road or a dataset: well under a second).
+CASE_TIMEOUT = 60
+
+
+# --- helpers ----------------------------------------------------------------------------------
+def snapshot(folder: Path) -> dict[str, str]:
+    """relative path -> sha256 (files) or 'dir' of everything under ``folder``."""
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        rel = str(path.relative_to(folder))
+        if path.is_dir():
+            out[rel] = "dir"
+        else:
+            out[rel] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+class Hang(Exception):
+    pass
+
+
+@contextlib.contextmanager
+def time_limit(seconds: int):
+    """Raise :class:`Hang` in the main thread after ``seconds`` (SIGALRM)."""
+
+    def _raise(signum, frame):
+        raise Hang(f"no answer within {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, _raise)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def run_cli(argv: list[str], capsys, timeout: int = CASE_TIMEOUT) -> tuple[int, str]:
+    """(exit status, stderr) of ``tyreroad ARGV`` in this process; a traceback fails the test."""
+    with time_limit(timeout):
+        try:
+            rc = main([str(a) for a in argv])
+        except SystemExit as exc:  # argparse
+            rc = exc.code if isinstance(exc.code, int) else 2
+        except Hang:
+            raise
+        except Exception as exc:  # a traceback would reach the user
+            pytest.fail(f"traceback: {type(exc).__name__}: {exc}")
+    err = capsys.readouterr().err
+    return rc, err
+
+
+def write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and key in out else value
+    return out
+
+
+def config(tmp: Path, extra: str = "", name: str = "case.toml", base: str = TINY) -> Path:
+    """TINY with the tables and keys of ``extra`` merged in (extra wins)."""
+    import tomllib
+
+    import tomli_w
+
+    merged = _merge(tomllib.loads(base), tomllib.loads(extra))
+    return write(tmp / name, tomli_w.dumps(merged))
+
+
+def modified(src: Path, dst: Path, change: Callable[[xr.Dataset], None]) -> Path:
+    with xr.open_dataset(src) as handle:
+        ds = handle.load()
+    change(ds)
+    ds.to_netcdf(dst)
+    return dst
+
+
+# --- the datasets every dataset case starts from (built once by the real stages) ---------------
+@pytest.fixture(scope="module")
+def good(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("good")
+    cfg = write(folder / "tiny.toml", TINY)
+    paths = {k: folder / f"{k}.nc" for k in ("greens", "springs", "contact")}
+    assert main(["green", str(cfg), "-o", str(paths["greens"])]) == 0
+    assert main(["springs", str(cfg), "-o", str(paths["springs"])]) == 0
+    argv = ["contact", str(cfg), "--greens", str(paths["greens"]), "--springs"]
+    assert main([*argv, str(paths["springs"]), "-o", str(paths["contact"])]) == 0
+    paths["config"] = cfg
+    return paths
+
+
+# --- read-only folders and a full disk --------------------------------------------------------
+def _can_mount() -> bool:
+    if os.geteuid() != 0 or not sys.platform.startswith("linux"):
+        return False
+    probe = Path(f"/tmp/tyreroad-mount-probe-{os.getpid()}")
+    probe.mkdir(exist_ok=True)
+    ok = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(probe)]).returncode
+    if ok == 0:
+        subprocess.run(["umount", str(probe)])
+    probe.rmdir()
+    return ok == 0
+
+
+CAN_MOUNT = _can_mount()
+
+
+def read_only_folder(path: Path) -> Path:
+    """A folder nobody may write to: a read-only tmpfs as root, else a mode 555 folder."""
+    path.mkdir(parents=True, exist_ok=True)
+    if os.geteuid() == 0:
+        if not CAN_MOUNT:
+            pytest.skip("root without mount: no folder is read-only")
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=64k,ro", "tmpfs", str(path)], check=True
+        )
+        MOUNTS.append(path)
+    else:
+        path.chmod(0o555)
+    return path
+
+
+def full_disk(path: Path, size: str = "64k") -> Path:
+    """A folder on a tiny tmpfs filled to the last byte (root only)."""
+    if not CAN_MOUNT:
+        pytest.skip("needs root and mount for a full filesystem")
+    path.mkdir(parents=True, exist_ok=True)
+    subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], check=True)
+    MOUNTS.append(path)
+    with contextlib.suppress(OSError), open(path / ".filler", "wb") as fh:
+        while True:
+            fh.write(b"\0" * 4096)
+            fh.flush()
+    return path
+
+
+MOUNTS: list[Path] = []
+
+
+@pytest.fixture(autouse=True)
+def _unmount():
+    yield
+    while MOUNTS:
+        subprocess.run(["umount", str(MOUNTS.pop())])
+
+
+# --- the catalogue ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Case:
+    name: str
+    area: str
+    setup: Callable[[Path, dict], list]  # (folder, good datasets) -> argv
+    fix: str  # a pattern the message must contain (case-insensitive): the fix it names
+
+
+def cfg_case(name: str, extra: str, fix: str, command: str = "green", area: str = "config"):
+    def setup(tmp: Path, good: dict) -> list:
+        path = config(tmp, extra)
+        if command == "green":
+            return ["green", path, "-o", tmp / "greens.nc"]
+        if command == "springs":
+            return ["springs", path, "-o", tmp / "springs.nc"]
+        if command == "run":
+            return ["run", path, "--out", tmp / "out", "--cache-dir", tmp / "cache", "--no-figures"]
+        if command == "contact":
+            argv = ["contact", path, "--greens", good["greens"], "--springs", good["springs"]]
+            return [*argv, "-o", tmp / "contact.nc"]
+        raise ValueError(command)
+
+    return Case(name, area, setup, fix)
+
+
+def ds_case(name: str, kind: str, change, fix: str, command: str = "contact"):
+    def setup(tmp: Path, good: dict) -> list:
+        bad = modified(good[kind], tmp / f"bad_{kind}.nc", change)
+        files = {"greens": good["greens"], "springs": good["springs"], kind: bad}
+        if command == "inspect":
+            return ["inspect", bad]
+        if command == "plot":
+            return ["plot", bad, "--out", tmp / "figs"]
+        if command == "springs":
+            return ["springs", good["config"], "--greens", bad, "-o", tmp / "s.nc"]
+        argv = ["contact", good["config"], "--greens", files["greens"], "--springs"]
+        return [*argv, files["springs"], "-o", tmp / "contact.nc"]
+
+    return Case(name, "dataset", setup, fix)
+
+
+def _scale(var: str, factor: float):
+    def change(ds):
+        ds[var] = ds[var] * factor if factor else ds[var]
+
+    return change
+
+
+def _flip_bit(ds):
+    g = ds["g"].values.copy()
+    as_int = g.view(np.uint64)
+    j, iy, ix = 0, g.shape[1] // 2, g.shape[2] // 2
+    as_int[j, iy, ix] ^= np.uint64(1) << np.uint64(60)  # an exponent bit: x 2^(+-256)
+    ds["g"] = (ds["g"].dims, as_int.view(np.float64), ds["g"].attrs)
+
+
+def _flip_static_bit(ds):
+    g = ds["g_static"].values.copy()
+    as_int = g.view(np.uint64)
+    as_int[g.shape[0] // 2, g.shape[1] // 2 + 1] ^= np.uint64(1) << np.uint64(55)
+    ds["g_static"] = (ds["g_static"].dims, as_int.view(np.float64), ds["g_static"].attrs)
+
+
+def _set(var: str, index, value):
+    def change(ds):
+        values = ds[var].values.copy()
+        values[index] = value
+        ds[var] = (ds[var].dims, values, ds[var].attrs)
+
+    return change
+
+
+def _asymmetric(ds):
+    values = ds["g_static"].values.copy()
+    cy, cx = values.shape[0] // 2, values.shape[1] // 2
+    values[cy, cx + 1] *= 1.5
+    ds["g_static"] = (ds["g_static"].dims, values, ds["g_static"].attrs)
+    g = ds["g"].values.copy()
+    g[:, cy, cx + 1] *= 1.5  # consistent static sum: only the symmetry is broken
+    ds["g"] = (ds["g"].dims, g, ds["g"].attrs)
+
+
+def _negative_neighbour(ds):
+    values = ds["g_static"].values.copy()
+    cy, cx = values.shape[0] // 2, values.shape[1] // 2
+    for dy, dx in ((0, 1), (0, -1)):
+        values[cy + dy, cx + dx] = -1.2 * values[cy, cx]
+    scale = values / np.where(ds["g_static"].values == 0, 1, ds["g_static"].values)
+    ds["g_static"] = (ds["g_static"].dims, values, ds["g_static"].attrs)
+    ds["g"] = (ds["g"].dims, ds["g"].values * scale[None], ds["g"].attrs)
+
+
+def _reverse_law(var: str):
+    def change(ds):
+        values = ds[var].values.copy()
+        values[0, 0] = values[0, 0][::-1].copy()
+        ds[var] = (ds[var].dims, values, ds[var].attrs)
+
+    return change
+
+
+def _negative_stiffness(ds):
+    values = ds["law_stiffness"].values.copy()
+    values[1, 1, 5] = -abs(values[1, 1, 5]) - 1.0
+    ds["law_stiffness"] = (ds["law_stiffness"].dims, values, ds["law_stiffness"].attrs)
+
+
+def _road_file(tmp: Path, missing: float = 0.0, n: int = 400, spacing: float = 1e-4) -> Path:
+    """A plain-text areal height matrix [mm] with a fraction of drop-outs."""
+    rng = np.random.default_rng(3)
+    z = rng.normal(0.0, 0.3, (n, n))  # mm
+    z[rng.random(z.shape) < missing] = np.nan
+    path = tmp / "road.nc"
+    x = np.arange(n) * spacing
+    da = xr.DataArray(
+        z * 1e-3,
+        dims=("y", "x"),
+        coords={"x": ("x", x, {"units": "m"}), "y": ("y", x, {"units": "m"})},
+        name="height",
+        attrs={"units": "m"},
+    )
+    da.to_dataset().to_netcdf(path)
+    return path
+
+
+def road_case(name: str, make_road, extra: str, fix: str, command: str = "springs"):
+    def setup(tmp: Path, good: dict) -> list:
+        road = make_road(tmp)
+        origin = "[1.0, 1.0]" if "off the road" in name else "[0.001, 0.001]"
+        head = f'[road]\nfile = "{road.name}"\norigin = {origin}\n'
+        tail = extra
+        if tail.startswith("[road]"):
+            head, tail = head + tail.removeprefix("[road]"), ""
+        path = config(tmp, head + tail)
+        if command == "road":
+            return ["road", road]
+        return ["springs", path, "-o", tmp / "springs.nc"]
+
+    return Case(name, "road", setup, fix)
+
+
+def _same_output_as(kind: str):
+    def setup(tmp: Path, good: dict) -> list:
+        cfg = config(tmp)
+        if kind == "config":
+            return ["green", cfg, "-o", cfg]
+        greens = tmp / "greens.nc"
+        greens.write_bytes(good["greens"].read_bytes())
+        springs = tmp / "springs.nc"
+        springs.write_bytes(good["springs"].read_bytes())
+        if kind == "greens-of-springs":
+            return ["springs", cfg, "--greens", greens, "-o", greens]
+        return ["contact", cfg, "--greens", greens, "--springs", springs, "-o", springs]
+
+    return setup
+
+
+def _run_out_is_file(tmp: Path, good: dict) -> list:
+    (tmp / "results").write_text("my notes\n")
+    cfg = config(tmp)
+    return ["run", cfg, "--out", tmp / "results", "--cache-dir", tmp / "cache"]
+
+
+def _read_only_out(command: str):
+    def setup(tmp: Path, good: dict) -> list:
+        cfg = config(tmp)
+        folder = read_only_folder(tmp / "ro")
+        if command == "green":
+            return ["green", cfg, "-o", folder / "greens.nc"]
+        if command == "plot":
+            return ["plot", good["contact"], "--out", folder]
+        if command == "cache":
+            return ["run", cfg, "--out", tmp / "out", "--cache-dir", folder, "--no-figures"]
+        return ["run", cfg, "--out", folder / "out", "--cache-dir", tmp / "cache"]
+
+    return setup
+
+
+def _full_disk(command: str):
+    def setup(tmp: Path, good: dict) -> list:
+        cfg = config(tmp)
+        folder = full_disk(tmp / "full")
+        if command == "green":
+            return ["green", cfg, "-o", folder / "greens.nc"]
+        return ["run", cfg, "--out", folder / "out", "--cache-dir", tmp / "cache", "--no-figures"]
+
+    return setup
+
+
+def _sweep_workers(workers: int):
+    def setup(tmp: Path, good: dict) -> list:
+        cfg = config(tmp, '[sweep]\nparameters = { "contact.max_approach" = [1e-4, 2e-4] }')
+        argv = ["run", cfg, "--out", tmp / "out", "--cache-dir", tmp / "cache", "--no-figures"]
+        return [*argv, "--workers", workers]
+
+    return setup
+
+
+MPa = "did you mean 2.5e\\+?0?7 Pa"
+CASES: list[Case] = [
+    # --- config: ranges, types, names --------------------------------------------------------
+    cfg_case("poisson above 0.5", "[tread]\npoisson_ratio = 0.6", "poisson_ratio"),
+    cfg_case("poisson below -1", "[tread]\npoisson_ratio = -1.5", "poisson_ratio"),
+    cfg_case("modulus in MPa (zener)", "[tread.modulus]\nrelaxed = 25.0\nunrelaxed = 75.0", MPa),
+    cfg_case(
+        "modulus in MPa (constant)",
+        '[tread.modulus]\nmodel = "constant"\nyoungs_modulus = 25.0',
+        MPa,
+    ),
+    cfg_case(
+        "modulus in MPa (springs)",
+        '[tread.modulus]\nmodel = "constant"\nyoungs_modulus = 25.0',
+        MPa,
+        command="springs",
+    ),
+    cfg_case("modulus of steel x 1e4", "[tread.modulus]\nunrelaxed = 1e15", "unrelaxed"),
+    cfg_case("density in g/cm3", "[tread]\ndensity = 1.1", "did you mean 1100 kg/m\\^3"),
+    cfg_case("density absurd", "[tread]\ndensity = 1e9", "density"),
+    cfg_case("thickness in mm", "[tread]\nthickness = 10.0", "metres"),
+    cfg_case("thickness of a picometre", "[tread]\nthickness = 1e-12", "thickness"),
+    cfg_case("thickness NaN", "[tread]\nthickness = nan", "thickness"),
+    cfg_case("thickness a string", '[tread]\nthickness = "10 mm"', "a number"),
+    cfg_case("thickness misspelt", "[tread]\nthicknes = 0.01", "did you mean 'thickness'"),
+    cfg_case("base misspelt", '[tread]\nbase = "bonde"', "did you mean 'bonded'"),
+    cfg_case("unknown section", "[treads]\nthickness = 0.01", "did you mean \\[tread\\]"),
+    cfg_case("element size of a picometre", "[grid]\nelement_size = 1e-12", "element_size"),
+    cfg_case("element size in mm", "[grid]\nelement_size = 1.0", "metres"),
+    cfg_case("zero elements", "[grid]\nelements = [0, 4]", "elements"),
+    cfg_case("one-entry elements", "[grid]\nelements = [4]", "length 2"),
+    cfg_case("a million elements", "[grid]\nelements = [1000, 1000]", "limits|memory-limit"),
+    cfg_case("samples 1e9", "[greens]\nsamples = 1e9", "limits|memory-limit"),
+    cfg_case("samples 1", "[greens]\nsamples = 1", "samples"),
+    cfg_case("sampling negative", "[greens]\nsampling_frequency = -5.0", "sampling_frequency"),
+    cfg_case(
+        "record shorter than the waves",
+        "[greens]\nsampling_frequency = 1e12",
+        "sampling_frequency|samples",
+    ),
+    cfg_case("wavenumber_max 1e9", "[greens]\nwavenumber_max = 1e9", "limits|memory-limit"),
+    cfg_case(
+        "wavenumber_resolution 1e-9",
+        "[greens]\nwavenumber_resolution = 1e-9",
+        "limits|memory-limit",
+    ),
+    cfg_case(
+        "frequency_oversampling 1e7",
+        "[greens]\nfrequency_oversampling = 10000000",
+        "limits|memory-limit",
+    ),
+    cfg_case("taper reversed", "[greens]\ntaper_start = 0.45\ntaper_end = 0.42", "taper"),
+    cfg_case(
+        "zener unrelaxed below relaxed",
+        "[tread.modulus]\nrelaxed = 75e6\nunrelaxed = 25e6",
+        "unrelaxed > relaxed",
+    ),
+    cfg_case(
+        "prony lengths differ",
+        '[tread.modulus]\nmodel = "prony"\nprony_moduli = [1e6, 2e6]\nprony_times = [1e-5]',
+        "one relaxation time per Prony modulus",
+    ),
+    cfg_case("table without data", '[tread.modulus]\nmodel = "table"', "table_file"),
+    cfg_case(
+        "table file missing",
+        '[tread.modulus]\nmodel = "table"\ntable_file = "nope.csv"',
+        "check the path|table_file",
+    ),
+    cfg_case(
+        "law_samples 1e9", "[springs]\nlaw_samples = 1000000000", "limits|memory-limit", "springs"
+    ),
+    cfg_case(
+        "approach deeper than the tread",
+        "[tread]\nthickness = 2e-3\n[contact]\nmax_approach = 5e-3",
+        "max_approach",
+        "run",
+    ),
+    cfg_case(
+        "approach deeper than the datasets' tread",
+        "[contact]\nmax_approach = 0.0099",
+        "max_approach",
+        "contact",
+        area="solver",
+    ),
+    cfg_case("approach absurd", "[contact]\nmax_approach = 0.5", "metres", "contact"),
+    cfg_case("approach inf", "[contact]\nmax_approach = inf", "finite", "contact"),
+    cfg_case(
+        "approach steps 1e9",
+        "[contact]\napproach_steps = 1000000000",
+        "limits|memory-limit",
+        "contact",
+        area="solver",
+    ),
+    cfg_case(
+        "history duration 1e4 s",
+        '[contact]\nloading = "history"\nhistory = "harmonic"\nduration = 1e4',
+        "limits|memory-limit|time-limit",
+        "contact",
+        area="solver",
+    ),
+    cfg_case(
+        "history file missing",
+        '[contact]\nloading = "history"\nhistory = "file"\nhistory_file = "nope.txt"',
+        "check the path|history_file",
+        "contact",
+    ),
+    cfg_case("tolerance loose", "[contact]\ntolerance = 0.5", "tolerance", "contact"),
+    cfg_case(
+        "formulation misspelt", '[contact]\nformulation = "rigd"', "did you mean 'rigid'", "contact"
+    ),  # fmt: skip
+    cfg_case("limits below need", "[limits]\nmemory = 1e3", "memory"),
+    cfg_case("limits unknown key", "[limits]\nram = 1e9", "did you mean 'memory'|valid keys"),
+    Case(
+        "TOML syntax error",
+        "config",
+        lambda tmp, good: [
+            "green",
+            write(tmp / "bad.toml", "[tread\nthickness = 1"),
+            "-o",
+            tmp / "g.nc",
+        ],  # fmt: skip
+        "fix the syntax",
+    ),
+    Case(
+        "config is a folder",
+        "config",
+        lambda tmp, good: ["green", tmp, "-o", tmp / "g.nc"],
+        "pass a TOML config file",
+    ),
+    Case(
+        "config missing",
+        "config",
+        lambda tmp, good: ["green", tmp / "absent.toml", "-o", tmp / "g.nc"],
+        "check the path",
+    ),
+    Case(
+        "config is binary",
+        "config",
+        lambda tmp, good: ["green", good["greens"], "-o", tmp / "g.nc"],
+        "TOML",
+    ),
+    # --- roads -----------------------------------------------------------------------------
+    road_case("road file missing", lambda tmp: tmp / "absent.nc", "", "check \\[road\\] file"),
+    road_case(
+        "road file garbage",
+        lambda tmp: (tmp / "junk.txt").write_bytes(bytes(range(256)) * 40) and tmp / "junk.txt",
+        "",
+        "road|file",
+    ),
+    road_case(
+        "road file empty",
+        lambda tmp: (tmp / "empty.txt").write_text("") or tmp / "empty.txt",
+        "",
+        "road|file",
+    ),
+    road_case(
+        "road with 85 % drop-outs",
+        lambda tmp: _road_file(tmp, missing=0.85, n=1500),
+        "",
+        "max_missing_fraction",
+    ),
+    road_case("road all NaN", lambda tmp: _road_file(tmp, missing=1.01), "", "check the file"),
+    road_case(
+        "window off the road",
+        lambda tmp: _road_file(tmp),
+        "",
+        "origin",
+    ),
+    road_case(
+        "elements finer than the scan",
+        lambda tmp: _road_file(tmp, n=60, spacing=2e-3),
+        "[grid]\nelement_size = 1e-3\nelements = [4, 4]",
+        "element_size|scan",
+    ),
+    road_case(
+        "road file is a folder",
+        lambda tmp: (tmp / "dir.nc").mkdir() or tmp / "dir.nc",
+        "",
+        "road|file",
+    ),  # fmt: skip
+    road_case(
+        "road command: missing file", lambda tmp: tmp / "absent.txt", "", "check", command="road"
+    ),  # fmt: skip
+    cfg_case(
+        "synthetic road resolution coarser than an element",
+        "[road.synthetic]\nresolution = 2e-3\nsize = [0.1, 0.05]",
+        "element_size|resolution",
+        "springs",
+        area="road",
+    ),
+    cfg_case(
+        "synthetic road smaller than the window",
+        "[road.synthetic]\nsize = [0.002, 0.002]",
+        "larger scan|size",
+        "springs",
+        area="road",
+    ),
+    # --- datasets --------------------------------------------------------------------------
+    ds_case("g_static x 1000", "greens", _scale("g_static", 1000.0), "recreate|tyreroad green"),
+    ds_case("g one flipped bit", "greens", _flip_bit, "recreate|tyreroad green"),
+    ds_case("g_static one flipped bit", "greens", _flip_static_bit, "recreate|tyreroad green"),
+    ds_case("g NaN", "greens", _set("g", (3, 1, 1), np.nan), "recreate"),
+    ds_case("g_static asymmetric", "greens", _asymmetric, "recreate|symmetr"),
+    ds_case("g_static negative self term", "greens", _scale("g_static", -1.0), "sign|positive"),
+    ds_case("g_static not positive definite", "greens", _negative_neighbour, "recreate|definite"),
+    ds_case("springs law NaN", "springs", _set("law_force", (0, 0, 3), np.nan), "recreate"),
+    ds_case(
+        "springs law_compression reversed",
+        "springs",
+        _reverse_law("law_compression"),
+        "recreate|increasing",
+    ),
+    ds_case("springs law_force decreasing", "springs", _reverse_law("law_force"), "recreate"),
+    ds_case("springs negative stiffness", "springs", _negative_stiffness, "recreate"),
+    ds_case(
+        "inspect: g_static x 1000",
+        "greens",
+        _scale("g_static", 1000.0),
+        "recreate",
+        command="inspect",
+    ),  # fmt: skip
+    ds_case(
+        "inspect: springs NaN",
+        "springs",
+        _set("law_force", (0, 0, 3), np.nan),
+        "recreate",
+        command="inspect",
+    ),  # fmt: skip
+    ds_case(
+        "inspect: contact NaN",
+        "contact",
+        _set("total_force", 2, np.nan),
+        "recreate",
+        command="inspect",
+    ),  # fmt: skip
+    ds_case(
+        "plot: contact NaN", "contact", _set("total_force", 2, np.nan), "recreate", command="plot"
+    ),  # fmt: skip
+    ds_case(
+        "springs --greens with NaN",
+        "greens",
+        _set("g", (3, 1, 1), np.nan),
+        "recreate",
+        command="springs",
+    ),  # fmt: skip
+    Case(
+        "greens and springs swapped",
+        "dataset",
+        lambda tmp, good: [
+            "contact",
+            good["config"],
+            "--greens",
+            good["springs"],
+            "--springs",
+            good["greens"],
+            "-o",
+            tmp / "c.nc",
+        ],  # fmt: skip
+        "tyreroad green",
+    ),
+    Case(
+        "greens truncated",
+        "dataset",
+        lambda tmp, good: [
+            "contact",
+            good["config"],
+            "--greens",
+            _truncated(tmp, good["greens"]),
+            "--springs",
+            good["springs"],
+            "-o",
+            tmp / "c.nc",
+        ],  # fmt: skip
+        "recreate",
+    ),
+    Case(
+        "inspect a text file",
+        "dataset",
+        lambda tmp, good: ["inspect", good["config"]],
+        "recreate|netCDF",
+    ),
+    # --- pipeline and file system ------------------------------------------------------------
+    Case("green -o its own config", "filesystem", _same_output_as("config"), "different|-o"),
+    Case(
+        "springs -o its --greens",
+        "filesystem",
+        _same_output_as("greens-of-springs"),
+        "different|-o",
+    ),  # fmt: skip
+    Case(
+        "contact -o its --springs",
+        "filesystem",
+        _same_output_as("springs-of-contact"),
+        "different|-o",
+    ),  # fmt: skip
+    Case("run --out names a file", "filesystem", _run_out_is_file, "folder|--out"),
+    Case("green -o read-only folder", "filesystem", _read_only_out("green"), "writ"),
+    Case("run --out read-only", "filesystem", _read_only_out("run"), "writ"),
+    Case("run read-only cache", "filesystem", _read_only_out("cache"), "--no-cache|--cache-dir"),
+    Case("plot into read-only folder", "filesystem", _read_only_out("plot"), "writ"),
+    Case("green onto a full disk", "filesystem", _full_disk("green"), "disk|space"),
+    Case("run onto a full disk", "filesystem", _full_disk("run"), "disk|space"),
+    Case(
+        "green -o a folder",
+        "filesystem",
+        lambda tmp, good: ["green", config(tmp), "-o", tmp],
+        "file name",
+    ),  # fmt: skip
+    Case("sweep --workers -1", "pipeline", _sweep_workers(-1), "--workers"),
+    Case("sweep --workers 10000", "pipeline", _sweep_workers(10000), "--workers|memory"),
+    cfg_case(
+        "sweep of an unknown key",
+        '[sweep]\nparameters = { "contact.max_aproach" = [1e-4] }',
+        "max_approach",
+        "run",
+        area="pipeline",
+    ),
+    cfg_case(
+        "sweep value out of range",
+        '[sweep]\nparameters = { "tread.poisson_ratio" = [0.3, 0.7] }',
+        "poisson_ratio",
+        "run",
+        area="pipeline",
+    ),
+]
+
+
+def _truncated(tmp: Path, source: Path) -> Path:
+    data = source.read_bytes()
+    path = tmp / "truncated.nc"
+    path.write_bytes(data[: len(data) // 2])
+    return path
+
+
+def test_catalogue_size():
+    areas = {case.area for case in CASES}
+    assert len(CASES) >= 60, len(CASES)
+    assert areas == {"config", "road", "dataset", "solver", "pipeline", "filesystem"}, areas
+    assert len({c.name for c in CASES}) == len(CASES)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_bad_input_refused(case: Case, tmp_path, good, capsys):
+    import re
+
+    folder = tmp_path / "case"
+    folder.mkdir()
+    argv = case.setup(folder, good)
+    capsys.readouterr()
+    before = snapshot(folder)
+    good_before = {k: v.read_bytes() for k, v in good.items()}
+    rc, err = run_cli(argv, capsys)
+    after = snapshot(folder)
+    assert "Traceback" not in err
+    assert rc == 2, f"exit {rc}; stderr:\n{err}"
+    lines = [line for line in err.splitlines() if line.strip()]
+    errors = [i for i, line in enumerate(lines) if ": error: " in line]
+    assert errors, err
+    i = errors[-1]
+    assert lines[i].startswith(f"tyreroad {argv[0]}: error: "), err
+    assert i + 1 < len(lines) and lines[i + 1].startswith("  fix: "), err
+    assert re.search(case.fix, "\n".join(lines[i:]), re.IGNORECASE), err
+    assert after == before, "files changed or left behind"
+    assert {k: v.read_bytes() for k, v in good.items()} == good_before
+
+
+# --- property-based fuzz of configs -------------------------------------------------------------
+# Bounded for CI: FUZZ_EXAMPLES configs, each under FUZZ_TIMEOUT seconds (a hang fails), run with
+# a small budget (--time-limit / --memory-limit) so that valid but large configs are refused by
+# the estimate instead of computed; the whole fuzz takes ~20-40 s on 2 cores.
+FUZZ_EXAMPLES = 60
+FUZZ_TIMEOUT = 30
+
+hypothesis = pytest.importorskip("hypothesis")
+st = hypothesis.strategies
+
+_NUMBERS = st.one_of(
+    st.sampled_from([0, 1, -1, 2, 4, 0.5, 0.48, 1e-12, 1e-3, 0.01, 25.0, 25e6, 1e9, 1e30, -1e-3]),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-(10**12), max_value=10**12),
+)
+_VALUES = st.one_of(
+    _NUMBERS,
+    st.booleans(),
+    st.text(max_size=8),
+    st.sampled_from(["bonded", "sliding", "halfspace", "zener", "constant", "table", "rigid"]),
+    st.lists(_NUMBERS, max_size=3),
+)
+_KEYS = {
+    "tread": ["thickness", "density", "poisson_ratio", "base", "thicknes"],
+    "tread.modulus": ["model", "relaxed", "unrelaxed", "relaxation_time", "youngs_modulus",
+                      "alpha", "prony_moduli", "prony_times"],
+    "grid": ["element_size", "elements"],
+    "greens": ["sampling_frequency", "samples", "frequency_oversampling", "wavenumber_max",
+               "wavenumber_resolution", "taper_start", "taper_end"],
+    "springs": ["representation", "law_samples", "polynomial_degree"],
+    "contact": ["formulation", "method", "max_approach", "approach_steps", "duration"],
+    "limits": ["memory", "time"],
+}  # fmt: skip
+
+
+@st.composite
+def configs(draw) -> dict:
+    import tomllib
+
+    cfg = tomllib.loads(TINY)
+    for _ in range(draw(st.integers(min_value=1, max_value=4))):
+        section = draw(st.sampled_from(sorted(_KEYS)))
+        key = draw(st.sampled_from(_KEYS[section]))
+        table = cfg
+        for part in section.split("."):
+            table = table.setdefault(part, {})
+        table[key] = draw(_VALUES)
+    return cfg
+
+
+@hypothesis.settings(
+    max_examples=FUZZ_EXAMPLES,
+    deadline=None,  # the per-example guard is FUZZ_TIMEOUT (SIGALRM), a hang fails the test
+    suppress_health_check=list(hypothesis.HealthCheck),
+    database=None,
+    derandomize=True,  # the same 60 configs in every CI run
+)
+@hypothesis.given(cfg=configs())
+def test_fuzzed_configs_never_traceback(cfg, tmp_path_factory):
+    import io
+    from contextlib import redirect_stderr, redirect_stdout
+
+    import tomli_w
+
+    folder = tmp_path_factory.mktemp("fuzz")
+    path = folder / "fuzz.toml"
+    try:
+        path.write_text(tomli_w.dumps(cfg))
+    except (TypeError, ValueError):  # not representable in TOML (e.g. mixed-type arrays)
+        return
+    err = io.StringIO()
+    argv = ["green", str(path), "-o", str(folder / "g.nc"), "--time-limit", "5",
+            "--memory-limit", "5e8"]  # fmt: skip
+    with redirect_stderr(err), redirect_stdout(io.StringIO()), time_limit(FUZZ_TIMEOUT):
+        try:
+            rc = main(argv)
+        except SystemExit as exc:
+            rc = exc.code
+        except Hang:
+            pytest.fail(f"hang on {cfg}")
+        except Exception as exc:
+            pytest.fail(f"traceback on {cfg}: {type(exc).__name__}: {exc}")
+    text = err.getvalue()
+    assert "Traceback" not in text
+    assert rc in (0, 2), (rc, text)
+    if rc == 2:
+        assert "error:" in text and "fix:" in text or "usage:" in text, text
+    leftovers = [p.name for p in folder.iterdir() if p.name not in ("fuzz.toml", "g.nc")]
+    assert not leftovers, leftovers
+
+
+# --- SIGKILL at random moments of `tyreroad run` -------------------------------------------------
+KILLS = 20
+KILL_CONFIGS = {
+    "A": TINY.replace("approach_steps = 10", "approach_steps = 10\nmax_approach = 1.5e-4"),
+    "B": TINY.replace("approach_steps = 10", "approach_steps = 10\nmax_approach = 2.5e-4"),
+}
+
+
+def _run_command(cfg: Path, out: Path, cache: Path) -> list[str]:
+    return [sys.executable, "-m", "tyreroad.pipeline.cli", "run", str(cfg), "--out", str(out),
+            "--cache-dir", str(cache), "--no-figures"]  # fmt: skip
+
+
+def _assert_consistent(out: Path, keys: dict[str, str]) -> None:
+    """Every dataset in ``out`` is readable and the current config's (manifest key); no
+    temporaries."""
+    import json
+
+    from tyreroad.errors import DatasetError
+    from tyreroad.ncio import open_dataset
+
+    if not out.exists():
+        return
+    hidden = [p.name for p in out.iterdir() if p.name.startswith(".")]
+    assert not hidden, f"temporaries left in --out: {hidden}"
+    manifest = json.loads((out / "manifest.json").read_text()) if any(out.glob("*.nc")) else {}
+    for path in out.glob("*.nc"):
+        try:
+            open_dataset(path)
+        except DatasetError as err:  # pragma: no cover - the failure this test exists for
+            pytest.fail(f"corrupt dataset left behind: {path}: {err}")
+        entry = manifest["files"][path.name]
+        assert entry["key"] == keys[entry["stage"]], f"stale {path.name} in --out"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs POSIX signals")
+def test_run_killed_at_random_moments(tmp_path):
+    from tyreroad.pipeline.config import load_config
+    from tyreroad.pipeline.run import stage_keys
+
+    rng = random.Random(12)
+    paths = {name: write(tmp_path / f"{name}.toml", text) for name, text in KILL_CONFIGS.items()}
+    keys = {n: {s: v[0] for s, v in stage_keys(load_config(p)).items()} for n, p in paths.items()}
+    out, cache = tmp_path / "out", tmp_path / "cache"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    start = time.monotonic()
+    for i in range(KILLS):
+        name = "AB"[i % 2]  # alternate configs: a kill must not leave the other's results
+        proc = subprocess.Popen(
+            _run_command(paths[name], out, cache),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=env,
+        )
+        time.sleep(rng.uniform(0.3, 1.7))  # import, cache lookups, stages, placing files
+        proc.kill()
+        proc.wait(timeout=30)
+        _assert_consistent(out, keys[name])
+    elapsed = time.monotonic() - start
+    final = subprocess.run(_run_command(paths["A"], out, cache), capture_output=True, timeout=120)
+    assert final.returncode == 0, final.stderr
+    _assert_consistent(out, keys["A"])
+    fresh = subprocess.run(
+        _run_command(paths["A"], tmp_path / "fresh", tmp_path / "fresh-cache"),
+        capture_output=True,
+        timeout=120,
+    )
+    assert fresh.returncode == 0, fresh.stderr
+    for name in ("greens.nc", "springs.nc", "contact.nc"):
+        with xr.open_dataset(out / name) as a, xr.open_dataset(tmp_path / "fresh" / name) as b:
+            for var in a.data_vars:
+                np.testing.assert_array_equal(a[var].values, b[var].values, err_msg=var)
+    assert elapsed < 60
+
+
+# --- the answers to single items, checked directly ------------------------------------------------
+@pytest.mark.parametrize("nu", [-0.9, -0.3, 0.0, 0.1, 0.15, 0.3, 0.49])
+def test_punch_whole_poisson_range(nu):
+    """kappa is finite and increasing over the accepted Poisson range up to a/h = 1e12 (the
+    springs integrate it to 1e9), and meets the oedometric thin-layer limit
+    (pi/2)(1-nu)^2/(1-2nu) a/h there: the edge corrections are O(h/a) = 1e-9 relative."""
+    from tyreroad.contact.interface import punch
+
+    lam = np.logspace(-4, 12, 161)
+    k = punch.kappa(lam, nu)
+    assert np.all(np.isfinite(k))
+    assert np.all(np.diff(k) > 0)
+    far = np.array([1e9, 1e12])
+    # 1e-6: the b/lam + c/lam^2 edge corrections (|b| < 100) at lam >= 1e9, with margin
+    np.testing.assert_allclose(punch.kappa(far, nu), punch.thin_layer_limit(far, nu), rtol=1e-6)
+
+
+def test_bessel_deficit_continuous_at_switch():
+    """The asymptotic series and the scaled Bessel functions agree where they meet (z = 1e3) to
+    round-off (1e-12 relative: the series' first omitted term is ~1e-15 there)."""
+    import scipy.special
+
+    from tyreroad.contact.interface.punch import _BESSEL_ASYMPTOTIC, _bessel_deficit
+
+    z = np.array([_BESSEL_ASYMPTOTIC * (1 + 1e-9), 1e4, 1e6])  # all on the series side
+    direct = 1 - 2 * scipy.special.ive(1, z) / (z * scipy.special.ive(0, z))
+    np.testing.assert_allclose(_bessel_deficit(z), direct, rtol=1e-12)
+    huge = _bessel_deficit(np.array([1e9, 1e15]))  # where ive gives NaN
+    assert np.all(np.isfinite(huge)) and np.all(huge < 1)
+
+
+def test_springs_low_poisson_ratio(tmp_path, capsys):
+    """`tyreroad springs` at nu = 0.1 (a scipy error before) gives finite, monotone laws."""
+    from tyreroad.integrity import springs_problems
+
+    cfg = config(tmp_path, "[tread]\npoisson_ratio = 0.1")
+    rc, err = run_cli(["springs", cfg, "-o", tmp_path / "s.nc"], capsys, timeout=120)
+    assert rc == 0, err
+    with xr.open_dataset(tmp_path / "s.nc") as ds:
+        assert springs_problems(ds.load()) == []
+
+
+def test_good_datasets_pass_integrity(good):
+    from tyreroad.integrity import problems
+
+    for kind in ("greens", "springs", "contact"):
+        with xr.open_dataset(good[kind]) as ds:
+            assert problems(ds.load(), kind) == [], kind
+
+
+def test_cache_refuses_swapped_entries(tmp_path):
+    """Two valid entries whose .nc and .json pairs are swapped: neither is served."""
+    from tyreroad.pipeline.cache import Cache
+
+    cache = Cache(tmp_path)
+    ds = {k: xr.Dataset({"v": ("x", [float(i)], {"units": "1", "long_name": "v"})})
+          for i, k in enumerate(("a" * 64, "b" * 64))}  # fmt: skip
+    for key, data in ds.items():
+        data.attrs["tyreroad_kind"] = "greens"
+        cache.store("greens", key, data)
+    folder = tmp_path / "greens"
+    for ext in ("nc", "json"):
+        a, b, t = folder / f"{'a' * 64}.{ext}", folder / f"{'b' * 64}.{ext}", folder / "t"
+        a.rename(t)
+        b.rename(a)
+        t.rename(b)
+    assert cache.lookup("greens", "a" * 64) is None
+    assert cache.lookup("greens", "b" * 64) is None
+
+
+def test_place_file_twice_leaves_no_temporary(tmp_path):
+    """A warm rerun places the same cache file again: no hidden hard-link temporary stays."""
+    from tyreroad.pipeline.results import place_file
+
+    source = write(tmp_path / "cache" / "x.nc", "data")
+    for _ in range(2):
+        place_file(source, tmp_path / "out" / "greens.nc")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["greens.nc"]
+
+
+@pytest.mark.parametrize(
+    "exc", [OSError(28, "No space left on device"), RuntimeError("NetCDF: HDF error")]
+)
+def test_full_disk_named(tmp_path, monkeypatch, exc):
+    """A write failing for a full disk says so (ENOSPC, or HDF5's bare "HDF error" while the
+    filesystem reports no space) and leaves no temporary."""
+    from tyreroad import ncio
+    from tyreroad.errors import InputError
+
+    ds = xr.Dataset({"v": ("x", [1.0], {"units": "1", "long_name": "v"})})
+
+    def fail(self, *args, **kwargs):
+        raise exc
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", fail)
+    real_statvfs = os.statvfs
+    calls = {"n": 0}
+
+    class Full:
+        f_bavail, f_frsize, f_flag = 0, 4096, 0
+
+    def statvfs(path):  # room when the write starts (the up-front check), none after it failed
+        calls["n"] += 1
+        return real_statvfs(path) if calls["n"] == 1 else Full()
+
+    monkeypatch.setattr(ncio.os, "statvfs", statvfs)
+    with pytest.raises(InputError, match="disk is full"):
+        ncio.write_dataset(ds, tmp_path / "g.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_units_given_for_a_file_that_states_its_own(tmp_path):
+    """[road] units / --units for a file with its own unit: a warning says the file wins."""
+    from tyreroad.contact.road.readers import read_road
+
+    path = _road_file(tmp_path, n=40)
+    with pytest.warns(UserWarning, match="wins"):
+        read_road(path, units="mm")
