@@ -222,6 +222,10 @@ def compute_contact(
         Interfacial laws replacing the dataset's.
     """
     check_compatible(greens, springs)
+    if "thickness" in greens.attrs and greens.attrs.get("base") != "halfspace":
+        from tyreroad.contact.config import check_approach
+
+        check_approach(cfg, float(greens.attrs["thickness"]), "the tread of the datasets")
     ny, nx = springs.sizes["y"], springs.sizes["x"]
     shape = (ny, nx)
     z1 = np.asarray(springs["z_max"].transpose("y", "x").values, float).ravel()
@@ -294,7 +298,9 @@ def read_contact(path: str | Path) -> xr.Dataset:
     path : str or Path
         A contact.nc file.
     """
-    return read_dataset(path, CONTACT)
+    from tyreroad.integrity import require
+
+    return require(read_dataset(path, CONTACT), "contact", path)
 
 
 def saturation_note(ds: xr.Dataset) -> str | None:
