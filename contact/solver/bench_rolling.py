@@ -31,7 +31,7 @@ import tracemalloc
 import numpy as np
 
 from tyreroad.bench import BenchCase
-from tyreroad.contact.interface.laws import PowerLawSprings, TabulatedSprings
+from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
 from tyreroad.contact.solver.bench import machine_rates
 from tyreroad.contact.solver.history import spectral_cost
 from tyreroad.contact.solver.rolling import Wheel, roll
@@ -91,7 +91,7 @@ def _run(ny, nx, window, steps, formulation, law, load, ng=256, radius=0.3, crow
 
 def block_20x20() -> dict:
     ny, window, steps = 20, 20, 200
-    law = TabulatedSprings.from_law(PowerLawSprings(2e8), ny * 400, 1e-4, 128)
+    law = SpringLaws.from_law(PowerLawSprings(2e8), ny * 400, 1e-4, 128)
     r, seconds, peak, g = _run(
         ny, 400, window, steps, "springs", law, 40.0, radius=0.05, crown=0.05
     )
