@@ -1,0 +1,327 @@
+"""Full-resolution rigid contact: an FFT influence operator and constrained conjugate gradients.
+
+The rigid (Lagrange multiplier) formulation of the solver (:func:`contact.solver.newton.
+solve_rigid_step`) at scan resolution, where a dense matrix no longer fits: every road sample
+is an element, ``N = ny * nx`` up to ~10^6.
+
+Operator
+    ``w = G F`` with the translation-invariant static element kernel ``g_static`` (receiver
+    minus source offsets, (2ny-1, 2nx-1)) is a linear convolution. Non-periodic (default): the
+    forces are zero-padded to ``P >= 2n - 1`` per axis (a fast FFT length) so that the circular
+    convolution of the padded arrays equals the linear one on the window exactly (Hockney 1970).
+    Periodic: the window is one cell of a periodic road; the kernel is the cell's periodic
+    element kernel (``ny x nx``, images summed: :func:`tread_model.static.periodic_static_greens`)
+    and no padding is needed. Transforms: FFTW through pyfftw with planned real transforms
+    (``FFTW_MEASURE``, plans kept per shape for the process), ``threads`` fixed (default 1), so
+    that timings do not depend on a thread pool shared with other work.
+
+Constrained conjugate gradients (Polonsky & Keer 2000, Wear 231, 206-219,
+doi:10.1016/S0043-1648(99)00113-1; the paper the issue cites as 2000 is this one, vol. 231 of
+1999 published 2000)
+    Find ``F >= 0`` with gap ``d = G F - b >= 0`` and ``F d = 0`` (``b`` the free penetration,
+    road height minus the undeformed tread surface). Conjugate gradients on the current contact
+    set ``S = {F > 0}`` with the gap as the residual; forces that turn negative are clipped to
+    zero, penetrating points outside S enter with the step's force (and restart the conjugate
+    directions). Displacement control: ``b = z - z_top + delta``. Force control: the sum of F is
+    held at W (the gap's mean over S is removed from the residual and F is rescaled, as
+    Polonsky & Keer do); the approach is then the mean over S of ``G F - (z - z_top)``.
+    Convergence (stated tolerance ``tol``): no penetrating point outside S and
+    ``max |d| over S <= tol * scale``, with ``scale`` the largest free penetration (displacement
+    control) or the approach (force control); every force is >= 0 by construction.
+
+    A plain readable reference: :func:`solve_rigid_dense` (the dense active-set solver) on small
+    grids; the tests require the two to agree to 1e-10.
+
+Tangent stiffness ``K = 1^T G_SS^{-1} 1`` over the converged contact set: conjugate gradients on
+the closed set (:func:`closed_set_stiffness`), the rigid formulation's ``tangent_stiffness``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import pyfftw
+import scipy.fft
+
+from tyreroad.errors import SolverError
+
+_PLANS: dict[tuple, tuple] = {}
+
+
+def fft_threads() -> int:
+    """Threads for the FFTs: ``TYREROAD_FFT_THREADS`` if set, else 1 (deterministic timings on
+    shared cores; set it to the cores you own for speed)."""
+    try:
+        return max(1, int(os.environ.get("TYREROAD_FFT_THREADS", "1")))
+    except ValueError:
+        return 1
+
+
+def _plans(shape: tuple[int, int], threads: int):
+    key = (shape, threads)
+    if key not in _PLANS:
+        real = pyfftw.empty_aligned(shape, "float64")
+        forward = pyfftw.builders.rfft2(
+            real, threads=threads, planner_effort="FFTW_MEASURE", avoid_copy=True
+        )
+        spectrum = pyfftw.empty_aligned(forward.output_array.shape, "complex128")
+        backward = pyfftw.builders.irfft2(
+            spectrum, s=shape, threads=threads, planner_effort="FFTW_MEASURE", avoid_copy=True
+        )
+        _PLANS[key] = (real, forward, spectrum, backward)
+    return _PLANS[key]
+
+
+class FFTOperator:
+    """Static influence operator ``G`` [m N-1] on an ny x nx grid as an FFT product.
+
+    Parameters
+    ----------
+    kernel : ndarray
+        Non-periodic: ``g_static`` on the centred offsets (2ny-1, 2nx-1) (or larger: the central
+        part is taken). Periodic: the cell's periodic kernel (ny, nx), offset (0, 0) at [0, 0].
+    shape : (ny, nx)
+    periodic : bool
+        A periodic cell instead of a zero-padded window.
+    threads : int, optional
+        FFT threads (default :func:`fft_threads`).
+    """
+
+    def __init__(
+        self,
+        kernel: np.ndarray,
+        shape: tuple[int, int],
+        periodic: bool = False,
+        threads: int | None = None,
+    ):
+        ny, nx = (int(s) for s in shape)
+        self.shape = (ny, nx)
+        self.periodic = periodic
+        kernel = np.asarray(kernel, dtype=float)
+        if periodic:
+            if kernel.shape != (ny, nx):
+                raise ValueError(f"periodic kernel {kernel.shape} does not match the cell {shape}")
+            pad = (ny, nx)
+            embedded = kernel
+            self.diagonal = float(kernel[0, 0])
+        else:
+            cy, cx = (kernel.shape[0] - 1) // 2, (kernel.shape[1] - 1) // 2
+            if cy < ny - 1 or cx < nx - 1:
+                raise ValueError(f"kernel {kernel.shape} is too small for the grid {shape}")
+            kernel = kernel[cy - (ny - 1) : cy + ny, cx - (nx - 1) : cx + nx]
+            pad = (
+                scipy.fft.next_fast_len(2 * ny - 1, real=True),
+                scipy.fft.next_fast_len(2 * nx - 1, real=True),
+            )
+            embedded = np.zeros(pad)
+            iy = np.arange(-(ny - 1), ny) % pad[0]
+            ix = np.arange(-(nx - 1), nx) % pad[1]
+            embedded[iy[:, None], ix[None, :]] = kernel
+            self.diagonal = float(kernel[ny - 1, nx - 1])
+        self.pad = pad
+        self.threads = fft_threads() if threads is None else int(threads)
+        self._real, self._forward, self._spectrum, self._backward = _plans(pad, self.threads)
+        self._real[...] = embedded
+        self.kernel_hat = self._forward().copy()
+        self.products = 0
+
+    def matvec(self, force: np.ndarray) -> np.ndarray:
+        """Displacements [m] (ny, nx) under element forces [N] (ny, nx)."""
+        ny, nx = self.shape
+        self._real[...] = 0.0
+        self._real[:ny, :nx] = force
+        spectrum = self._forward()
+        np.multiply(spectrum, self.kernel_hat, out=self._spectrum)
+        self.products += 1
+        return self._backward()[:ny, :nx].copy()
+
+    def flops(self) -> float:
+        """Floating-point operations of one product (two real FFTs, ~2.5 P log2 P each)."""
+        p = self.pad[0] * self.pad[1]
+        return 2 * 2.5 * p * math.log2(p) + 6 * p
+
+
+@dataclass
+class RigidSolution:
+    """One converged rigid contact state on the grid.
+
+    force : (ny, nx) [N];  gap : (ny, nx) [m], G F - b (0 on the contact set);
+    approach : [m];  total_force : [N];  contact : bool (ny, nx);  iterations : CG iterations;
+    residual : max |gap| over the contact set / scale.
+    """
+
+    force: np.ndarray
+    gap: np.ndarray
+    approach: float
+    total_force: float
+    contact: np.ndarray
+    iterations: int
+    residual: float
+
+
+def constrained_cg(
+    operator: FFTOperator,
+    heights: np.ndarray,
+    approach: float | None = None,
+    load: float | None = None,
+    start: np.ndarray | None = None,
+    tolerance: float = 1e-10,
+    max_iterations: int = 5000,
+) -> RigidSolution:
+    """Rigid contact of the road ``heights`` (ny, nx) [m] with the tread (Polonsky & Keer; module
+    doc), under displacement (``approach`` [m] from first touch) or force control (``load`` [N]).
+
+    ``start``: forces [N] of a nearby solution (warm start). Raises :class:`SolverError` when the
+    tolerance is not met within ``max_iterations``.
+    """
+    if (approach is None) == (load is None):
+        raise ValueError("give exactly one of approach (displacement control) or load")
+    z = np.asarray(heights, dtype=float)
+    if z.shape != operator.shape:
+        raise ValueError(f"heights {z.shape} do not match the operator {operator.shape}")
+    free = z - float(z.max())  # free penetration at approach 0: <= 0, 0 at the top
+    force_control = load is not None
+    if force_control:
+        if load <= 0:
+            return RigidSolution(np.zeros_like(z), -free, 0.0, 0.0, free > 0, 0, 0.0)
+        b = free
+    else:
+        b = free + approach
+        if approach <= 0:
+            return RigidSolution(
+                np.zeros_like(z), -b, approach, 0.0, np.zeros(z.shape, bool), 0, 0.0
+            )
+    # initial forces: the warm start, else local (diagonal) estimates of the penetration
+    if start is not None and np.any(start > 0):
+        force = np.maximum(np.asarray(start, dtype=float), 0.0)
+    else:
+        force = np.maximum(b if not force_control else free + 1e-3 * np.ptp(z), 0.0)
+        force = force / operator.diagonal
+        if not np.any(force > 0):
+            force = (free == 0.0).astype(float)
+    if force_control:
+        force *= load / force.sum()
+    u = operator.matvec(force)
+    direction = np.zeros_like(z)
+    restart = True
+    g_old = 1.0
+    shift = 0.0
+    scale = None
+    for iteration in range(1, max_iterations + 1):
+        contact = force > 0
+        gap = u - b
+        if force_control:
+            shift = float(gap[contact].mean())  # the approach adjusts so that the load is held
+            gap = gap - shift
+        gap_contact = np.where(contact, gap, 0.0)
+        g_now = float(np.vdot(gap_contact, gap_contact))
+        if restart:
+            direction = gap_contact
+        else:
+            direction = gap_contact + (g_now / g_old) * direction
+            direction[~contact] = 0.0
+        # convergence of the previous update: the set is settled and the gap closed on it
+        if scale is None:
+            scale = float(np.max(b)) if not force_control else float(shift)
+            scale = max(scale, 1e-300)
+        residual = float(np.max(np.abs(gap_contact))) / scale
+        penetrating = (~contact) & (gap < -tolerance * scale)
+        if iteration > 1 and residual <= tolerance and not penetrating.any():
+            break
+        r = operator.matvec(direction)
+        if force_control:
+            r = r - float(r[contact].mean())
+        denominator = float(np.vdot(r[contact], direction[contact]))
+        tau = float(np.vdot(gap_contact, direction)) / denominator if denominator > 0 else 0.0
+        previous = force
+        force = force - tau * direction
+        force[force < 0.0] = 0.0
+        overlap = (force == 0.0) & (gap < 0.0)
+        if overlap.any():
+            # points entering take the step's force for their penetration; a degenerate step
+            # (one point in contact, zero direction) takes the local stiffness 1/G_ee instead
+            step = tau if tau > 0 else 1.0 / operator.diagonal
+            force[overlap] -= step * gap[overlap]
+            restart = True
+        else:
+            restart = False
+        if force_control:
+            total = force.sum()
+            force *= load / total
+        if not force.any():
+            force = previous
+            restart = True
+        u = operator.matvec(force)
+        g_old = max(g_now, 1e-300)
+        if force_control:
+            scale = max(float(shift), 1e-300)
+    else:
+        raise SolverError(
+            f"constrained conjugate gradients did not converge in {max_iterations} iterations "
+            f"(max gap on the contact set {residual:.3g} of the penetration scale, tolerance "
+            f"{tolerance:.3g})",
+            "raise [reference] max_iterations or loosen [reference] tolerance",
+        )
+    contact = force > 0
+    gap = u - b
+    if force_control:
+        delta = float(np.mean((u - free)[contact]))
+        gap = u - free - delta
+    else:
+        delta = float(approach)
+    return RigidSolution(force, gap, delta, float(force.sum()), contact, iteration - 1, residual)
+
+
+def closed_set_stiffness(
+    operator: FFTOperator,
+    contact: np.ndarray,
+    tolerance: float = 1e-10,
+    max_iterations: int = 5000,
+    start: np.ndarray | None = None,
+) -> tuple[float, np.ndarray]:
+    """Tangent stiffness ``K = 1^T G_SS^{-1} 1`` [N m-1] of the contact set ``contact`` and the
+    force increments per unit approach [N m-1] (ny, nx): conjugate gradients for
+    ``G_SS x = 1`` on the set (relative residual ``tolerance``)."""
+    mask = np.asarray(contact, bool)
+    if not mask.any():
+        return 0.0, np.zeros(mask.shape)
+    x = np.zeros(mask.shape) if start is None else np.where(mask, start, 0.0)
+    rhs = mask.astype(float)
+    residual = rhs - np.where(mask, operator.matvec(x), 0.0) if x.any() else rhs.copy()
+    direction = residual.copy()
+    rr = float(np.vdot(residual, residual))
+    target = (tolerance**2) * float(mask.sum())
+    for _ in range(max_iterations):
+        if rr <= target:
+            break
+        q = np.where(mask, operator.matvec(direction), 0.0)
+        alpha = rr / float(np.vdot(direction, q))
+        x += alpha * direction
+        residual -= alpha * q
+        rr_new = float(np.vdot(residual, residual))
+        direction = residual + (rr_new / rr) * direction
+        rr = rr_new
+    else:
+        raise SolverError(
+            "conjugate gradients for the contact stiffness did not converge",
+            "raise [reference] max_iterations or loosen [reference] tolerance",
+        )
+    return float(x.sum()), x
+
+
+def solve_rigid_dense(kernel: np.ndarray, heights: np.ndarray, approach: float) -> np.ndarray:
+    """Reference: the dense active-set rigid solve (:func:`contact.solver.newton.
+    solve_rigid_step`) of the same problem; forces [N] (ny, nx). Small grids only."""
+    from tyreroad.contact.solver.newton import solve_rigid_step
+    from tyreroad.contact.solver.operator import Compliance
+
+    z = np.asarray(heights, dtype=float)
+    ny, nx = z.shape
+    cy, cx = (kernel.shape[0] - 1) // 2, (kernel.shape[1] - 1) // 2
+    central = kernel[cy - (ny - 1) : cy + ny, cx - (nx - 1) : cx + nx]
+    b = (z - z.max() + approach).ravel()
+    state = solve_rigid_step(Compliance(central, (ny, nx)), b)
+    return state.force.reshape(ny, nx)
