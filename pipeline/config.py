@@ -13,6 +13,7 @@ from typing import Any
 
 from tyreroad.config import Section, dumps_toml, nearest, option, resolve_path
 from tyreroad.contact.config import ContactConfig, RoadConfig, RollingConfig, SpringsConfig
+from tyreroad.contact.reference.config import ReferenceConfig
 from tyreroad.errors import ConfigError
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
 
@@ -48,6 +49,7 @@ SECTIONS: dict[str, type[Section]] = {
     "springs": SpringsConfig,
     "contact": ContactConfig,
     "rolling": RollingConfig,
+    "reference": ReferenceConfig,
     "cache": CacheConfig,
     "sweep": SweepConfig,
 }
@@ -69,6 +71,7 @@ class Config:
     springs: SpringsConfig = field(default_factory=SpringsConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     rolling: RollingConfig | None = None  # [rolling]: only when the config rolls a wheel
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     cache: CacheConfig = field(default_factory=CacheConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     base_dir: Path = field(default_factory=Path.cwd)

@@ -25,7 +25,7 @@ import xarray as xr
 from tyreroad import REFERENCE, __version__
 from tyreroad.errors import DatasetError, InputError
 
-KINDS = ("greens", "springs", "contact", "road", "rolling")
+KINDS = ("greens", "springs", "contact", "road", "rolling", "reference")
 
 
 def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:

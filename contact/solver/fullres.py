@@ -49,6 +49,10 @@ import scipy.fft
 from tyreroad.errors import SolverError
 
 _PLANS: dict[tuple, tuple] = {}
+# Incrementally updated displacements are replaced by a full product at least this often.
+REFRESH = 25
+# Seconds FFTW may spend measuring plans for one transform shape (once per process).
+PLAN_SECONDS = 2.0
 
 
 def fft_threads() -> int:
@@ -61,17 +65,21 @@ def fft_threads() -> int:
 
 
 def _plans(shape: tuple[int, int], threads: int):
+    """FFTW plans of the real transforms of ``shape`` (kept for the process): the real input
+    and spectrum arrays, the forward plan, the spectrum input and the backward plan."""
     key = (shape, threads)
     if key not in _PLANS:
+        half = (shape[0], shape[1] // 2 + 1)
         real = pyfftw.empty_aligned(shape, "float64")
-        forward = pyfftw.builders.rfft2(
-            real, threads=threads, planner_effort="FFTW_MEASURE", avoid_copy=True
+        spectrum_out = pyfftw.empty_aligned(half, "complex128")
+        spectrum_in = pyfftw.empty_aligned(half, "complex128")
+        result = pyfftw.empty_aligned(shape, "float64")
+        options = dict(
+            axes=(0, 1), flags=("FFTW_MEASURE",), threads=threads, planning_timelimit=PLAN_SECONDS
         )
-        spectrum = pyfftw.empty_aligned(forward.output_array.shape, "complex128")
-        backward = pyfftw.builders.irfft2(
-            spectrum, s=shape, threads=threads, planner_effort="FFTW_MEASURE", avoid_copy=True
-        )
-        _PLANS[key] = (real, forward, spectrum, backward)
+        forward = pyfftw.FFTW(real, spectrum_out, direction="FFTW_FORWARD", **options)
+        backward = pyfftw.FFTW(spectrum_in, result, direction="FFTW_BACKWARD", **options)
+        _PLANS[key] = (real, forward, spectrum_in, backward)
     return _PLANS[key]
 
 
@@ -106,6 +114,7 @@ class FFTOperator:
                 raise ValueError(f"periodic kernel {kernel.shape} does not match the cell {shape}")
             pad = (ny, nx)
             embedded = kernel
+            self._cell = kernel
             self.diagonal = float(kernel[0, 0])
         else:
             cy, cx = (kernel.shape[0] - 1) // 2, (kernel.shape[1] - 1) // 2
@@ -120,6 +129,7 @@ class FFTOperator:
             iy = np.arange(-(ny - 1), ny) % pad[0]
             ix = np.arange(-(nx - 1), nx) % pad[1]
             embedded[iy[:, None], ix[None, :]] = kernel
+            self._kernel = kernel
             self.diagonal = float(kernel[ny - 1, nx - 1])
         self.pad = pad
         self.threads = fft_threads() if threads is None else int(threads)
@@ -127,6 +137,23 @@ class FFTOperator:
         self._real[...] = embedded
         self.kernel_hat = self._forward().copy()
         self.products = 0
+        # changed elements below which kernel columns (~1.5 ns per point each) beat a product
+        # (two FFTs of the padded grid, ~2.5 P log2 P flops each at ~1-2 Gflop/s)
+        p = pad[0] * pad[1]
+        self.column_limit = int(max(4, 2.0 * p * math.log2(p) / (ny * nx) / 4))
+
+    def columns(self, flat: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """Displacements [m] (ny, nx) of forces ``values`` [N] on the few elements ``flat``
+        (flat indices), by summing kernel columns: cheaper than a product for few elements."""
+        ny, nx = self.shape
+        out = np.zeros((ny, nx))
+        iy, ix = np.divmod(np.asarray(flat), nx)
+        for y, x, v in zip(iy, ix, values, strict=True):
+            if self.periodic:
+                out += v * np.roll(self._cell, (y, x), axis=(0, 1))
+            else:
+                out += v * self._kernel[ny - 1 - y : 2 * ny - 1 - y, nx - 1 - x : 2 * nx - 1 - x]
+        return out
 
     def matvec(self, force: np.ndarray) -> np.ndarray:
         """Displacements [m] (ny, nx) under element forces [N] (ny, nx)."""
@@ -205,11 +232,14 @@ def constrained_cg(
     if force_control:
         force *= load / force.sum()
     u = operator.matvec(force)
+    exact = True  # u = G F from a full product (not updated incrementally)
+    since_exact = 0
     direction = np.zeros_like(z)
     restart = True
     g_old = 1.0
     shift = 0.0
     scale = None
+    residual = np.inf
     for iteration in range(1, max_iterations + 1):
         contact = force > 0
         gap = u - b
@@ -217,47 +247,61 @@ def constrained_cg(
             shift = float(gap[contact].mean())  # the approach adjusts so that the load is held
             gap = gap - shift
         gap_contact = np.where(contact, gap, 0.0)
+        if scale is None:
+            scale = float(np.max(b)) if not force_control else float(shift)
+        scale = max(float(shift) if force_control else scale, 1e-300)
+        # convergence of the previous update: the set is settled and the gap closed on it
+        residual = float(np.max(np.abs(gap_contact))) / scale
+        penetrating = (~contact) & (gap < -tolerance * scale)
+        if iteration > 1 and residual <= tolerance and not penetrating.any():
+            if exact:
+                break
+            u = operator.matvec(force)  # confirm on the exact displacements
+            exact, since_exact = True, 0
+            continue
         g_now = float(np.vdot(gap_contact, gap_contact))
         if restart:
             direction = gap_contact
         else:
             direction = gap_contact + (g_now / g_old) * direction
             direction[~contact] = 0.0
-        # convergence of the previous update: the set is settled and the gap closed on it
-        if scale is None:
-            scale = float(np.max(b)) if not force_control else float(shift)
-            scale = max(scale, 1e-300)
-        residual = float(np.max(np.abs(gap_contact))) / scale
-        penetrating = (~contact) & (gap < -tolerance * scale)
-        if iteration > 1 and residual <= tolerance and not penetrating.any():
-            break
-        r = operator.matvec(direction)
-        if force_control:
-            r = r - float(r[contact].mean())
+        r_raw = operator.matvec(direction)
+        r = r_raw - float(r_raw[contact].mean()) if force_control else r_raw
         denominator = float(np.vdot(r[contact], direction[contact]))
         tau = float(np.vdot(gap_contact, direction)) / denominator if denominator > 0 else 0.0
-        previous = force
-        force = force - tau * direction
-        force[force < 0.0] = 0.0
-        overlap = (force == 0.0) & (gap < 0.0)
+        trial = force - tau * direction
+        new = np.maximum(trial, 0.0)
+        overlap = (new == 0.0) & (gap < 0.0)
         if overlap.any():
             # points entering take the step's force for their penetration; a degenerate step
             # (one point in contact, zero direction) takes the local stiffness 1/G_ee instead
             step = tau if tau > 0 else 1.0 / operator.diagonal
-            force[overlap] -= step * gap[overlap]
+            new[overlap] -= step * gap[overlap]
             restart = True
         else:
             restart = False
-        if force_control:
-            total = force.sum()
-            force *= load / total
-        if not force.any():
-            force = previous
+        factor = load / new.sum() if force_control and new.any() else 1.0
+        if not new.any():
             restart = True
-        u = operator.matvec(force)
+            continue
+        # u of the new forces: the CG part from r_raw, the clipped and entering points (few,
+        # once the set settles) by kernel columns; a full product when many changed or
+        # periodically, so that rounding does not accumulate
+        changed = np.flatnonzero((new != trial).ravel())
+        since_exact += 1
+        if changed.size <= operator.column_limit and since_exact < REFRESH:
+            u = u - tau * r_raw
+            if changed.size:
+                u += operator.columns(changed, (new - trial).ravel()[changed])
+            exact = False
+        else:
+            u = operator.matvec(new)
+            exact, since_exact = True, 0
+        force = new
+        if factor != 1.0:
+            force *= factor
+            u *= factor
         g_old = max(g_now, 1e-300)
-        if force_control:
-            scale = max(float(shift), 1e-300)
     else:
         raise SolverError(
             f"constrained conjugate gradients did not converge in {max_iterations} iterations "
