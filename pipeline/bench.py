@@ -31,6 +31,7 @@ MODULES = (
     "tyreroad.contact.interface.bench",
     "tyreroad.contact.solver.bench",
     "tyreroad.contact.solver.bench_rolling",
+    "tyreroad.contact.reference.bench",
 )
 KEY_METRICS = 4  # metrics per row in the table; the JSON has them all
 
