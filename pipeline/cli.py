@@ -227,6 +227,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=0,
         help="dask workers for the sweeps (default 0: serial, as fast on 2 cores)",
     )
+    p.add_argument(
+        "--no-validation",
+        action="store_true",
+        help="skip the validation study against the full-resolution reference",
+    )
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("bench", help="standard performance cases: a table and JSON")

@@ -303,6 +303,10 @@ def report(results: dict[str, Any], k_flat: float, seconds: float) -> str:
             "",
             f"Spread (max - min) / mean over {len(ks9)} discretisations: **{100 * spread:.1f} %**.",
         ]
+    if results.get("validation") is not None:
+        from tyreroad.pipeline.validation import report_section
+
+        lines += ["", *report_section(results["validation"], results.get("window_samples"))]
     failed = {
         k: v for job in ("positions", "discretisation") for k, v in results[job]["failed"].items()
     }
@@ -322,6 +326,7 @@ def run_demo(
     log: Callable[[str], None] = print,
     figures: bool = True,
     base: Config | None = None,
+    validation: bool = True,
 ) -> dict[str, Any]:
     """Run the demo into ``out`` through the cache.
 
@@ -341,12 +346,15 @@ def run_demo(
         Draw the figures (skipped when drawn before from the same results).
     base : Config, optional
         The case to run (default: the standard case with a 0.6 mm approach).
+    validation : bool
+        Also run the validation study (the springs model against the full-resolution reference
+        at A-D for every discretisation, :mod:`tyreroad.pipeline.validation`; real stages only).
 
     Returns
     -------
     dict
         The results of the three jobs (``positions``, ``rigid``, ``discretisation``), ``report``
-        (the path of report.md), ``seconds`` and ``figures``.
+        (the path of report.md), ``seconds``, ``figures`` and, with the study, ``validation``.
     """
     start = time.perf_counter()
     stages = stages_module.REGISTRY if stages is None else stages
@@ -388,6 +396,8 @@ def run_demo(
             log=log,
         )
     results["rigid_config"] = configs["rigid"]
+    if validation and stages is stages_module.REGISTRY:  # the real road at its resolution
+        results.update(_validation(out, base, configs, cache, figures, log))
     grid = configs["rigid"].grid
     with xr.open_dataset(results["rigid"]["greens"]) as greens:  # verified by the cache
         g_static = np.asarray(greens["g_static"].values, float)
@@ -410,6 +420,34 @@ def run_demo(
     return results
 
 
+def _validation(out: Path, base: Config, configs, cache: Path, figures: bool, log) -> dict:
+    """The validation study (cached), its table validation.md and figure fig13_validation."""
+    from tyreroad.contact.road.windows import load_road
+    from tyreroad.pipeline import validation as val
+
+    log("== validation: springs model vs full-resolution reference at A-D, 10x10 .. 20x20")
+    road = load_road(configs["rigid"].road, configs["rigid"].base_dir)
+    study, computed = val.cached_study(
+        base,
+        road,
+        positions(),
+        DISCRETISATIONS,
+        cache,
+        base.contact.max_approach,
+        base.contact.approach_steps,
+        log=log,
+    )
+    val.write_validation(study, out)
+    fig = out / "figures" / "fig13_validation.png"
+    paths = (
+        val.plot_validation(study, out / "figures")
+        if figures and (computed or not fig.exists())
+        else []
+    )
+    samples = int(round(WINDOW / float(road.attrs["resolution_x"])))
+    return {"validation": study, "validation_figures": paths, "window_samples": samples}
+
+
 def _figures_once(out: Path, results, configs, stages: Registry, log) -> list[Path]:
     """Draw the demo figures unless the same results were drawn before (warm reruns)."""
     stamp = {
@@ -430,13 +468,18 @@ def main_demo(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        ``out``, ``cache_dir``, ``workers``.
+        ``out``, ``cache_dir``, ``workers``, ``no_validation``.
 
     Returns
     -------
     int
         0, or 1 when a case failed.
     """
-    results = run_demo(args.out, args.cache_dir, workers=args.workers)
+    results = run_demo(
+        args.out,
+        args.cache_dir,
+        workers=args.workers,
+        validation=not getattr(args, "no_validation", False),
+    )
     print((Path(args.out) / "report.md").read_text())
     return 1 if any(results[j]["failed"] for j in ("positions", "discretisation")) else 0

@@ -22,7 +22,6 @@ installed (else ``OPENBLAS_NUM_THREADS=1`` must be set before the run).
 
 from __future__ import annotations
 
-import contextlib
 import resource
 import statistics
 import time
@@ -32,6 +31,7 @@ import numpy as np
 
 from tyreroad.bench import BenchCase
 from tyreroad.contact.solver import fullres
+from tyreroad.threads import pinned
 from tyreroad.tread_model import static
 
 E, NU, H = 25e6, 0.48, 0.01
@@ -40,11 +40,7 @@ REPEATS = 5
 
 
 def _pinned():
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1)
+    return pinned(1)
 
 
 def _timed(func, repeats: int = REPEATS) -> tuple[float, float, object]:

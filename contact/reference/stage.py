@@ -42,6 +42,7 @@ from tyreroad.contact.solver import fullres
 from tyreroad.contact.solver.loading import ramp_approaches
 from tyreroad.errors import InputError
 from tyreroad.ncio import global_attrs, open_dataset, var_attrs
+from tyreroad.threads import with_pinned_threads
 from tyreroad.tread_model import static
 from tyreroad.tread_model.config import GridConfig, TreadConfig
 from tyreroad.tread_model.modulus import modulus_from_config
@@ -96,6 +97,7 @@ def _edge_contact(contact: np.ndarray) -> bool:
     )
 
 
+@with_pinned_threads
 def compute_reference(
     road: xr.DataArray,
     road_cfg: RoadConfig,

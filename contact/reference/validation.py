@@ -1,0 +1,206 @@
+"""The validation study: the interfacial-springs model against the full-resolution reference.
+
+The paper (Andersson & Kropp 2008, sec. 5) could only validate its springs "indirectly". Here
+the same tread on the same road window is solved twice:
+
+- the model: n x n elements of the window (element size W/n), each with its interfacial spring
+  (sec. 2.6, eqs. 34-36), static method (``g_static``), springs formulation;
+- the reference: every road sample an element, rigid formulation (no springs needed: the
+  roughness is resolved), constrained conjugate gradients (:mod:`contact.reference.stage`).
+
+Both start at ``delta = 0`` when the highest road sample first touches (the highest sample is
+the highest matching point), so approaches compare directly. At equal total force F the study
+reports the model's relative errors against the reference in
+
+- approach ``delta(F)``,
+- tangent contact stiffness ``K(F)``,
+- real contact area ``A(F)``: the model's estimate is the sum of the elements' ``A_e(zeta_e)``
+  (eq. 34, the area of the samples above ``z_max - zeta``) at their compressions; the
+  reference's is the area of the pixels in contact.
+
+The model is evaluated on its quasi-static curve and interpolated linearly in F; the reference is
+solved at each F by force control. The static Green's functions of both come from
+:mod:`tread_model.static` (they agree with the dynamic quadrature path's g_static to ~3e-11).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
+from tyreroad.contact.interface.laws import SpringLaws
+from tyreroad.contact.interface.springs import compute_springs, contact_area, discretise
+from tyreroad.contact.reference.config import ReferenceConfig
+from tyreroad.contact.reference.stage import compute_reference
+from tyreroad.contact.solver.dataset import central_kernel
+from tyreroad.contact.solver.drivers import SolverSettings, run_static
+from tyreroad.contact.solver.loading import ramp_approaches
+from tyreroad.contact.solver.operator import Compliance
+from tyreroad.threads import with_pinned_threads
+from tyreroad.tread_model import static
+from tyreroad.tread_model.config import GridConfig, TreadConfig
+from tyreroad.tread_model.modulus import modulus_from_config
+
+METRICS = ("approach", "stiffness", "area")
+
+
+@dataclass
+class Curve:
+    """A force-approach relation with stiffness and real contact area (arrays over steps)."""
+
+    approach: np.ndarray  # [m]
+    force: np.ndarray  # [N]
+    stiffness: np.ndarray  # [N m-1]
+    area: np.ndarray  # [m2]
+
+    def at(self, load: float) -> dict[str, float] | None:
+        """Approach, stiffness and area at total force ``load`` [N] (linear in F on the loading
+        branch), or None when the curve does not reach it."""
+        f = np.maximum.accumulate(self.force)
+        if load > f[-1]:
+            return None
+        return {
+            "approach": float(np.interp(load, f, self.approach)),
+            "stiffness": float(np.interp(load, f, self.stiffness)),
+            "area": float(np.interp(load, f, self.area)),
+        }
+
+
+def springs_curve(
+    road: xr.DataArray,
+    road_cfg: RoadConfig,
+    grid: GridConfig,
+    tread: TreadConfig,
+    springs_cfg: SpringsConfig,
+    approaches: np.ndarray,
+    springs: xr.Dataset | None = None,
+    law=None,
+) -> Curve:
+    """The springs model's quasi-static curve (static method) on ``grid`` at ``road_cfg.origin``.
+
+    ``springs``: a springs.nc of that window (computed if None); ``law``: laws overriding its
+    own (a refined or representative law set)."""
+    if springs is None:
+        springs = compute_springs(road, road_cfg, grid, tread, springs_cfg)
+    n_y, n_x = springs.sizes["y"], springs.sizes["x"]
+    youngs = float(modulus_from_config(tread.modulus).static)
+    kernel = static.static_element_greens(
+        grid.element_size, n_x, n_y, youngs, tread.poisson_ratio, tread.thickness, tread.base
+    )
+    compliance = Compliance(central_kernel(kernel, n_y, n_x), (n_y, n_x))
+    laws = law if law is not None else SpringLaws.from_dataset(springs)
+    z1 = np.asarray(springs["z_max"].transpose("y", "x").values, float).ravel()
+    trace = run_static(compliance, z1, approaches, laws, SolverSettings("springs"))
+    a = trace.arrays()
+    samples = discretise(road, road_cfg.origin, grid.element_size, grid.elements)
+    depths = samples.z_max[:, None] - samples.heights
+    compression = np.maximum(a["compression"], 0.0)  # (steps, elements)
+    area = contact_area(depths, compression.T, samples.sample_area)  # (elements, steps)
+    touching = a["compression"].T > 0  # an element out of contact has no area (eq. 34 at zeta<0)
+    return Curve(
+        a["approach"], a["total_force"], a["contact_stiffness"], (area * touching).sum(axis=0)
+    )
+
+
+def reference_points(
+    road: xr.DataArray,
+    road_cfg: RoadConfig,
+    window: GridConfig,
+    tread: TreadConfig,
+    loads: Sequence[float],
+    tolerance: float = 1e-6,
+) -> tuple[dict[float, dict[str, float]], xr.Dataset]:
+    """The reference at each load [N] (force control): approach, stiffness, area; and its
+    reference.nc dataset (the pressure maps are its ``element_force`` steps)."""
+    cfg = ReferenceConfig(loads=tuple(float(v) for v in loads), map_loads=(), tolerance=tolerance)
+    ds = compute_reference(road, road_cfg, window, tread, ContactConfig(), cfg)
+    out = {}
+    for i, load in enumerate(loads):
+        out[float(load)] = {
+            "approach": float(ds["approach"].values[i]),
+            "stiffness": float(ds["contact_stiffness"].values[i]),
+            "area": float(ds["contact_area"].values[i]),
+        }
+    return out, ds
+
+
+@dataclass
+class Study:
+    """Results of the study: errors[position][discretisation][load][metric] (relative, the
+    model minus the reference over the reference; None where the model does not reach the
+    load), and the values themselves."""
+
+    loads: tuple[float, ...]
+    reference: dict = field(default_factory=dict)  # position -> load -> metric -> value
+    model: dict = field(default_factory=dict)  # position -> n -> load -> metric -> value | None
+    seconds: dict = field(default_factory=dict)
+
+    def errors(self) -> dict:
+        out: dict = {}
+        for pos, by_n in self.model.items():
+            for n, by_load in by_n.items():
+                for load, values in by_load.items():
+                    ref = self.reference[pos][load]
+                    out.setdefault(pos, {}).setdefault(n, {})[load] = (
+                        None if values is None else {m: values[m] / ref[m] - 1.0 for m in METRICS}
+                    )
+        return out
+
+
+@with_pinned_threads
+def run_study(
+    road: xr.DataArray,
+    positions: dict[str, tuple[float, float]],
+    discretisations: Sequence[int],
+    loads: Sequence[float],
+    tread: TreadConfig | None = None,
+    springs_cfg: SpringsConfig | None = None,
+    window: float = 0.02,
+    max_approach: float = 6e-4,
+    approach_steps: int = 100,
+    log: Callable[[str], None] = lambda message: None,
+) -> Study:
+    """The springs model for every position and discretisation n x n (element ``window / n``)
+    against the reference of each position, at the ``loads`` [N]."""
+    tread = tread or TreadConfig()
+    springs_cfg = springs_cfg or SpringsConfig()
+    approaches = ramp_approaches(max_approach, approach_steps)
+    study = Study(tuple(float(v) for v in loads))
+    for name, origin in positions.items():
+        road_cfg = RoadConfig(origin=tuple(origin))
+        start = time.perf_counter()
+        grid_ref = GridConfig(element_size=window / 20, elements=(20, 20))
+        study.reference[name], _ = reference_points(road, road_cfg, grid_ref, tread, loads)
+        study.seconds[f"reference {name}"] = time.perf_counter() - start
+        log(f"validation: reference at {name} ({study.seconds[f'reference {name}']:.1f} s)")
+        start = time.perf_counter()
+        for n in discretisations:
+            grid = GridConfig(element_size=window / n, elements=(n, n))
+            curve = springs_curve(road, road_cfg, grid, tread, springs_cfg, approaches)
+            study.model.setdefault(name, {})[n] = {load: curve.at(load) for load in study.loads}
+        study.seconds[f"springs {name}"] = time.perf_counter() - start
+    return study
+
+
+def error_table(study: Study, discretisation: int | None = None) -> list[str]:
+    """Markdown rows: position, elements, load, the three relative errors [%]."""
+    lines = [
+        "| position | elements | load [N] | approach error | stiffness error | area error |",
+        "|---|---|---|---|---|---|",
+    ]
+    for pos, by_n in study.errors().items():
+        for n, by_load in by_n.items():
+            if discretisation is not None and n != discretisation:
+                continue
+            for load, err in by_load.items():
+                if err is None:
+                    cells = "not reached | - | -"
+                else:
+                    cells = " | ".join(f"{100 * err[m]:+.1f} %" for m in METRICS)
+                lines.append(f"| {pos} | {n}x{n} | {load:.0f} | {cells} |")
+    return lines

@@ -1,0 +1,206 @@
+"""The demo's validation study (:mod:`contact.reference.validation`): cached, drawn, reported.
+
+The study's results are kept as JSON in the run cache under a key of everything they depend on
+(the tread, springs and road sections, the road file's sha256, positions, discretisations,
+loads and the approach ramp), so a warm demo rerun neither solves nor redraws.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from tyreroad.contact.reference.validation import METRICS, Study, error_table, run_study
+from tyreroad.ncio import write_text
+from tyreroad.pipeline.cache import stage_key
+from tyreroad.pipeline.config import Config
+
+LOADS = (30.0, 60.0, 120.0)  # [N] compared loads: sec. 4.2's 120 N on a 2 cm block, and below
+
+
+def study_key(config: Config, positions: dict, discretisations: Sequence[int], extra: dict) -> str:
+    toml = config.section_toml("tread", "road", "springs")
+    spec = json.dumps(
+        {"positions": positions, "discretisations": list(discretisations), **extra},
+        sort_keys=True,
+    )
+    return stage_key("validation", toml + spec, extra.get("inputs"))
+
+
+def cached_study(
+    config: Config,
+    road,
+    positions: dict[str, tuple[float, float]],
+    discretisations: Sequence[int],
+    cache_dir: Path,
+    max_approach: float,
+    approach_steps: int,
+    loads: Sequence[float] = LOADS,
+    log: Callable[[str], None] = print,
+) -> tuple[Study, bool]:
+    """The study (from the cache when present) and whether it was computed now."""
+    extra = {
+        "loads": list(loads),
+        "max_approach": max_approach,
+        "approach_steps": approach_steps,
+        "inputs": {"road": str(road.attrs.get("sha256", "unknown"))},
+    }
+    key = study_key(config, {k: list(v) for k, v in positions.items()}, discretisations, extra)
+    path = Path(cache_dir) / "validation" / f"{key}.json"
+    if path.exists():
+        data = json.loads(path.read_text())
+        study = Study(tuple(data["loads"]))
+        study.reference = {
+            p: {float(f): v for f, v in r.items()} for p, r in data["reference"].items()
+        }
+        study.model = {
+            p: {int(n): {float(f): v for f, v in by.items()} for n, by in m.items()}
+            for p, m in data["model"].items()
+        }
+        study.seconds = data["seconds"]
+        log("validation cached")
+        return study, False
+    start = time.perf_counter()
+    study = run_study(
+        road,
+        positions,
+        discretisations,
+        loads,
+        tread=config.tread,
+        springs_cfg=config.springs,
+        max_approach=max_approach,
+        approach_steps=approach_steps,
+        log=log,
+    )
+    study.seconds["total"] = time.perf_counter() - start
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text(
+        path,
+        json.dumps(
+            {
+                "loads": study.loads,
+                "reference": study.reference,
+                "model": study.model,
+                "seconds": study.seconds,
+            },
+            indent=1,
+        ),
+    )
+    log(f"validation computed ({study.seconds['total']:.1f} s)")
+    return study, True
+
+
+def plot_validation(study: Study, out_dir: Path, name: str = "fig13_validation") -> list[Path]:
+    """Errors of the springs model against the full-resolution reference: one panel per metric
+    (approach, stiffness, real contact area at equal force), error [%] against the element size,
+    one colour per position, one marker per load."""
+    import matplotlib.pyplot as plt
+
+    errors = study.errors()
+    titles = {
+        "approach": "approach at equal force",
+        "stiffness": "contact stiffness at equal force",
+        "area": "real contact area at equal force",
+    }
+    markers = ["o", "s", "^", "D", "v"]
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), sharex=True)
+    for ax, metric in zip(axes, METRICS, strict=True):
+        for c, (pos, by_n) in enumerate(errors.items()):
+            for j, load in enumerate(study.loads):
+                ns = [n for n in sorted(by_n) if by_n[n][load] is not None]
+                size = [20.0 / n for n in ns]  # [mm]: the 2 cm window over n elements
+                vals = [100 * by_n[n][load][metric] for n in ns]
+                ax.plot(
+                    size,
+                    vals,
+                    marker=markers[j % len(markers)],
+                    color=f"C{c}",
+                    label=f"{pos}, {load:.0f} N" if metric == "approach" else None,
+                    lw=1,
+                    ms=4,
+                )
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_title(titles[metric], fontsize=10)
+        ax.set_xlabel("element size [mm]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("springs model - reference [% of reference]")
+    fig.legend(loc="center right", fontsize=7, ncol=1)
+    fig.suptitle("Interfacial springs vs full-resolution rigid contact (scan resolution)")
+    fig.tight_layout(rect=(0, 0, 0.9, 0.95))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        path = out_dir / f"{name}.{ext}"
+        fig.savefig(path, dpi=150)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def report_section(study: Study, window_samples: int | None = None) -> list[str]:
+    """The report's section: what was compared, the 20 x 20 table, the summary over all
+    discretisations, the timing."""
+    errors = study.errors()
+    lines = [
+        "## Validation: the springs model against the full-resolution reference",
+        "",
+        "The same tread on the same 2 cm windows, solved at the scan's own resolution "
+        + (f"({window_samples} x {window_samples} road samples) " if window_samples else "")
+        + "with rigid contact (`tyreroad reference`): the check the paper could not make "
+        "(sec. 5). Relative errors of the springs model at equal total force; a negative "
+        "approach error means the model reaches the force at a smaller approach.",
+        "",
+        "### Standard discretisation (20 x 20 elements of 1 mm)",
+        "",
+        *error_table(study, discretisation=20),
+        "",
+        "### Every discretisation: largest |error| over positions and loads",
+        "",
+        "| elements | approach | stiffness | area |",
+        "|---|---|---|---|",
+    ]
+    ns = sorted({n for by_n in errors.values() for n in by_n})
+    for n in ns:
+        cells = []
+        for metric in METRICS:
+            vals = [
+                abs(err[metric])
+                for by_n in errors.values()
+                for err in by_n.get(n, {}).values()
+                if err is not None
+            ]
+            cells.append(f"{100 * max(vals):.1f} %" if vals else "-")
+        lines.append(f"| {n}x{n} | " + " | ".join(cells) + " |")
+    ref_seconds = sum(v for k, v in study.seconds.items() if k.startswith("reference"))
+    springs_seconds = sum(v for k, v in study.seconds.items() if k.startswith("springs"))
+    lines += [
+        "",
+        f"Full table: `validation.md`. Study time: reference {ref_seconds:.1f} s, springs "
+        f"models {springs_seconds:.1f} s (cached on reruns).",
+        "",
+    ]
+    return lines
+
+
+def write_validation(study: Study, out: Path) -> Path:
+    """validation.md: the full error table (every position, discretisation and load) and the
+    reference values."""
+    lines = ["# Validation: springs model vs full-resolution reference", ""]
+    lines += error_table(study)
+    lines += [
+        "",
+        "## Reference values",
+        "",
+        "| position | load [N] | approach [um] | stiffness [MN/m] | area [mm2] |",
+        "|---|---|---|---|---|",
+    ]
+    for pos, by_load in study.reference.items():
+        for load, v in by_load.items():
+            lines.append(
+                f"| {pos} | {load:.0f} | {v['approach'] * 1e6:.2f} | {v['stiffness'] / 1e6:.4f}"
+                f" | {v['area'] * 1e6:.3f} |"
+            )
+    lines.append("")
+    return write_text(out / "validation.md", "\n".join(lines))
