@@ -103,6 +103,12 @@ class SpringsConfig(Section):
         doc="'table' (monotone) or 'polynomial' (paper, degree 10)",
         choices=("table", "polynomial"),
     )
+    law: str = option(
+        "punch",
+        doc="'punch' (the paper's flat-punch estimate, eqs. 34-36) or 'calibrated' (each "
+        "element's own roughness solved at scan resolution, isolated; table representation)",
+        choices=("punch", "calibrated"),
+    )
     polynomial_degree: int = option(10, doc="degree of the polynomial representation", ge=1, le=20)
     law_samples: int = option(64, doc="samples of each element's law in springs.nc", ge=8)
     modulus_frequency: float = option(

@@ -12,7 +12,13 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from tyreroad.contact.reference.validation import METRICS, Study, error_table, run_study
+from tyreroad.contact.reference.validation import (
+    METRICS,
+    Study,
+    error_table,
+    run_study,
+    variant_table,
+)
 from tyreroad.ncio import write_text
 from tyreroad.pipeline.cache import stage_key
 from tyreroad.pipeline.config import Config
@@ -60,6 +66,10 @@ def cached_study(
             for p, m in data["model"].items()
         }
         study.seconds = data["seconds"]
+        study.variants = {
+            p: {v: {float(f): x for f, x in by.items()} for v, by in m.items()}
+            for p, m in data.get("variants", {}).items()
+        }
         log("validation cached")
         return study, False
     start = time.perf_counter()
@@ -84,6 +94,7 @@ def cached_study(
                 "reference": study.reference,
                 "model": study.model,
                 "seconds": study.seconds,
+                "variants": study.variants,
             },
             indent=1,
         ),
@@ -173,6 +184,22 @@ def report_section(study: Study, window_samples: int | None = None) -> list[str]
             ]
             cells.append(f"{100 * max(vals):.1f} %" if vals else "-")
         lines.append(f"| {n}x{n} | " + " | ".join(cells) + " |")
+    if study.variants:
+        lines += [
+            "",
+            "### Refined and representative laws (20 x 20)",
+            "",
+            '`calibrated` (`[springs] law = "calibrated"`): each element\'s law from a '
+            "full-resolution rigid solve of its own samples alone (no neighbours), made "
+            "consistent with the element's bulk compliance. `average`: one law (the mean of the "
+            "punch laws) for every element. `drawn 5`: the paper's sec. 5 proposal, 5 laws "
+            "drawn at random from the elements' punch laws and dealt out at random (three "
+            "seeds).",
+            "",
+            *variant_table(study),
+            "",
+            *_gap_summary(study),
+        ]
     ref_seconds = sum(v for k, v in study.seconds.items() if k.startswith("reference"))
     springs_seconds = sum(v for k, v in study.seconds.items() if k.startswith("springs"))
     lines += [
@@ -184,11 +211,35 @@ def report_section(study: Study, window_samples: int | None = None) -> list[str]
     return lines
 
 
+def _gap_summary(study: Study) -> list[str]:
+    """Mean |error| over positions and loads per law: how much of the gap each closes."""
+    base = study.errors()
+    rows = {"punch (paper)": {p: base[p][20] for p in base if 20 in base[p]}}
+    for pos, by_v in study.variant_errors().items():
+        for name, by_load in by_v.items():
+            rows.setdefault(name, {})[pos] = by_load
+    lines = ["| law | mean abs approach error | stiffness | area |", "|---|---|---|---|"]
+    for name, by_pos in rows.items():
+        cells = []
+        for metric in METRICS:
+            vals = [
+                abs(err[metric])
+                for by_load in by_pos.values()
+                for err in by_load.values()
+                if err is not None
+            ]
+            cells.append(f"{100 * sum(vals) / len(vals):.1f} %" if vals else "-")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def write_validation(study: Study, out: Path) -> Path:
     """validation.md: the full error table (every position, discretisation and load) and the
     reference values."""
     lines = ["# Validation: springs model vs full-resolution reference", ""]
     lines += error_table(study)
+    if study.variants:
+        lines += ["", "## Refined and representative laws (20 x 20)", "", *variant_table(study)]
     lines += [
         "",
         "## Reference values",

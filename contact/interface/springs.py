@@ -559,6 +559,11 @@ def compute_springs(
     end = springs_cfg.saturation_fraction * zsat
     s = compression_grid(springs_cfg.law_samples)
     law = element_laws(samples, end[:, None] * s[None, :], youngs, nu, base)
+    if springs_cfg.law == "calibrated":  # the laws of full-resolution isolated-element solves
+        from tyreroad.contact.reference.calibration import calibrated_element_laws
+
+        law = calibrated_element_laws(road, road_cfg, grid, tread, youngs, springs_cfg)
+        end = law.compression[:, -1]
     progress(2, total, "springs")
     force = table_force(law.compression, law.stiffness)
     scale = np.maximum(law.force[:, -1], np.finfo(float).tiny)
@@ -630,6 +635,7 @@ def compute_springs(
             "youngs_modulus": youngs,
             "modulus_frequency": float(springs_cfg.modulus_frequency),
             "representation": springs_cfg.representation,
+            "law": springs_cfg.law,
             "saturation_fraction": float(springs_cfg.saturation_fraction),
             "nx": int(nx),
             "ny": int(ny),

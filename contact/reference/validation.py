@@ -33,7 +33,7 @@ import numpy as np
 import xarray as xr
 
 from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
-from tyreroad.contact.interface.laws import SpringLaws
+from tyreroad.contact.interface.laws import SpringLaws, table_force
 from tyreroad.contact.interface.springs import compute_springs, contact_area, discretise
 from tyreroad.contact.reference.config import ReferenceConfig
 from tyreroad.contact.reference.stage import compute_reference
@@ -80,11 +80,13 @@ def springs_curve(
     approaches: np.ndarray,
     springs: xr.Dataset | None = None,
     law=None,
+    area_law: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Curve:
     """The springs model's quasi-static curve (static method) on ``grid`` at ``road_cfg.origin``.
 
     ``springs``: a springs.nc of that window (computed if None); ``law``: laws overriding its
-    own (a refined or representative law set)."""
+    own (a refined or representative law set), with ``area_law`` = (compression, area) tables
+    (n_el, samples) [m], [m2] of the contact area those laws predict."""
     if springs is None:
         springs = compute_springs(road, road_cfg, grid, tread, springs_cfg)
     n_y, n_x = springs.sizes["y"], springs.sizes["x"]
@@ -97,11 +99,19 @@ def springs_curve(
     z1 = np.asarray(springs["z_max"].transpose("y", "x").values, float).ravel()
     trace = run_static(compliance, z1, approaches, laws, SolverSettings("springs"))
     a = trace.arrays()
-    samples = discretise(road, road_cfg.origin, grid.element_size, grid.elements)
-    depths = samples.z_max[:, None] - samples.heights
     compression = np.maximum(a["compression"], 0.0)  # (steps, elements)
-    area = contact_area(depths, compression.T, samples.sample_area)  # (elements, steps)
     touching = a["compression"].T > 0  # an element out of contact has no area (eq. 34 at zeta<0)
+    if area_law is None and springs.attrs.get("law", "punch") == "calibrated":
+        area_law = area_tables(springs)  # the area of the calibrated solves
+    if area_law is not None:
+        comp, tab = area_law
+        area = np.array(
+            [np.interp(compression[:, e], comp[e], tab[e]) for e in range(comp.shape[0])]
+        )
+    else:  # eq. 34 exactly, from the element's samples
+        samples = discretise(road, road_cfg.origin, grid.element_size, grid.elements)
+        depths = samples.z_max[:, None] - samples.heights
+        area = contact_area(depths, compression.T, samples.sample_area)  # (elements, steps)
     return Curve(
         a["approach"], a["total_force"], a["contact_stiffness"], (area * touching).sum(axis=0)
     )
@@ -129,6 +139,117 @@ def reference_points(
     return out, ds
 
 
+def area_tables(springs: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """(law_compression, law_area) of a springs.nc as (n_el, samples) arrays [m], [m2]."""
+    n_el = springs.sizes["y"] * springs.sizes["x"]
+    comp = springs["law_compression"].transpose("y", "x", ...).values.reshape(n_el, -1)
+    area = springs["law_area"].transpose("y", "x", ...).values.reshape(n_el, -1)
+    return comp, area
+
+
+def average_area(tables: tuple[np.ndarray, np.ndarray], grid: np.ndarray) -> np.ndarray:
+    """The mean over elements of A(zeta) on ``grid`` [m] (beyond a table: its last area)."""
+    comp, area = tables
+    return np.mean([np.interp(grid, comp[e], area[e]) for e in range(comp.shape[0])], axis=0)
+
+
+def average_law(laws: SpringLaws, samples: int = 128) -> SpringLaws:
+    """One law for every element: the mean over elements of k(zeta) on a common compression
+    grid up to the largest table end (each law continued with its last stiffness beyond its own
+    end, as the solver does), F its integral. The elements keep their own matching points."""
+    n_el = laws.compression.shape[0]
+    top = float(np.max(laws.compression[:, -1]))
+    grid = top * np.linspace(0.0, 1.0, samples) ** 2
+    stiff = np.empty((n_el, samples))
+    for e in range(n_el):
+        c, k = laws.compression[e], laws.stiffness[e]
+        stiff[e] = np.where(grid > c[-1], k[-1], np.interp(grid, c, k))
+    mean_k = stiff.mean(axis=0)
+    # F from k as the table representation integrates it (k piecewise linear), so that the
+    # pair is consistent for Newton's method
+    mean_f = table_force(grid[None, :], mean_k[None, :])[0]
+    tile = np.tile
+    return SpringLaws(
+        tile(grid, (n_el, 1)),
+        tile(mean_f, (n_el, 1)),
+        tile(mean_k, (n_el, 1)),
+        np.full(n_el, top),
+        "table",
+        None,
+        None,
+    )
+
+
+def drawn_laws(laws: SpringLaws, count: int, seed: int) -> tuple[SpringLaws, np.ndarray]:
+    """The paper's sec. 5 proposal: ``count`` representative laws drawn at random from the
+    elements' laws, and every element given one of them at random (seeded); also the index of
+    the element whose law each element got."""
+    rng = np.random.default_rng(seed)
+    n_el = laws.compression.shape[0]
+    pool = rng.choice(n_el, size=count, replace=False)
+    pick = pool[rng.integers(0, count, size=n_el)]
+    drawn = SpringLaws(
+        laws.compression[pick],
+        laws.force[pick],
+        laws.stiffness[pick],
+        laws.saturation_compression[pick],
+        "table",
+        None,
+        None,
+    )
+    return drawn, pick
+
+
+VARIANTS = ("calibrated", "average", "drawn 5 (seed 1)", "drawn 5 (seed 2)", "drawn 5 (seed 3)")
+
+
+def variant_curves(road, road_cfg, grid, tread, springs_cfg, approaches) -> dict[str, Curve]:
+    """The model with refined or simplified laws on one window: the calibrated per-element
+    laws, one average law, and three random draws of 5 representative laws (of the punch
+    laws, the paper's)."""
+    import dataclasses
+
+    punch = compute_springs(road, road_cfg, grid, tread, springs_cfg)
+    laws = SpringLaws.from_dataset(punch)
+    calibrated = compute_springs(
+        road, road_cfg, grid, tread, dataclasses.replace(springs_cfg, law="calibrated")
+    )
+    out = {
+        "calibrated": springs_curve(
+            road, road_cfg, grid, tread, springs_cfg, approaches, calibrated
+        )
+    }
+    tables = area_tables(punch)
+    mean = average_law(laws)
+    grid_c = mean.compression[0]
+    mean_area = np.tile(average_area(tables, grid_c), (mean.compression.shape[0], 1))
+    out["average"] = springs_curve(
+        road,
+        road_cfg,
+        grid,
+        tread,
+        springs_cfg,
+        approaches,
+        punch,
+        mean,
+        (mean.compression, mean_area),
+    )
+    for seed in (1, 2, 3):
+        drawn, pick = drawn_laws(laws, 5, seed)
+        out[f"drawn 5 (seed {seed})"] = springs_curve(
+            road,
+            road_cfg,
+            grid,
+            tread,
+            springs_cfg,
+            approaches,
+            punch,
+            drawn,
+            (tables[0][pick], tables[1][pick]),
+        )
+    return out
+
+
 @dataclass
 class Study:
     """Results of the study: errors[position][discretisation][load][metric] (relative, the
@@ -139,6 +260,18 @@ class Study:
     reference: dict = field(default_factory=dict)  # position -> load -> metric -> value
     model: dict = field(default_factory=dict)  # position -> n -> load -> metric -> value | None
     seconds: dict = field(default_factory=dict)
+    variants: dict = field(default_factory=dict)  # position -> variant -> load -> metric | None
+
+    def variant_errors(self) -> dict:
+        out: dict = {}
+        for pos, by_v in self.variants.items():
+            for name, by_load in by_v.items():
+                for load, values in by_load.items():
+                    ref = self.reference[pos][load]
+                    out.setdefault(pos, {}).setdefault(name, {})[load] = (
+                        None if values is None else {m: values[m] / ref[m] - 1.0 for m in METRICS}
+                    )
+        return out
 
     def errors(self) -> dict:
         out: dict = {}
@@ -164,6 +297,7 @@ def run_study(
     max_approach: float = 6e-4,
     approach_steps: int = 100,
     log: Callable[[str], None] = lambda message: None,
+    variants: bool = True,
 ) -> Study:
     """The springs model for every position and discretisation n x n (element ``window / n``)
     against the reference of each position, at the ``loads`` [N]."""
@@ -184,7 +318,36 @@ def run_study(
             curve = springs_curve(road, road_cfg, grid, tread, springs_cfg, approaches)
             study.model.setdefault(name, {})[n] = {load: curve.at(load) for load in study.loads}
         study.seconds[f"springs {name}"] = time.perf_counter() - start
+        if variants:  # refined and representative laws on the standard 20 x 20 grid
+            start = time.perf_counter()
+            grid = GridConfig(element_size=window / 20, elements=(20, 20))
+            curves = variant_curves(road, road_cfg, grid, tread, springs_cfg, approaches)
+            study.variants[name] = {
+                v: {load: c.at(load) for load in study.loads} for v, c in curves.items()
+            }
+            study.seconds[f"variants {name}"] = time.perf_counter() - start
+            log(f"validation: laws at {name} ({study.seconds[f'variants {name}']:.1f} s)")
     return study
+
+
+def variant_table(study: Study) -> list[str]:
+    """Markdown rows: position, law, load, the three relative errors [%] (20 x 20 elements),
+    the paper's per-element punch laws first."""
+    lines = [
+        "| position | law | load [N] | approach error | stiffness error | area error |",
+        "|---|---|---|---|---|---|",
+    ]
+    base = study.errors()
+    for pos, by_v in study.variant_errors().items():
+        rows = {"punch (paper)": base.get(pos, {}).get(20, {}), **by_v}
+        for name, by_load in rows.items():
+            for load, err in by_load.items():
+                if err is None:
+                    cells = "not reached | - | -"
+                else:
+                    cells = " | ".join(f"{100 * err[m]:+.1f} %" for m in METRICS)
+                lines.append(f"| {pos} | {name} | {load:.0f} | {cells} |")
+    return lines
 
 
 def error_table(study: Study, discretisation: int | None = None) -> list[str]:
