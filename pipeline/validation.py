@@ -23,6 +23,8 @@ from tyreroad.ncio import write_text
 from tyreroad.pipeline.cache import stage_key
 from tyreroad.pipeline.config import Config
 
+# Bumped whenever the study computes something new, so that older cached results are not reused.
+STUDY_VERSION = 2
 LOADS = (30.0, 60.0, 120.0)  # [N] compared loads: sec. 4.2's 120 N on a 2 cm block, and below
 
 
@@ -48,6 +50,7 @@ def cached_study(
 ) -> tuple[Study, bool]:
     """The study (from the cache when present) and whether it was computed now."""
     extra = {
+        "study": STUDY_VERSION,
         "loads": list(loads),
         "max_approach": max_approach,
         "approach_steps": approach_steps,
