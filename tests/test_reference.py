@@ -1,0 +1,225 @@
+"""The reference stage (tyreroad reference -> reference.nc), the isolated-element calibration of
+the interfacial laws, and the validation study's pieces, on small synthetic windows."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from tyreroad.contact.config import ContactConfig, RoadConfig, SyntheticRoadConfig
+from tyreroad.contact.interface.laws import SpringLaws, evaluate_law
+from tyreroad.contact.reference import calibration as cal
+from tyreroad.contact.reference import validation as val
+from tyreroad.contact.reference.config import ReferenceConfig
+from tyreroad.contact.reference.stage import ReferenceWarning, compute_reference, read_reference
+from tyreroad.contact.road.windows import load_road
+from tyreroad.contact.solver import fullres
+from tyreroad.errors import InputError
+from tyreroad.pipeline.cli import main
+from tyreroad.tread_model import static
+from tyreroad.tread_model.config import GridConfig, TreadConfig
+
+SMALL = """
+[grid]
+element_size = 1e-3
+elements = [4, 4]
+[road.synthetic]
+size = [0.008, 0.008]
+resolution = 1e-4
+cutoff_wavelength = 3e-4
+[road]
+origin = [0.002, 0.002]
+[contact]
+max_approach = 1e-4
+approach_steps = 6
+[reference]
+map_loads = [2.0]
+"""
+SYNTH = SyntheticRoadConfig(size=(0.008, 0.008), resolution=1e-4, cutoff_wavelength=3e-4)
+
+
+@pytest.fixture(scope="module")
+def road():
+    return load_road(RoadConfig(synthetic=SYNTH))
+
+
+def test_cli_writes_the_contract(tmp_path):
+    config = tmp_path / "ref.toml"
+    config.write_text(SMALL)
+    out = tmp_path / "reference.nc"
+    assert main(["reference", str(config), "-o", str(out)]) == 0
+    ds = read_reference(out)
+    assert ds.attrs["formulation"] == "rigid"
+    assert ds.sizes["step"] == 7 and ds["element_force"].dims == ("step", "y", "x")
+    assert ds.sizes["x"] == 40 and ds.sizes["y"] == 40  # 4 mm of 0.1 mm samples
+    pixel = float(ds.attrs["element_size"])
+    np.testing.assert_allclose(ds["contact_area"], ds["active_elements"] * pixel**2)
+    force = ds["total_force"].values
+    assert np.all(np.diff(force) > 0) and force[0] == 0.0
+    np.testing.assert_allclose(ds["element_force"].sum(("y", "x")), force, rtol=1e-6)  # float32
+    assert float(ds["pressure"].sum() * pixel**2) == pytest.approx(2.0, rel=1e-6)
+
+
+def test_stiffness_is_the_slope_of_the_curve(road):
+    """The tangent stiffness of the contact set (CG on the closed set) against the centred
+    difference of the force at +-0.1 % approach: they differ by the set's change over the
+    difference (measured < 1 %; 3 % allowed)."""
+    cfg = ReferenceConfig(map_loads=(), tolerance=1e-11)
+    grid = GridConfig(element_size=1e-3, elements=(4, 4))
+    rc = RoadConfig(synthetic=SYNTH, origin=(0.002, 0.002))
+    d = 8e-5
+    ds = compute_reference(
+        road, rc, grid, TreadConfig(), ContactConfig(max_approach=d, approach_steps=1), cfg
+    )
+    z, *_ = _window(road, rc, grid)
+    k = static.static_element_greens(1e-4, 40, 40, 25e6, 0.48, 0.01, "bonded")
+    op = fullres.FFTOperator(k, z.shape)
+    hi = fullres.constrained_cg(op, z, approach=d * 1.001, tolerance=1e-12).total_force
+    lo = fullres.constrained_cg(op, z, approach=d * 0.999, tolerance=1e-12).total_force
+    assert float(ds["contact_stiffness"][-1]) == pytest.approx((hi - lo) / (0.002 * d), rel=0.03)
+
+
+def _window(road, rc, grid):
+    from tyreroad.contact.reference.stage import window_heights
+
+    return window_heights(road, rc.origin, grid)
+
+
+def test_force_control_holds_the_loads(road):
+    cfg = ReferenceConfig(loads=(1.0, 3.0), map_loads=(), tolerance=1e-10)
+    grid = GridConfig(element_size=1e-3, elements=(4, 4))
+    rc = RoadConfig(synthetic=SYNTH, origin=(0.002, 0.002))
+    ds = compute_reference(road, rc, grid, TreadConfig(), ContactConfig(), cfg)
+    np.testing.assert_allclose(ds["total_force"], [1.0, 3.0], rtol=1e-12)
+    assert ds["approach"].values[1] > ds["approach"].values[0] > 0
+
+
+def test_contact_at_the_window_edge_warns():
+    """A road rising towards the window's edge: the load is carried at the edge, where the road
+    is cut off; the stage says so (and how to change it) but still solves."""
+    x = (np.arange(30) + 0.5) * 1e-4
+    tilted = xr.DataArray(
+        np.tile(1e-4 * x / x[-1], (30, 1)),
+        dims=("y", "x"),
+        coords={"x": x, "y": x},
+        attrs={"resolution_x": 1e-4, "resolution_y": 1e-4},
+    )
+    grid = GridConfig(element_size=1e-3, elements=(3, 3))
+    with pytest.warns(ReferenceWarning, match="edge of the window") as record:
+        ds = compute_reference(
+            tilted,
+            RoadConfig(origin=(0.0, 0.0)),
+            grid,
+            TreadConfig(),
+            ContactConfig(max_approach=2e-5, approach_steps=2),
+            ReferenceConfig(map_loads=()),
+        )
+    assert "enlarge the window" in str(record[0].message)
+    assert ds.attrs["edge_contact"] == 1
+
+
+def test_bad_input(road):
+    grid = GridConfig(element_size=1e-3, elements=(4, 4))
+    rc = RoadConfig(synthetic=SYNTH, origin=(0.002, 0.002))
+    stretched = road.copy()
+    stretched.attrs["resolution_y"] = 1.5e-4
+    with pytest.raises(InputError, match="spacing differs") as err:
+        compute_reference(stretched, rc, grid, TreadConfig(), ContactConfig(), ReferenceConfig())
+    assert "resample" in err.value.fix
+    big = GridConfig(element_size=1e-3, elements=(12, 12))
+    with pytest.raises(InputError, match="outside the road scan"):
+        compute_reference(road, rc, big, TreadConfig(), ContactConfig(), ReferenceConfig())
+    with pytest.raises(InputError, match="periodic"):
+        compute_reference(
+            road,
+            rc,
+            grid,
+            TreadConfig(base="halfspace"),
+            ContactConfig(),
+            ReferenceConfig(periodic=True),
+        )
+
+
+def test_batched_solves_equal_single_solves(road):
+    """The batched isolated-element solves against fullres.constrained_cg window by window:
+    the same algorithm, both to a gap of 1e-10 (forces to 1e-8 of the largest)."""
+    blocks = cal.element_blocks(road, (0.002, 0.002), 1e-3, (3, 3))
+    assert blocks.shape == (9, 10, 10)
+    kernel = static.static_element_greens(1e-4, 10, 10, 25e6, 0.48, 0.01, "bonded")
+    op = cal.BatchOperator(kernel, (10, 10))
+    depth = np.nanmax(blocks, axis=(1, 2)) - np.nanmin(blocks, axis=(1, 2))
+    forces = cal.batched_rigid(op, blocks, 0.3 * depth, tolerance=1e-10)
+    single = fullres.FFTOperator(kernel, (10, 10))
+    for e in range(9):
+        ref = fullres.constrained_cg(single, blocks[e], approach=0.3 * depth[e], tolerance=1e-10)
+        assert np.max(np.abs(forces[e] - ref.force)) < 1e-8 * ref.force.max()
+    k = cal.batched_stiffness(op, forces > 0, tolerance=1e-10)
+    k_ref, _ = fullres.closed_set_stiffness(single, forces[4] > 0, 1e-10)
+    assert k[4] == pytest.approx(k_ref, rel=1e-8)
+
+
+def test_calibrated_law_reproduces_the_isolated_element(road):
+    """By construction spring + bulk (zeta + g0 F) give the isolated element's approach: the
+    one-element springs model with the calibrated law against the full-resolution solve of
+    the element alone, at approaches inside the table (law tabulated at 64 samples from 24
+    solves, linear between: 2 % in force)."""
+    blocks = cal.element_blocks(road, (0.002, 0.002), 1e-3, (1, 1))
+    laws = cal.calibrated_laws(blocks, 1e-3, 25e6, 0.48, 0.01, "bonded", 64)
+    comp, force, stiff = laws["compression"][0], laws["force"][0], laws["stiffness"][0]
+    assert np.all(np.diff(comp) > 0) and np.all(stiff > 0) and np.all(np.diff(force) >= 0)
+    g0 = static.static_element_greens(1e-3, 1, 1, 25e6, 0.48, 0.01, "bonded")[0, 0]
+    kernel = static.static_element_greens(1e-4, 10, 10, 25e6, 0.48, 0.01, "bonded")
+    single = fullres.FFTOperator(kernel, (10, 10))
+    for zeta in (0.3 * comp[-1], 0.7 * comp[-1]):
+        f = float(np.interp(zeta, comp, force))
+        ref = fullres.constrained_cg(single, blocks[0], approach=zeta + g0 * f, tolerance=1e-10)
+        assert ref.total_force == pytest.approx(f, rel=0.02)
+
+
+def _laws(n_el=6, seed=0):
+    rng = np.random.default_rng(seed)
+    comp = np.tile(np.linspace(0, 1e-5, 8), (n_el, 1)) * rng.uniform(1, 2, (n_el, 1))
+    stiff = 1e4 + 1e9 * comp * rng.uniform(1, 3, (n_el, 1))
+    from tyreroad.contact.interface.laws import table_force
+
+    return SpringLaws(comp, table_force(comp, stiff), stiff, comp[:, -1], "table", None, None)
+
+
+def test_average_and_drawn_laws():
+    """The average of identical laws is that law; a draw of 3 deals out exactly 3 of them."""
+    one = _laws(1)
+    same = SpringLaws(
+        *(np.repeat(v, 5, axis=0) for v in (one.compression, one.force, one.stiffness)),
+        np.repeat(one.saturation_compression, 5),
+        "table",
+        None,
+        None,
+    )
+    mean = val.average_law(same, samples=200)
+    z = np.linspace(0, one.compression[0, -1], 7)
+    got = evaluate_law(mean, np.tile(z, 5), np.repeat(np.arange(5), 7))[0]
+    want = evaluate_law(one, z, np.zeros(7, int))[0]
+    np.testing.assert_allclose(got.reshape(5, 7), np.tile(want, (5, 1)), rtol=1e-3, atol=1e-12)
+    drawn, pick = val.drawn_laws(_laws(10), 3, seed=4)
+    assert np.unique(pick).size <= 3 and drawn.compression.shape == (10, 8)
+
+
+def test_study_on_a_small_window(road):
+    """The study's bookkeeping on a 4 mm window of 2 x 2 elements: the model's errors are its
+    values over the reference's minus one, and the reference is compute_reference's."""
+    study = val.run_study(
+        road,
+        {"P": (0.002, 0.002)},
+        (2,),
+        (1.0,),
+        window=0.004,
+        max_approach=1.5e-4,
+        approach_steps=30,
+        variants=False,
+    )
+    model = study.model["P"][2][1.0]
+    ref = study.reference["P"][1.0]
+    err = study.errors()["P"][2][1.0]
+    for m in val.METRICS:
+        assert err[m] == pytest.approx(model[m] / ref[m] - 1.0)
+    assert 0 < ref["approach"] < 1.5e-4 and ref["stiffness"] > 0
+    assert "| P | 2x2 | 1 |" in "\n".join(val.error_table(study))
