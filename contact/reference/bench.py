@@ -11,6 +11,8 @@
   ``constrained_conjugate_gradients`` on ``FreeFFTElasticHalfSpace`` (the same non-periodic
   problem and pixel, pentol 1e-12 of the approach) when it is installed (``pip install
   '.[peer]'``). Target: within 1.2x the peer's time in the same run.
+- ``reference.validation_study`` (slow): the demo's study (A-D, 10x10 .. 20x20 against four
+  526 x 526 references at 30, 60, 120 N), uncached. Target 60 s.
 - ``reference.solve_1024`` (slow): a 5 cm window of a synthetic road at 50 um (1024 x 1024), the
   bonded 10 mm tread, displacement control. Target under 2 minutes and 4 GiB.
 
@@ -180,6 +182,23 @@ def run_solve_1024() -> dict:
     }
 
 
+def run_study() -> dict:
+    """The demo's validation study without the refined laws (A-D, 10x10 .. 20x20, 30/60/120 N),
+    uncached."""
+    from tyreroad.contact.config import RoadConfig
+    from tyreroad.contact.reference.validation import run_study as study
+    from tyreroad.contact.road.positions import POSITIONS
+    from tyreroad.contact.road.windows import load_road
+
+    road = load_road(RoadConfig())
+    w0, c0 = time.perf_counter(), time.process_time()
+    result = study(road, POSITIONS, (10, 12, 14, 16, 18, 20), (30.0, 60.0, 120.0), variants=False)
+    out = {"seconds": time.perf_counter() - w0, "cpu_seconds": time.process_time() - c0}
+    out["seconds_reference"] = sum(v for k, v in result.seconds.items() if "reference" in k)
+    out["seconds_springs"] = sum(v for k, v in result.seconds.items() if "springs" in k)
+    return out
+
+
 CASES: list[BenchCase] = [
     BenchCase(
         "reference.greens_halfspace_256",
@@ -204,6 +223,13 @@ CASES: list[BenchCase] = [
         "one rigid static solve, 1024 x 1024 (5 cm at 50 um), bonded layer, under 4 GiB",
         run_solve_1024,
         target_seconds=120.0,
+        slow=True,
+    ),
+    BenchCase(
+        "reference.validation_study",
+        "the demo's validation study: 4 full-resolution references (526 x 526) + 24 springs runs",
+        run_study,
+        target_seconds=60.0,
         slow=True,
     ),
 ]
