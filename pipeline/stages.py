@@ -1008,5 +1008,50 @@ ROLLING = Stage(
     when=lambda config: config.rolling is not None,
 )
 
+
+def compute_reference_stage(config: Config, progress: ProgressCallback | None) -> xr.Dataset:
+    """reference.nc from ``[tread] [grid] [road] [contact] [reference]`` and the road.
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+    progress : callable or None
+        ``progress(done, total, what)``.
+
+    Returns
+    -------
+    xr.Dataset
+    """
+    from tyreroad.contact.reference.stage import compute_reference
+    from tyreroad.contact.road.windows import load_road
+
+    road = load_road(config.road, config.base_dir)
+    return compute_reference(
+        road,
+        config.road,
+        config.grid,
+        config.tread,
+        config.contact,
+        config.reference,
+        progress=progress,
+        base_dir=config.base_dir,
+    )
+
+
+REFERENCE = Stage(
+    name="reference",
+    sections=("tread", "grid", "road", "contact", "reference"),
+    compute=compute_reference_stage,
+    read=_read("tyreroad.contact.reference.stage", "read_reference"),
+    hashes=(modulus_table_hash, road_hashes),
+    command=Command(
+        "reference",
+        "full-resolution rigid contact of the road window -> reference.nc",
+        "TOML config ([tread], [grid], [road], [contact], [reference])",
+    ),
+    when=lambda config: bool(config.reference.enabled),
+)
+
 #: The stages of ``tyreroad run``, in order; the CLI's stage subcommands.
-REGISTRY = Registry([GREENS, SPRINGS, CONTACT, ROLLING])
+REGISTRY = Registry([GREENS, SPRINGS, CONTACT, ROLLING, REFERENCE])

@@ -29,6 +29,23 @@ LOADS = (30.0, 60.0, 120.0)  # [N] compared loads: sec. 4.2's 120 N on a 2 cm bl
 
 
 def study_key(config: Config, positions: dict, discretisations: Sequence[int], extra: dict) -> str:
+    """The study's cache key.
+
+    Parameters
+    ----------
+    config : Config
+        Its tread, road and springs sections enter the key.
+    positions : dict
+        Name -> window origin [m].
+    discretisations : sequence of int
+        Elements per side.
+    extra : dict
+        Loads, the ramp, the study version and ``inputs`` (sha256 of the road).
+
+    Returns
+    -------
+    str
+    """
     toml = config.section_toml("tread", "road", "springs")
     spec = json.dumps(
         {"positions": positions, "discretisations": list(discretisations), **extra},
@@ -48,7 +65,29 @@ def cached_study(
     loads: Sequence[float] = LOADS,
     log: Callable[[str], None] = print,
 ) -> tuple[Study, bool]:
-    """The study (from the cache when present) and whether it was computed now."""
+    """The study (from the cache when present) and whether it was computed now.
+
+    Parameters
+    ----------
+    config : Config
+        The demo's base config (tread, springs, road sections).
+    road
+        The road at scan resolution.
+    positions : dict[str, tuple[float, float]]
+        Name -> window origin [m].
+    discretisations : Sequence[int]
+        Elements per side.
+    cache_dir : Path
+        The run cache folder.
+    max_approach : float
+        Largest approach of the model's ramp [m].
+    approach_steps : int
+        Steps of the ramp.
+    loads : Sequence[float]
+        Compared total forces [N].
+    log : Callable[[str], None]
+        One-line messages.
+    """
     extra = {
         "study": STUDY_VERSION,
         "loads": list(loads),
@@ -109,7 +148,17 @@ def cached_study(
 def plot_validation(study: Study, out_dir: Path, name: str = "fig13_validation") -> list[Path]:
     """Errors of the springs model against the full-resolution reference: one panel per metric
     (approach, stiffness, real contact area at equal force), error [%] against the element size,
-    one colour per position, one marker per load."""
+    one colour per position, one marker per load.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    out_dir : Path
+        Figure folder.
+    name : str
+        File stem.
+    """
     import matplotlib.pyplot as plt
 
     errors = study.errors()
@@ -155,7 +204,15 @@ def plot_validation(study: Study, out_dir: Path, name: str = "fig13_validation")
 
 def report_section(study: Study, window_samples: int | None = None) -> list[str]:
     """The report's section: what was compared, the 20 x 20 table, the summary over all
-    discretisations, the timing."""
+    discretisations, the timing.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    window_samples : int, optional
+        Road samples per window side (for the text).
+    """
     errors = study.errors()
     lines = [
         "## Validation: the springs model against the full-resolution reference",
@@ -238,7 +295,15 @@ def _gap_summary(study: Study) -> list[str]:
 
 def write_validation(study: Study, out: Path) -> Path:
     """validation.md: the full error table (every position, discretisation and load) and the
-    reference values."""
+    reference values.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    out : Path
+        The demo folder.
+    """
     lines = ["# Validation: springs model vs full-resolution reference", ""]
     lines += error_table(study)
     if study.variants:

@@ -11,9 +11,10 @@ from tyreroad.contact.punch import kappa
 from tyreroad.contact.solver import fullres as fr
 from tyreroad.errors import SolverError
 from tyreroad.tread_model import static as st
+from tyreroad.tread_model.layer import plane_strain_modulus
 
 E, NU = 25e6, 0.48
-E_STAR = E / (1 - NU**2)
+E_STAR = plane_strain_modulus(E, NU)
 
 
 def _rough(n, seed=1, sigma=2.0, mode="reflect"):

@@ -227,14 +227,17 @@ def test_the_real_registry_keeps_the_keys_of_before():
         "contact", config.section_toml("contact"), {"greens_key": greens, "springs_key": springs}
     )
     assert [k[0] for k in keys.values()] == [greens, springs, contact]
-    # the rolling stage (registered after them) runs only for a config with [rolling]
+    # the rolling stage and the full-resolution reference (registered after them) run only for a
+    # config with [rolling], and with [reference] enabled
     assert REGISTRY.sections() == (
-        "tread", "grid", "greens", "road", "springs", "contact", "rolling"
+        "tread", "grid", "greens", "road", "springs", "contact", "rolling", "reference"
     )  # fmt: skip
     assert [REGISTRY[s].output_name for s in REGISTRY] == [
-        "greens.nc", "springs.nc", "contact.nc", "rolling.nc"
+        "greens.nc", "springs.nc", "contact.nc", "rolling.nc", "reference.nc"
     ]  # fmt: skip
-    assert [REGISTRY[s].command.name for s in REGISTRY] == ["green", "springs", "contact", "roll"]
+    assert [REGISTRY[s].command.name for s in REGISTRY] == [
+        "green", "springs", "contact", "roll", "reference"
+    ]  # fmt: skip
 
 
 def _bundled_road() -> Path:

@@ -6,8 +6,9 @@ import pytest
 import xarray as xr
 
 from tyreroad.contact.config import ContactConfig, RoadConfig, SyntheticRoadConfig
+from tyreroad.contact.interface import calibration as cal
 from tyreroad.contact.interface.laws import SpringLaws, evaluate_law
-from tyreroad.contact.reference import calibration as cal
+from tyreroad.contact.interface.springs import element_blocks
 from tyreroad.contact.reference import validation as val
 from tyreroad.contact.reference.config import ReferenceConfig
 from tyreroad.contact.reference.stage import ReferenceWarning, compute_reference, read_reference
@@ -142,7 +143,7 @@ def test_bad_input(road):
 def test_batched_solves_equal_single_solves(road):
     """The batched isolated-element solves against fullres.constrained_cg window by window:
     the same algorithm, both to a gap of 1e-10 (forces to 1e-8 of the largest)."""
-    blocks = cal.element_blocks(road, (0.002, 0.002), 1e-3, (3, 3))
+    blocks = element_blocks(road, (0.002, 0.002), 1e-3, (3, 3))
     assert blocks.shape == (9, 10, 10)
     kernel = static.static_element_greens(1e-4, 10, 10, 25e6, 0.48, 0.01, "bonded")
     op = cal.BatchOperator(kernel, (10, 10))
@@ -162,7 +163,7 @@ def test_calibrated_law_reproduces_the_isolated_element(road):
     one-element springs model with the calibrated law against the full-resolution solve of
     the element alone, at approaches inside the table (law tabulated at 64 samples from 24
     solves, linear between: 2 % in force)."""
-    blocks = cal.element_blocks(road, (0.002, 0.002), 1e-3, (1, 1))
+    blocks = element_blocks(road, (0.002, 0.002), 1e-3, (1, 1))
     laws = cal.calibrated_laws(blocks, 1e-3, 25e6, 0.48, 0.01, "bonded", 64)
     comp, force, stiff = laws["compression"][0], laws["force"][0], laws["stiffness"][0]
     assert np.all(np.diff(comp) > 0) and np.all(stiff > 0) and np.all(np.diff(force) >= 0)

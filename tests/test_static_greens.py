@@ -7,14 +7,17 @@ import scipy.integrate
 
 from tyreroad.errors import ConfigError
 from tyreroad.tread_model import static as st
-from tyreroad.tread_model.greens import LayerModel, static_greens
+from tyreroad.tread_model.config import ModulusConfig, TreadConfig
+from tyreroad.tread_model.greens import static_greens
 from tyreroad.tread_model.love import element_influence
+from tyreroad.tread_model.tread import Tread
 
 E, NU, H, A = 25e6, 0.48, 0.01, 1e-3
 
 
 def _layer(base):
-    return LayerModel(H, NU, 1100.0, base, lambda w: np.full(np.shape(w), E, complex), E)
+    modulus = ModulusConfig(model="constant", youngs_modulus=E)  # an elastic tread: static only
+    return Tread.from_config(TreadConfig(thickness=H, poisson_ratio=NU, base=base, modulus=modulus))
 
 
 @pytest.mark.parametrize("depth", [0.0, 2e-4, 3e-3])

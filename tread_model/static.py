@@ -55,6 +55,7 @@ from tyreroad.errors import ConfigError
 from tyreroad.tread_model.layer import (
     BASES,
     constrained_compliance,
+    plane_strain_modulus,
     static_compliance_ratio,
 )
 
@@ -78,6 +79,13 @@ def depth_corner(x: np.ndarray, y: np.ndarray, depth: float) -> np.ndarray:
     the solid angle of the rectangle seen from depth c. The form with asinh avoids the
     cancellation of ``ln(y + R)`` for y < 0 (the ``x ln sqrt(x^2 + c^2)`` parts it drops cancel in
     the four-corner difference).
+
+    Parameters
+    ----------
+    x, y
+        Corner coordinates relative to the field point [m].
+    depth : float
+        Depth c of the field point below the surface [m] (0: Love's corner).
     """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -99,7 +107,17 @@ def depth_potential(
     x: np.ndarray, y: np.ndarray, half_x: float, half_y: float, depth: float
 ) -> np.ndarray:
     """Integral of ``1/sqrt(|X - x'|^2 + c^2)`` [m] over the rectangle |x'| <= half_x,
-    |y'| <= half_y, seen from X = (x, y) [m]; c = ``depth`` [m] (c = 0: Love's integral)."""
+    |y'| <= half_y, seen from X = (x, y) [m]; c = ``depth`` [m] (c = 0: Love's integral).
+
+    Parameters
+    ----------
+    x, y
+        Field point relative to the rectangle's centre [m].
+    half_x, half_y
+        Half sides of the rectangle [m].
+    depth : float
+        Depth c [m].
+    """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     return (
@@ -122,7 +140,13 @@ def _quadrant_potential(element_size: float, nx: int, ny: int, depth: float) -> 
 
 def mirror_quadrant(quadrant: np.ndarray) -> np.ndarray:
     """(ny, nx) values at offsets (iy, ix) >= 0 -> the (2ny-1, 2nx-1) centred offset grid
-    (the kernel is even in both offsets)."""
+    (the kernel is even in both offsets).
+
+    Parameters
+    ----------
+    quadrant : ndarray
+        Values at offsets (iy, ix) >= 0, shape (ny, nx).
+    """
     q = np.asarray(quadrant)
     rows = np.concatenate([q[:0:-1], q], axis=0)
     return np.concatenate([rows[:, :0:-1], rows], axis=1)
@@ -132,8 +156,20 @@ def halfspace_static_greens(
     element_size: float, nx: int, ny: int, youngs_modulus: float, poisson_ratio: float
 ) -> np.ndarray:
     """Static element Green's function of the half-space [m N-1] on the (2ny-1, 2nx-1) centred
-    offset grid: Love's rectangle, g = I_0 / (pi E* a^2)."""
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    offset grid: Love's rectangle, g = I_0 / (pi E* a^2).
+
+    Parameters
+    ----------
+    element_size : float
+        Edge a of the square element [m].
+    nx, ny
+        Elements along x and y.
+    youngs_modulus : float
+        Young's modulus E [Pa].
+    poisson_ratio : float
+        Poisson ratio nu [1].
+    """
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     quad = _quadrant_potential(element_size, nx, ny, 0.0)
     return mirror_quadrant(quad / (np.pi * e_star * element_size**2))
 
@@ -144,6 +180,11 @@ def split_depth(thickness: float) -> float:
     The images of the period-L sum leave an error ~ (c/L)^4 a/L of the self term (the c^4/r^5
     tail): c = h gives ~1e-8 at the default L, c = h/4 ~3e-11, for 4x the wavenumbers (still
     ~800 per axis at 20 x 20 mm).
+
+    Parameters
+    ----------
+    thickness : float
+        Layer thickness h [m].
     """
     return 0.25 * float(thickness)
 
@@ -156,9 +197,25 @@ def remainder_compliance(
     base: str,
     depth: float,
 ) -> np.ndarray:
-    """``Q(k) = U_z(k) - S(k)`` [m3 N-1] (module doc), finite at k = 0; k [rad m-1] >= 0."""
+    """``Q(k) = U_z(k) - S(k)`` [m3 N-1] (module doc), finite at k = 0; k [rad m-1] >= 0.
+
+    Parameters
+    ----------
+    k : ndarray
+        Wavenumber magnitudes [rad m-1], >= 0.
+    thickness : float
+        Layer thickness h [m].
+    youngs_modulus : float
+        Static Young's modulus E [Pa].
+    poisson_ratio : float
+        Poisson ratio nu [1].
+    base : str
+        'bonded' or 'sliding'.
+    depth : float
+        Split depth c [m] (:func:`split_depth`).
+    """
     k = np.asarray(k, dtype=float)
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     out = np.empty_like(k)
     zero = k == 0.0
     kp = np.where(zero, 1.0, k)
@@ -176,7 +233,17 @@ def remainder_compliance(
 def layer_modes(
     element_size: float, nx: int, ny: int, thickness: float
 ) -> tuple[float, float, int]:
-    """(period L [m], wavenumber cut-off K [rad m-1], modes per axis M) of the remainder sum."""
+    """(period L [m], wavenumber cut-off K [rad m-1], modes per axis M) of the remainder sum.
+
+    Parameters
+    ----------
+    element_size : float
+        Element edge [m].
+    nx, ny
+        Elements along x and y.
+    thickness : float
+        Layer thickness h [m].
+    """
     window = max(nx, ny) * element_size
     depth = split_depth(thickness)
     period = 2.0 * window + PERIOD_MARGIN * thickness
@@ -200,11 +267,28 @@ def layer_static_greens(
 
     ``period`` [m] overrides L (the tests check convergence in L; a periodic cell of that
     period is :func:`periodic_static_greens`).
+
+    Parameters
+    ----------
+    element_size : float
+        Edge a of the square element [m].
+    nx, ny
+        Elements along x and y.
+    youngs_modulus : float
+        Static Young's modulus E [Pa].
+    poisson_ratio : float
+        Poisson ratio nu [1].
+    thickness : float
+        Layer thickness h [m].
+    base : str
+        'bonded' or 'sliding'.
+    period : float, optional
+        Period L of the wavenumber sum [m] (default :func:`layer_modes`).
     """
     if base not in BASES or base == "halfspace":
         raise ValueError(f"layer_static_greens needs base 'bonded' or 'sliding', not {base!r}")
     a = element_size
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     depth = split_depth(thickness)
     closed = _closed_part(a, nx, ny, e_star, depth)
     length = layer_modes(a, nx, ny, thickness)[0] if period is None else float(period)
@@ -274,6 +358,21 @@ def periodic_static_greens(
     image sum); the closed part over the images within ``IMAGE_REACH`` layer thicknesses
     (its tail ~ c^4 / r^5 beyond is below 1e-12 of the self term). The half-space has no
     periodic static kernel (the image sum of 1/r diverges): ValueError.
+
+    Parameters
+    ----------
+    element_size : float
+        Edge a of the square element [m].
+    nx, ny
+        Elements of the cell along x and y.
+    youngs_modulus : float
+        Static Young's modulus E [Pa].
+    poisson_ratio : float
+        Poisson ratio nu [1].
+    thickness : float
+        Layer thickness h [m].
+    base : str
+        'bonded' or 'sliding'.
     """
     if base not in ("bonded", "sliding"):
         raise ValueError(
@@ -281,7 +380,7 @@ def periodic_static_greens(
             "half-space the image sum of the 1/r response diverges"
         )
     a = element_size
-    e_star = youngs_modulus / (1.0 - poisson_ratio**2)
+    e_star = plane_strain_modulus(youngs_modulus, poisson_ratio)
     depth = split_depth(thickness)
     lx, ly = nx * a, ny * a
     reach = IMAGE_REACH * thickness

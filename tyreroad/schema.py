@@ -469,6 +469,9 @@ SPRINGS = Schema(
         Attribute("youngs_modulus", "Young's modulus of the springs [Pa]"),
         Attribute("modulus_frequency", "frequency at which that modulus is taken [Hz]"),
         Attribute("representation", "law the solver uses: table or polynomial"),
+        Attribute(
+            "law", "how the laws were made: punch (eqs. 34-36) or calibrated (full resolution)"
+        ),
         Attribute("saturation_fraction", "laws tabulated up to this fraction of z_max - z_min"),
         Attribute("nx", "elements along x"),
         Attribute("ny", "elements along y"),
@@ -581,7 +584,59 @@ ROLLING = Schema(
     ),
 )
 
-SCHEMAS: dict[str, Schema] = {s.kind: s for s in (GREENS, SPRINGS, CONTACT, ROLLING)}
+REFERENCE = Schema(
+    kind="reference",
+    file="reference.nc",
+    summary=(
+        "The full-resolution rigid contact of the road window (`tyreroad reference`): every road "
+        "sample an element, the same tread; per step the approach, total force, tangent "
+        "stiffness, pixels in contact and real contact area, the per-sample forces on the "
+        "scan's own grid, and pressure maps at chosen loads."
+    ),
+    variables=(
+        Variable("approach", ("step",), "m", "approach", required=True),
+        Variable("total_force", ("step",), "N", "total force", required=True),
+        Variable(
+            "contact_stiffness",
+            ("step",),
+            "N m-1",
+            "tangent contact stiffness 1^T G_cc^-1 1 of the contact set",
+            required=True,
+        ),
+        Variable(
+            "active_elements", ("step",), "1", "pixels (road samples) in contact", required=True
+        ),
+        Variable("contact_area", ("step",), "m2", "real contact area", required=True),
+        Variable("iterations", ("step",), "1", "constrained conjugate-gradient iterations"),
+        Variable(
+            "element_force",
+            STEP_MAP,
+            "N",
+            "contact force of each road sample (pixel)",
+            required=True,
+        ),
+        Variable("pressure", ("map_load", "y", "x"), "Pa", "contact pressure at the map load"),
+        Variable("map_approach", ("map_load",), "m", "approach at the map load"),
+        Variable("map_area", ("map_load",), "m2", "real contact area at the map load"),
+        Variable("step", ("step",), "1", "solved step", coordinate=True),
+        Variable("y", ("y",), "m", "road sample centre y", coordinate=True),
+        Variable("x", ("x",), "m", "road sample centre x", coordinate=True),
+        Variable(
+            "map_load", ("map_load",), "N", "total force of the pressure map", coordinate=True
+        ),
+    ),
+    attributes=(
+        Attribute("formulation", "rigid", True),
+        Attribute("element_size", "pixel: the scan's sample spacing [m]", True),
+        Attribute("thickness", "tread layer thickness [m]"),
+        Attribute("poisson_ratio", "tread Poisson ratio [1]"),
+        Attribute("base", "bonded, sliding or halfspace"),
+        Attribute("youngs_modulus", "static Young's modulus of the tread [Pa]"),
+        Attribute("edge_contact", "1 if contact reached the window's edge"),
+    ),
+)
+
+SCHEMAS: dict[str, Schema] = {s.kind: s for s in (GREENS, SPRINGS, CONTACT, ROLLING, REFERENCE)}
 
 
 def read_dataset(path: str | os.PathLike, schema: Schema) -> xr.Dataset:

@@ -26,7 +26,13 @@ def blas_threads() -> int:
 def pinned(threads: int | None = None):
     """Context manager limiting the BLAS/OpenMP thread pools to ``threads`` (default
     :func:`blas_threads`); does nothing when threadpoolctl is absent (then set
-    ``OPENBLAS_NUM_THREADS`` before starting Python)."""
+    ``OPENBLAS_NUM_THREADS`` before starting Python).
+
+    Parameters
+    ----------
+    threads : int, optional
+        Thread limit (default :func:`blas_threads`).
+    """
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:
@@ -35,7 +41,13 @@ def pinned(threads: int | None = None):
 
 
 def with_pinned_threads(func):
-    """Decorator: run ``func`` inside :func:`pinned` (signature and doc kept)."""
+    """Decorator: run ``func`` inside :func:`pinned` (signature and doc kept).
+
+    Parameters
+    ----------
+    func
+        The function to wrap.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):

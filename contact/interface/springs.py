@@ -238,6 +238,82 @@ def discretise(
     return ElementSamples(heights, counts, x, y, float(element_size))
 
 
+def element_blocks(
+    road: xr.DataArray, origin: Sequence[float], element_size: float, elements: Sequence[int]
+) -> np.ndarray:
+    """Each element's road samples in place: (n_el, my, mx) [m], NaN-padded, flat element index
+    ``e = iy * nx + ix`` (the same elements as :func:`contact.interface.springs.discretise`).
+
+    Parameters
+    ----------
+    road : xr.DataArray
+        ``height(y, x)`` [m].
+    origin : Sequence[float]
+        Window corner (x0, y0) [m].
+    element_size : float
+        Element edge [m].
+    elements : Sequence[int]
+        (nx, ny).
+    """
+    from tyreroad.contact.road.windows import check_window
+
+    nx, ny = int(elements[0]), int(elements[1])
+    sy, sx = check_window(road, origin, (nx * element_size, ny * element_size))
+    z = np.asarray(road.values[sy, sx], float)
+    cx0, cx1 = _groups(road["x"].values[sx], origin[0], element_size, nx, _spacing(road, "x"))
+    cy0, cy1 = _groups(road["y"].values[sy], origin[1], element_size, ny, _spacing(road, "y"))
+    mx, my = int((cx1 - cx0).max()), int((cy1 - cy0).max())
+    out = np.full((ny * nx, my, mx), np.nan)
+    for iy in range(ny):
+        for ix in range(nx):
+            block = z[cy0[iy] : cy1[iy], cx0[ix] : cx1[ix]]
+            out[iy * nx + ix, : block.shape[0], : block.shape[1]] = block
+    return out
+
+
+def calibrated_element_laws(road, road_cfg, grid, tread, youngs_modulus: float, springs_cfg):
+    """The calibrated laws of a springs window as :class:`contact.interface.springs.ElementLaws`
+    (``[springs] law = "calibrated"``; the table representation only).
+
+    Parameters
+    ----------
+    road
+        ``height(y, x)`` [m].
+    road_cfg
+        ``[road]``.
+    grid
+        ``[grid]``.
+    tread
+        ``[tread]``.
+    youngs_modulus : float
+        Young's modulus of the springs [Pa].
+    springs_cfg
+        ``[springs]``.
+    """
+    from tyreroad.contact.interface.calibration import calibrated_laws
+    from tyreroad.errors import ConfigError
+    from tyreroad.threads import pinned
+
+    if springs_cfg.representation != "table":
+        raise ConfigError(
+            "[springs] law = 'calibrated' is tabulated; the polynomial representation fits the "
+            "punch law only",
+            "set [springs] representation = 'table' (or law = 'punch')",
+        )
+    blocks = element_blocks(road, road_cfg.origin, grid.element_size, grid.elements)
+    with pinned():
+        laws = calibrated_laws(
+            blocks,
+            grid.element_size,
+            youngs_modulus,
+            tread.poisson_ratio,
+            tread.thickness,
+            tread.base,
+            springs_cfg.law_samples,
+        )
+    return ElementLaws(laws["compression"], laws["area"], laws["stiffness"], laws["force"])
+
+
 def _ascending(road: xr.DataArray) -> xr.DataArray:
     for axis in ("x", "y"):
         c = road[axis].values
@@ -560,8 +636,6 @@ def compute_springs(
     s = compression_grid(springs_cfg.law_samples)
     law = element_laws(samples, end[:, None] * s[None, :], youngs, nu, base)
     if springs_cfg.law == "calibrated":  # the laws of full-resolution isolated-element solves
-        from tyreroad.contact.reference.calibration import calibrated_element_laws
-
         law = calibrated_element_laws(road, road_cfg, grid, tread, youngs, springs_cfg)
         end = law.compression[:, -1]
     progress(2, total, "springs")

@@ -35,9 +35,10 @@ from tyreroad.bench import BenchCase
 from tyreroad.contact.solver import fullres
 from tyreroad.threads import pinned
 from tyreroad.tread_model import static
+from tyreroad.tread_model.layer import plane_strain_modulus
 
 E, NU, H = 25e6, 0.48, 0.01
-E_STAR = E / (1 - NU**2)
+E_STAR = plane_strain_modulus(E, NU)
 REPEATS = 5
 
 
@@ -88,6 +89,7 @@ def _road_window(n: int) -> tuple[np.ndarray, float]:
 
 
 def run_solve_256() -> dict:
+    """One 256 x 256 solve of the bundled road beside ContactMechanics (module doc)."""
     z, a = _road_window(256)
     n = z.shape[0]
     approach = 0.2 * float(np.ptp(z))
@@ -153,6 +155,7 @@ def run_solve_256() -> dict:
 
 
 def run_solve_1024() -> dict:
+    """One 1024 x 1024 solve of a synthetic road on the bonded tread (module doc)."""
     from tyreroad.contact.config import SyntheticRoadConfig
     from tyreroad.contact.road.synthetic import recipe_from_config, synthetic_road
 

@@ -18,6 +18,7 @@ class ReferenceConfig(Section):
     """
 
     NAME = "reference"
+    enabled: bool = option(False, doc="also run the reference stage in 'tyreroad run'")
     loads: tuple[float, ...] | None = option(
         None,
         doc="total forces held in turn (force control) instead of the approach ramp",

@@ -41,11 +41,11 @@ from tyreroad.contact.road.windows import check_window
 from tyreroad.contact.solver import fullres
 from tyreroad.contact.solver.loading import ramp_approaches
 from tyreroad.errors import InputError
-from tyreroad.ncio import global_attrs, open_dataset, var_attrs
+from tyreroad.ncio import global_attrs, var_attrs
 from tyreroad.threads import with_pinned_threads
 from tyreroad.tread_model import static
 from tyreroad.tread_model.config import GridConfig, TreadConfig
-from tyreroad.tread_model.modulus import modulus_from_config
+from tyreroad.tread_model.tread import Tread
 
 REQUIRED = (
     "approach",
@@ -75,7 +75,17 @@ def window_heights(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """The window's road samples ``z`` (ny_s, nx_s) [m], their centres ``x``, ``y`` [m] and the
     pixel size [m]. InputError for a window outside or larger than the scan, or a scan whose
-    spacing differs between x and y (the pixel must be square for the element kernel)."""
+    spacing differs between x and y (the pixel must be square for the element kernel).
+
+    Parameters
+    ----------
+    road : xr.DataArray
+        ``height(y, x)`` [m] with ``resolution_x``, ``resolution_y`` attrs.
+    origin
+        Lower-left corner (x0, y0) of the window [m].
+    grid : GridConfig
+        The ``[grid]`` section: the window is ``elements * element_size``.
+    """
     dx = float(road.attrs.get("resolution_x", np.median(np.diff(road["x"].values))))
     dy = float(road.attrs.get("resolution_y", np.median(np.diff(road["y"].values))))
     if abs(dx - dy) > SQUARE_TOLERANCE * dx:
@@ -112,14 +122,26 @@ def compute_reference(
 
     Parameters
     ----------
-    road : xr.DataArray  ``height(y, x)`` [m] (``contact.road.windows.load_road``).
-    road_cfg, grid, tread, contact_cfg, reference_cfg : the config sections.
+    road : xr.DataArray
+        ``height(y, x)`` [m] (``contact.road.windows.load_road``).
+    road_cfg, grid, tread, contact_cfg, reference_cfg : Section
+        The ``[road]``, ``[grid]``, ``[tread]``, ``[contact]`` and ``[reference]`` sections.
+    progress : callable, optional
+        ``progress(done, total, what)``.
+    base_dir : Path, optional
+        Unused: paths in a config read by ``load_config`` are absolute already (kept for the
+        stage functions' common signature).
+
+    Returns
+    -------
+    xr.Dataset
+        reference.nc (module doc).
     """
     timings: dict[str, float] = {}
     start = time.perf_counter()
     z, x, y, pixel = window_heights(road, road_cfg.origin, grid)
     ny, nx = z.shape
-    youngs = float(modulus_from_config(tread.modulus, base_dir).static)
+    youngs = Tread.from_config(tread).static_modulus
     nu, h, base = tread.poisson_ratio, tread.thickness, tread.base
     if reference_cfg.periodic:
         if base == "halfspace":
@@ -289,5 +311,13 @@ def compute_reference(
 
 
 def read_reference(path: str | Path) -> xr.Dataset:
-    """Read and validate a reference.nc."""
-    return open_dataset(path, "reference", required=REQUIRED)
+    """Read and validate a reference.nc against :data:`tyreroad.schema.REFERENCE`.
+
+    Parameters
+    ----------
+    path : str | Path
+        A reference.nc.
+    """
+    from tyreroad.schema import REFERENCE, read_dataset
+
+    return read_dataset(path, REFERENCE)

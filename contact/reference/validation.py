@@ -44,7 +44,7 @@ from tyreroad.contact.solver.operator import Compliance
 from tyreroad.threads import with_pinned_threads
 from tyreroad.tread_model import static
 from tyreroad.tread_model.config import GridConfig, TreadConfig
-from tyreroad.tread_model.modulus import modulus_from_config
+from tyreroad.tread_model.tread import Tread
 
 METRICS = ("approach", "stiffness", "area")
 
@@ -60,7 +60,13 @@ class Curve:
 
     def at(self, load: float) -> dict[str, float] | None:
         """Approach, stiffness and area at total force ``load`` [N] (linear in F on the loading
-        branch), or None when the curve does not reach it."""
+        branch), or None when the curve does not reach it.
+
+        Parameters
+        ----------
+        load : float
+            Total force [N].
+        """
         f = np.maximum.accumulate(self.force)
         if load > f[-1]:
             return None
@@ -86,11 +92,33 @@ def springs_curve(
 
     ``springs``: a springs.nc of that window (computed if None); ``law``: laws overriding its
     own (a refined or representative law set), with ``area_law`` = (compression, area) tables
-    (n_el, samples) [m], [m2] of the contact area those laws predict."""
+    (n_el, samples) [m], [m2] of the contact area those laws predict.
+
+    Parameters
+    ----------
+    road : xr.DataArray
+        ``height(y, x)`` [m].
+    road_cfg : RoadConfig
+        ``[road]`` (its origin is the window's corner).
+    grid : GridConfig
+        ``[grid]``: the elements.
+    tread : TreadConfig
+        ``[tread]``.
+    springs_cfg : SpringsConfig
+        ``[springs]``.
+    approaches : ndarray
+        Approaches [m] of the quasi-static ramp.
+    springs : xr.Dataset, optional
+        A springs.nc of this window (computed when None).
+    law
+        Laws replacing the dataset's own.
+    area_law : tuple[ndarray, ndarray], optional
+        (compression, area) tables (n_el, samples) [m], [m2] the replacing laws predict.
+    """
     if springs is None:
         springs = compute_springs(road, road_cfg, grid, tread, springs_cfg)
     n_y, n_x = springs.sizes["y"], springs.sizes["x"]
-    youngs = float(modulus_from_config(tread.modulus).static)
+    youngs = Tread.from_config(tread).static_modulus
     kernel = static.static_element_greens(
         grid.element_size, n_x, n_y, youngs, tread.poisson_ratio, tread.thickness, tread.base
     )
@@ -126,7 +154,23 @@ def reference_points(
     tolerance: float = 1e-6,
 ) -> tuple[dict[float, dict[str, float]], xr.Dataset]:
     """The reference at each load [N] (force control): approach, stiffness, area; and its
-    reference.nc dataset (the pressure maps are its ``element_force`` steps)."""
+    reference.nc dataset (the pressure maps are its ``element_force`` steps).
+
+    Parameters
+    ----------
+    road : xr.DataArray
+        ``height(y, x)`` [m].
+    road_cfg : RoadConfig
+        ``[road]``.
+    window : GridConfig
+        ``[grid]`` whose extent is the window.
+    tread : TreadConfig
+        ``[tread]``.
+    loads : Sequence[float]
+        Total forces [N].
+    tolerance : float
+        Relative gap tolerance of the solves [1].
+    """
     cfg = ReferenceConfig(loads=tuple(float(v) for v in loads), map_loads=(), tolerance=tolerance)
     ds = compute_reference(road, road_cfg, window, tread, ContactConfig(), cfg)
     out = {}
@@ -140,7 +184,13 @@ def reference_points(
 
 
 def area_tables(springs: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
-    """(law_compression, law_area) of a springs.nc as (n_el, samples) arrays [m], [m2]."""
+    """(law_compression, law_area) of a springs.nc as (n_el, samples) arrays [m], [m2].
+
+    Parameters
+    ----------
+    springs : xr.Dataset
+        A springs.nc.
+    """
     n_el = springs.sizes["y"] * springs.sizes["x"]
     comp = springs["law_compression"].transpose("y", "x", ...).values.reshape(n_el, -1)
     area = springs["law_area"].transpose("y", "x", ...).values.reshape(n_el, -1)
@@ -148,7 +198,15 @@ def area_tables(springs: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
 
 
 def average_area(tables: tuple[np.ndarray, np.ndarray], grid: np.ndarray) -> np.ndarray:
-    """The mean over elements of A(zeta) on ``grid`` [m] (beyond a table: its last area)."""
+    """The mean over elements of A(zeta) on ``grid`` [m] (beyond a table: its last area).
+
+    Parameters
+    ----------
+    tables : tuple[ndarray, ndarray]
+        (compression, area) tables (n_el, samples) [m], [m2].
+    grid : ndarray
+        Compressions [m].
+    """
     comp, area = tables
     return np.mean([np.interp(grid, comp[e], area[e]) for e in range(comp.shape[0])], axis=0)
 
@@ -156,7 +214,15 @@ def average_area(tables: tuple[np.ndarray, np.ndarray], grid: np.ndarray) -> np.
 def average_law(laws: SpringLaws, samples: int = 128) -> SpringLaws:
     """One law for every element: the mean over elements of k(zeta) on a common compression
     grid up to the largest table end (each law continued with its last stiffness beyond its own
-    end, as the solver does), F its integral. The elements keep their own matching points."""
+    end, as the solver does), F its integral. The elements keep their own matching points.
+
+    Parameters
+    ----------
+    laws : SpringLaws
+        The elements' laws.
+    samples : int
+        Points of the common compression grid.
+    """
     n_el = laws.compression.shape[0]
     top = float(np.max(laws.compression[:, -1]))
     grid = top * np.linspace(0.0, 1.0, samples) ** 2
@@ -183,7 +249,17 @@ def average_law(laws: SpringLaws, samples: int = 128) -> SpringLaws:
 def drawn_laws(laws: SpringLaws, count: int, seed: int) -> tuple[SpringLaws, np.ndarray]:
     """The paper's sec. 5 proposal: ``count`` representative laws drawn at random from the
     elements' laws, and every element given one of them at random (seeded); also the index of
-    the element whose law each element got."""
+    the element whose law each element got.
+
+    Parameters
+    ----------
+    laws : SpringLaws
+        The elements' laws.
+    count : int
+        Number of representative laws drawn.
+    seed : int
+        Random seed.
+    """
     rng = np.random.default_rng(seed)
     n_el = laws.compression.shape[0]
     pool = rng.choice(n_el, size=count, replace=False)
@@ -206,7 +282,23 @@ VARIANTS = ("calibrated", "average", "drawn 5 (seed 1)", "drawn 5 (seed 2)", "dr
 def variant_curves(road, road_cfg, grid, tread, springs_cfg, approaches) -> dict[str, Curve]:
     """The model with refined or simplified laws on one window: the calibrated per-element
     laws, one average law, and three random draws of 5 representative laws (of the punch
-    laws, the paper's)."""
+    laws, the paper's).
+
+    Parameters
+    ----------
+    road
+        ``height(y, x)`` [m].
+    road_cfg
+        ``[road]``.
+    grid
+        ``[grid]``.
+    tread
+        ``[tread]``.
+    springs_cfg
+        ``[springs]``.
+    approaches
+        Approaches [m] of the ramp.
+    """
     import dataclasses
 
     punch = compute_springs(road, road_cfg, grid, tread, springs_cfg)
@@ -263,6 +355,7 @@ class Study:
     variants: dict = field(default_factory=dict)  # position -> variant -> load -> metric | None
 
     def variant_errors(self) -> dict:
+        """Relative errors of the refined and representative laws (as :meth:`errors`)."""
         out: dict = {}
         for pos, by_v in self.variants.items():
             for name, by_load in by_v.items():
@@ -274,6 +367,7 @@ class Study:
         return out
 
     def errors(self) -> dict:
+        """errors[position][n][load][metric]: model / reference - 1 (None: not reached)."""
         out: dict = {}
         for pos, by_n in self.model.items():
             for n, by_load in by_n.items():
@@ -300,7 +394,33 @@ def run_study(
     variants: bool = True,
 ) -> Study:
     """The springs model for every position and discretisation n x n (element ``window / n``)
-    against the reference of each position, at the ``loads`` [N]."""
+    against the reference of each position, at the ``loads`` [N].
+
+    Parameters
+    ----------
+    road : xr.DataArray
+        ``height(y, x)`` [m] at scan resolution.
+    positions : dict[str, tuple[float, float]]
+        Name -> window origin (x0, y0) [m].
+    discretisations : Sequence[int]
+        Elements per side n.
+    loads : Sequence[float]
+        Total forces [N] compared.
+    tread : TreadConfig, optional
+        ``[tread]`` (default the paper's).
+    springs_cfg : SpringsConfig, optional
+        ``[springs]`` (default).
+    window : float
+        Window edge [m].
+    max_approach : float
+        Largest approach of the model's ramp [m].
+    approach_steps : int
+        Steps of the ramp.
+    log : Callable[[str], None]
+        One-line messages.
+    variants : bool
+        Also the calibrated, average and drawn laws at 20 x 20.
+    """
     tread = tread or TreadConfig()
     springs_cfg = springs_cfg or SpringsConfig()
     approaches = ramp_approaches(max_approach, approach_steps)
@@ -332,7 +452,13 @@ def run_study(
 
 def variant_table(study: Study) -> list[str]:
     """Markdown rows: position, law, load, the three relative errors [%] (20 x 20 elements),
-    the paper's per-element punch laws first."""
+    the paper's per-element punch laws first.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    """
     lines = [
         "| position | law | load [N] | approach error | stiffness error | area error |",
         "|---|---|---|---|---|---|",
@@ -351,7 +477,15 @@ def variant_table(study: Study) -> list[str]:
 
 
 def error_table(study: Study, discretisation: int | None = None) -> list[str]:
-    """Markdown rows: position, elements, load, the three relative errors [%]."""
+    """Markdown rows: position, elements, load, the three relative errors [%].
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    discretisation : int, optional
+        Only this n (default all).
+    """
     lines = [
         "| position | elements | load [N] | approach error | stiffness error | area error |",
         "|---|---|---|---|---|---|",

@@ -144,7 +144,15 @@ class FFTOperator:
 
     def columns(self, flat: np.ndarray, values: np.ndarray) -> np.ndarray:
         """Displacements [m] (ny, nx) of forces ``values`` [N] on the few elements ``flat``
-        (flat indices), by summing kernel columns: cheaper than a product for few elements."""
+        (flat indices), by summing kernel columns: cheaper than a product for few elements.
+
+        Parameters
+        ----------
+        flat : ndarray
+            Flat indices ``iy * nx + ix`` of the loaded elements.
+        values : ndarray
+            Their forces [N].
+        """
         ny, nx = self.shape
         out = np.zeros((ny, nx))
         iy, ix = np.divmod(np.asarray(flat), nx)
@@ -156,7 +164,13 @@ class FFTOperator:
         return out
 
     def matvec(self, force: np.ndarray) -> np.ndarray:
-        """Displacements [m] (ny, nx) under element forces [N] (ny, nx)."""
+        """Displacements [m] (ny, nx) under element forces [N] (ny, nx).
+
+        Parameters
+        ----------
+        force : ndarray
+            Element forces [N], shape (ny, nx).
+        """
         ny, nx = self.shape
         self._real[...] = 0.0
         self._real[:ny, :nx] = force
@@ -203,6 +217,23 @@ def constrained_cg(
 
     ``start``: forces [N] of a nearby solution (warm start). Raises :class:`SolverError` when the
     tolerance is not met within ``max_iterations``.
+
+    Parameters
+    ----------
+    operator : FFTOperator
+        The influence operator G of the window.
+    heights : ndarray
+        Road heights [m], shape (ny, nx).
+    approach : float, optional
+        Approach [m] from first touch (displacement control).
+    load : float, optional
+        Total force [N] to hold (force control).
+    start : ndarray, optional
+        Forces [N] of a nearby solution (warm start).
+    tolerance : float
+        Largest gap on the contact set, relative to the penetration scale [1].
+    max_iterations : int
+        Iterations before :class:`SolverError`.
     """
     if (approach is None) == (load is None):
         raise ValueError("give exactly one of approach (displacement control) or load")
@@ -328,7 +359,21 @@ def closed_set_stiffness(
 ) -> tuple[float, np.ndarray]:
     """Tangent stiffness ``K = 1^T G_SS^{-1} 1`` [N m-1] of the contact set ``contact`` and the
     force increments per unit approach [N m-1] (ny, nx): conjugate gradients for
-    ``G_SS x = 1`` on the set (relative residual ``tolerance``)."""
+    ``G_SS x = 1`` on the set (relative residual ``tolerance``).
+
+    Parameters
+    ----------
+    operator : FFTOperator
+        The influence operator G.
+    contact : ndarray
+        The contact set, bool (ny, nx).
+    tolerance : float
+        Relative residual of the conjugate gradients [1].
+    max_iterations : int
+        Iterations before :class:`SolverError`.
+    start : ndarray, optional
+        Warm start of the force increments per unit approach [N m-1].
+    """
     mask = np.asarray(contact, bool)
     if not mask.any():
         return 0.0, np.zeros(mask.shape)
@@ -358,7 +403,17 @@ def closed_set_stiffness(
 
 def solve_rigid_dense(kernel: np.ndarray, heights: np.ndarray, approach: float) -> np.ndarray:
     """Reference: the dense active-set rigid solve (:func:`contact.solver.newton.
-    solve_rigid_step`) of the same problem; forces [N] (ny, nx). Small grids only."""
+    solve_rigid_step`) of the same problem; forces [N] (ny, nx). Small grids only.
+
+    Parameters
+    ----------
+    kernel : ndarray
+        g_static on centred offsets [m N-1].
+    heights : ndarray
+        Road heights [m] (ny, nx).
+    approach : float
+        Approach [m] from first touch.
+    """
     from tyreroad.contact.solver.newton import solve_rigid_step
     from tyreroad.contact.solver.operator import Compliance
 

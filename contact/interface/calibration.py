@@ -32,13 +32,9 @@ windows leave the batch.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 import scipy.fft
-import xarray as xr
 
-from tyreroad.contact.road.windows import check_window
 from tyreroad.errors import SolverError
 from tyreroad.tread_model import static
 
@@ -47,27 +43,6 @@ SATURATION = 0.9
 # Relative gap tolerance of the isolated solves (the laws are compared at the per-cent level).
 TOLERANCE = 1e-6
 MAX_ITERATIONS = 3000
-
-
-def element_blocks(
-    road: xr.DataArray, origin: Sequence[float], element_size: float, elements: Sequence[int]
-) -> np.ndarray:
-    """Each element's road samples in place: (n_el, my, mx) [m], NaN-padded, flat element index
-    ``e = iy * nx + ix`` (the same elements as :func:`contact.interface.springs.discretise`)."""
-    from tyreroad.contact.interface.springs import _groups, _spacing
-
-    nx, ny = int(elements[0]), int(elements[1])
-    sy, sx = check_window(road, origin, (nx * element_size, ny * element_size))
-    z = np.asarray(road.values[sy, sx], float)
-    cx0, cx1 = _groups(road["x"].values[sx], origin[0], element_size, nx, _spacing(road, "x"))
-    cy0, cy1 = _groups(road["y"].values[sy], origin[1], element_size, ny, _spacing(road, "y"))
-    mx, my = int((cx1 - cx0).max()), int((cy1 - cy0).max())
-    out = np.full((ny * nx, my, mx), np.nan)
-    for iy in range(ny):
-        for ix in range(nx):
-            block = z[cy0[iy] : cy1[iy], cx0[ix] : cx1[ix]]
-            out[iy * nx + ix, : block.shape[0], : block.shape[1]] = block
-    return out
 
 
 class BatchOperator:
@@ -91,7 +66,13 @@ class BatchOperator:
         self.diagonal = float(kernel[my - 1, mx - 1])
 
     def matvec(self, force: np.ndarray) -> np.ndarray:
-        """Displacements (k, my, mx) [m] of forces (k, my, mx) [N] on k windows."""
+        """Displacements (k, my, mx) [m] of forces (k, my, mx) [N] on k windows.
+
+        Parameters
+        ----------
+        force : ndarray
+            Forces [N] (k, my, mx) of k windows.
+        """
         my, mx = self.shape
         spectrum = scipy.fft.rfft2(force, s=self.pad, axes=(1, 2), workers=1)
         spectrum *= self.kernel_hat[None]
@@ -114,7 +95,23 @@ def batched_rigid(
     :func:`contact.solver.fullres.constrained_cg`, displacement control) for a batch of
     windows: heights (B, my, mx) [m] (NaN: no road), approaches (B,) [m] from each window's
     highest sample. Each iteration works on the windows not yet converged only. Returns the
-    forces (B, my, mx) [N]."""
+    forces (B, my, mx) [N].
+
+    Parameters
+    ----------
+    operator : BatchOperator
+        The pixel operator of the windows.
+    heights : ndarray
+        Road heights [m] (B, my, mx), NaN where there is no road.
+    approach : ndarray
+        Approaches [m] (B,) from each window's top.
+    start : ndarray, optional
+        Warm-start forces [N] (B, my, mx).
+    tolerance : float
+        Relative gap tolerance [1].
+    max_iterations : int
+        Iterations before :class:`SolverError`.
+    """
     road_all = np.isfinite(heights)
     top = np.nanmax(heights, axis=(1, 2))
     b_all = np.where(road_all, np.nan_to_num(heights, nan=0.0) - top[:, None, None], -1.0)
@@ -170,7 +167,17 @@ def batched_stiffness(
     operator: BatchOperator, contact: np.ndarray, tolerance: float = TOLERANCE
 ) -> np.ndarray:
     """``1^T G_SS^-1 1`` [N m-1] per window of the batch (conjugate gradients on each set,
-    the converged windows retired)."""
+    the converged windows retired).
+
+    Parameters
+    ----------
+    operator : BatchOperator
+        The pixel operator.
+    contact : ndarray
+        Contact sets, bool (B, my, mx).
+    tolerance : float
+        Relative residual [1].
+    """
     out = np.zeros(contact.shape[0])
     todo = np.flatnonzero(contact.any(axis=(1, 2)))
     mask = contact[todo]
@@ -214,9 +221,29 @@ def calibrated_laws(
     """Calibrated laws of all elements (module doc): arrays (n_el, samples) of compression
     ``zeta`` [m] (from 0, increasing), ``force`` [N], ``stiffness`` [N m-1] and ``area`` [m2].
 
-    blocks : (n_el, my, mx) the elements' road samples [m] (:func:`element_blocks`).
+    blocks : (n_el, my, mx) the elements' road samples [m]
+    (:func:`tyreroad.contact.interface.springs.element_blocks`).
     element_size : element edge [m]; the pixel is ``element_size / samples per axis``.
     samples : law samples of the result; points : solved approaches (resampled to ``samples``).
+
+    Parameters
+    ----------
+    blocks : ndarray
+        The elements' road samples [m] (n_el, my, mx) (:func:`element_blocks`).
+    element_size : float
+        Element edge [m].
+    youngs_modulus : float
+        Static Young's modulus E [Pa].
+    poisson_ratio : float
+        Poisson ratio nu [1].
+    thickness : float
+        Layer thickness h [m].
+    base : str
+        'bonded', 'sliding' or 'halfspace'.
+    samples : int
+        Law samples of the result.
+    points : int
+        Approaches solved (resampled to ``samples``).
     """
     n_el, my, mx = blocks.shape
     counts = np.isfinite(blocks).reshape(n_el, -1).sum(axis=1)
@@ -287,30 +314,3 @@ def _resample(zeta, force, stiff, area, end, samples):
         out["stiffness"][e] = np.interp(q, z, stiff[e, :m])
         out["area"][e] = np.interp(q, z, area[e, :m])
     return out
-
-
-def calibrated_element_laws(road, road_cfg, grid, tread, youngs_modulus: float, springs_cfg):
-    """The calibrated laws of a springs window as :class:`contact.interface.springs.ElementLaws`
-    (``[springs] law = "calibrated"``; the table representation only)."""
-    from tyreroad.contact.interface.springs import ElementLaws
-    from tyreroad.errors import ConfigError
-    from tyreroad.threads import pinned
-
-    if springs_cfg.representation != "table":
-        raise ConfigError(
-            "[springs] law = 'calibrated' is tabulated; the polynomial representation fits the "
-            "punch law only",
-            "set [springs] representation = 'table' (or law = 'punch')",
-        )
-    blocks = element_blocks(road, road_cfg.origin, grid.element_size, grid.elements)
-    with pinned():
-        laws = calibrated_laws(
-            blocks,
-            grid.element_size,
-            youngs_modulus,
-            tread.poisson_ratio,
-            tread.thickness,
-            tread.base,
-            springs_cfg.law_samples,
-        )
-    return ElementLaws(laws["compression"], laws["area"], laws["stiffness"], laws["force"])
