@@ -31,6 +31,7 @@ _API = (
     "compute_greens",
     "compute_springs",
     "compute_contact",
+    "compute_reference",
     "read_greens",
     "read_springs",
     "read_contact",

@@ -275,6 +275,43 @@ def compute_contact(
     return REGISTRY["contact"].compute(greens, springs, cfg, progress)
 
 
+def compute_reference(
+    config: Config | str | os.PathLike | Mapping[str, Any] | None = None,
+    *,
+    progress: ProgressCallback | None = None,
+) -> xr.Dataset:
+    """The full-resolution reference of the road window (the reference.nc dataset).
+
+    Reads ``[tread]``, ``[grid]``, ``[road]``, ``[contact]`` and ``[reference]``: every road
+    sample of the window is a contact element, the same tread, rigid contact (no springs), by
+    constrained conjugate gradients on an FFT operator. Along the approach ramp (or the loads of
+    ``[reference] loads``): ``approach`` [m], ``total_force`` [N], ``contact_stiffness``
+    [N m-1], ``contact_area`` [m2] and ``element_force(step, y, x)`` [N] on the scan's grid.
+
+    Parameters
+    ----------
+    config : Config, str, os.PathLike, Mapping or None, optional
+        The config (see :func:`load_config`); None for the paper's standard case.
+    progress : callable, optional
+        ``progress(done, total, message)``.
+
+    Returns
+    -------
+    xarray.Dataset
+        reference.nc.
+
+    Raises
+    ------
+    tyreroad.errors.InputError
+        For a window outside the scan or a scan whose spacing differs between x and y.
+    tyreroad.errors.SolverError
+        When the conjugate gradients do not converge within ``[reference] max_iterations``.
+    """
+    from tyreroad.pipeline.stages import REGISTRY
+
+    return REGISTRY["reference"].compute(load_config(config), progress)
+
+
 def read_greens(path: str | os.PathLike) -> xr.Dataset:
     """Open and validate a greens.nc (written by tyreroad or by another tread model).
 
