@@ -158,8 +158,17 @@ def test_wheel_installs_alone_and_runs_the_demo(tmp_path):
     assert Path(lines[0]).is_relative_to(site) and Path(lines[1]).is_relative_to(site)
     assert float(lines[2]) == 1.0  # kappa -> 1 as a/h -> 0 (the half-space punch)
 
+    # --no-validation: the validation study against the full-resolution reference takes
+    # minutes (four 526 x 526 references) and has its own tests (tests/test_reference.py); the
+    # pinned numbers below are the paper's part of the report
     demo = subprocess.run(
-        [str(env_dir / "bin" / "tyreroad"), "demo", "--out", str(run_dir / "demo")],
+        [
+            str(env_dir / "bin" / "tyreroad"),
+            "demo",
+            "--no-validation",
+            "--out",
+            str(run_dir / "demo"),
+        ],
         cwd=run_dir,
         env=env,
         capture_output=True,
