@@ -15,9 +15,8 @@ Operator
     (``FFTW_MEASURE``, plans kept per shape for the process), ``threads`` fixed (default 1), so
     that timings do not depend on a thread pool shared with other work.
 
-Constrained conjugate gradients (Polonsky & Keer 2000, Wear 231, 206-219,
-doi:10.1016/S0043-1648(99)00113-1; the paper the issue cites as 2000 is this one, vol. 231 of
-1999 published 2000)
+Constrained conjugate gradients (Polonsky & Keer, Wear 231 (1999) 206-219,
+doi:10.1016/S0043-1648(99)00113-1)
     Find ``F >= 0`` with gap ``d = G F - b >= 0`` and ``F d = 0`` (``b`` the free penetration,
     road height minus the undeformed tread surface). Conjugate gradients on the current contact
     set ``S = {F > 0}`` with the gap as the residual; forces that turn negative are clipped to
