@@ -13,6 +13,7 @@ from typing import Any
 
 from tyreroad.config import Section, dumps_toml, nearest, option, resolve_path
 from tyreroad.contact.config import ContactConfig, RoadConfig, RollingConfig, SpringsConfig
+from tyreroad.contact.reference.config import ReferenceConfig
 from tyreroad.errors import ConfigError
 from tyreroad.limits import LimitsConfig
 from tyreroad.tread_model.config import GreensConfig, GridConfig, TreadConfig
@@ -49,6 +50,7 @@ SECTIONS: dict[str, type[Section]] = {
     "springs": SpringsConfig,
     "contact": ContactConfig,
     "rolling": RollingConfig,
+    "reference": ReferenceConfig,
     "cache": CacheConfig,
     "sweep": SweepConfig,
     "limits": LimitsConfig,
@@ -71,6 +73,7 @@ class Config:
     springs: SpringsConfig = field(default_factory=SpringsConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     rolling: RollingConfig | None = None  # [rolling]: only when the config rolls a wheel
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     cache: CacheConfig = field(default_factory=CacheConfig)
     sweep: SweepConfig = field(default_factory=SweepConfig)
     limits: LimitsConfig = field(default_factory=LimitsConfig)

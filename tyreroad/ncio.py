@@ -30,7 +30,7 @@ from tyreroad.errors import DatasetError, InputError
 # dataset tyreroad writes is ~20 kB; netCDF/HDF5 reports a full disk only as "HDF error".
 MIN_FREE_SPACE = 1 << 20
 
-KINDS = ("greens", "springs", "contact", "road", "rolling")
+KINDS = ("greens", "springs", "contact", "road", "rolling", "reference")
 
 
 def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
