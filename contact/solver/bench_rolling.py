@@ -56,7 +56,31 @@ def _static(ny: int, nx: int) -> np.ndarray:
 
 
 def rolling_floor(ny: int, window: int, reach: int, ng: int, iterations: float) -> dict:
-    """Seconds per step at the measured machine rates (see the module docstring)."""
+    """Floor of a rolling step: seconds per step at the measured machine rates.
+
+    The history term of ~2.5 live segments (:func:`tyreroad.contact.solver.history.spectral_cost`
+    on a segment grid, the larger of its flop and byte time) plus the per-step solve: per Newton
+    iteration one product with the dense window compliance (M^2 doubles streamed) up to
+    M = 2,000 elements, ~5 FFT products beyond.
+
+    Parameters
+    ----------
+    ny : int
+        Rows of the window (elements across).
+    window : int
+        Columns of the candidate window.
+    reach : int
+        Column reach L of the Green's functions (largest offset held).
+    ng : int
+        Time samples Ng of the Green's functions.
+    iterations : float
+        Newton iterations per step (including the load's approach solves).
+
+    Returns
+    -------
+    dict
+        ``floor_seconds_per_step``, ``history_floor`` and ``solve_floor`` [s].
+    """
     flops_rate, bandwidth = machine_rates()
     width = (window + reach) + window + reach
     cost = spectral_cost(ng, (ny, width))
@@ -90,6 +114,14 @@ def _run(ny, nx, window, steps, formulation, law, load, ng=256, radius=0.3, crow
 
 
 def block_20x20() -> dict:
+    """Bench case ``rolling.block_20x20``: 200 steps of a crowned wheel, 20 x 20 window, springs.
+
+    Returns
+    -------
+    dict
+        Seconds, steps/s against the target 5,000 and the floor, mean contact elements and peak
+        traced memory [MiB].
+    """
     ny, window, steps = 20, 20, 200
     law = SpringLaws.from_law(PowerLawSprings(2e8), ny * 400, 1e-4, 128)
     r, seconds, peak, g = _run(
@@ -109,6 +141,14 @@ def block_20x20() -> dict:
 
 
 def footprint_window() -> dict:
+    """Bench case ``rolling.footprint_window``: 10 steps, 125 x 80-element window, rigid contact.
+
+    Returns
+    -------
+    dict
+        Seconds, steps/s against the target 200 and the floor, window and mean contact elements,
+        peak traced memory [MiB].
+    """
     ny, window, steps = 80, 125, 10
     r, seconds, peak, g = _run(ny, 400, window, steps, "rigid", None, 3000.0, crown=0.5)
     rate = steps / seconds
@@ -125,6 +165,15 @@ def footprint_window() -> dict:
 
 
 def moving_frame_curve() -> dict:
+    """Bench case ``rolling.moving_frame_20_speeds``: the moving-frame resistance curve, 20 speeds.
+
+    Zener tread (4 mm, bonded), speeds 0.1-40 m/s, 14 x 24 elements of 0.5 mm, 12 N, two workers.
+
+    Returns
+    -------
+    dict
+        Seconds, number of speeds, the peak resistance coefficient [1] and its speed [m/s].
+    """
     from tyreroad.contact.solver.moving_frame import TreadLayer, resistance_curve
     from tyreroad.tread_model.modulus import ZenerModulus
 

@@ -82,10 +82,30 @@ def doppler_kernel(
 
     ``K[oy + ny - 1, ox + nx - 1]`` is the steady displacement at the centre of the element at
     offset (ox, oy) elements (receiver minus source, wheel frame, x along the motion) per unit
-    force spread over the source element; shape (2 ny - 1, 2 nx - 1) for an ny x nx grid.
-    ``oversampling``: FFT points per element; ``cell`` [m]: side of the periodic cell (default:
-    8 times the grid's extent, and at least 40 times the creep wake v tau_max).
-    At speed 0 this is the static element kernel of the layer.
+    force spread over the source element. At speed 0 this is the static element kernel of the
+    layer.
+
+    Parameters
+    ----------
+    layer : TreadLayer
+        The tread layer (thickness, Poisson's ratio, density, base, complex modulus).
+    speed : float
+        Rolling speed v [m s-1] along +x.
+    element_size : float
+        Element side a [m].
+    shape : tuple of int
+        (ny, nx) elements of the wheel-frame grid.
+    oversampling : int
+        FFT points per element side.
+    cell : float, optional
+        Side of the periodic FFT cell [m]. Default: the larger of 8 times the grid's extent and
+        12 creep wakes v tau_max plus twice the extent (the latter capped at 16 times the
+        extent); a given cell is raised to at least twice the extent.
+
+    Returns
+    -------
+    ndarray (2 ny - 1, 2 nx - 1)
+        Element kernel [m N-1] on centred offsets.
     """
     ny, nx = shape
     a = float(element_size)
@@ -196,8 +216,35 @@ def solve_lcp(
     closed: np.ndarray | None = None,
     max_iterations: int = 200,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """F >= 0 with p = b - K F <= 0 and F p = 0 for a non-symmetric K [m N-1] (M x M) and free
-    penetration b [m]: primal-dual active set with LU solves. Returns (F, closed)."""
+    """Rigid contact with a non-symmetric compliance: a real linear complementarity problem.
+
+    Find F >= 0 with penetration p = b - K F <= 0 and F p = 0, by a primal-dual active set
+    (Hintermueller, Ito & Kunisch 2002, doi:10.1137/S1052623401383558) with LU solves of the
+    closed set.
+
+    Parameters
+    ----------
+    kernel_matrix : ndarray (M, M)
+        Element compliance matrix K [m N-1] (need not be symmetric).
+    b : ndarray (M,)
+        Free penetration [m] (> 0: the undeformed surfaces overlap).
+    closed : ndarray (M,) of bool, optional
+        Initial guess of the elements in contact (default: ``b > 0``).
+    max_iterations : int
+        Largest number of active-set updates.
+
+    Returns
+    -------
+    force : ndarray (M,)
+        Element forces [N].
+    closed : ndarray (M,) of bool
+        Elements in contact.
+
+    Raises
+    ------
+    SolverError
+        The active set cycles or does not settle within ``max_iterations``.
+    """
     m = b.size
     closed = (b > 0) if closed is None else closed.copy()
     tol = 64 * np.finfo(float).eps * max(float(np.max(np.abs(b), initial=0.0)), 1e-300)
@@ -223,8 +270,27 @@ def solve_lcp(
 
 
 def wheel_profile(xi: np.ndarray, y: np.ndarray, radius: float, crown_radius: float) -> np.ndarray:
-    """Undeformed wheel height above its lowest point [m] (ny, nx): the parabola
-    xi^2/(2R) + y^2/(2R_y), the small-angle form of the circle (R_y = inf: a cylinder)."""
+    """Undeformed wheel height above its lowest point [m] on the wheel-frame grid.
+
+    The parabola xi^2/(2R) + y^2/(2R_y), the small-angle form of the circle (R_y = inf: a
+    cylinder).
+
+    Parameters
+    ----------
+    xi : ndarray (nx,)
+        Element centres along x from the wheel centre [m].
+    y : ndarray (ny,)
+        Element centres across from the wheel centre [m].
+    radius : float
+        Wheel radius R [m].
+    crown_radius : float
+        Crown radius R_y [m] (inf: a cylinder).
+
+    Returns
+    -------
+    ndarray (ny, nx)
+        Height [m] (shape (1, nx) for a cylinder, broadcastable to (ny, nx)).
+    """
     across = 0.0 if math.isinf(crown_radius) else y[:, None] ** 2 / (2 * crown_radius)
     return xi[None, :] ** 2 / (2 * radius) + across
 
@@ -243,11 +309,52 @@ def steady_rolling(
     kernel: np.ndarray | None = None,
     tolerance: float = 1e-10,
 ) -> SteadyRolling:
-    """Steady rolling of a rigid smooth wheel over a smooth road at ``speed`` [m s-1]
-    (``speed = 0``: static), under a ``load`` [N] or at an ``approach`` [m], on an ny x nx
-    wheel-frame grid of elements of side ``element_size`` [m] centred on the wheel (shifted by
-    ``offset`` [m] along x: element centres at xi = (i - (nx-1)/2) a + offset). ``kernel``:
-    a precomputed :func:`doppler_kernel` for this speed and grid."""
+    """Steady rolling of a rigid smooth wheel over a smooth road, in the wheel frame.
+
+    The grid of ny x nx elements is centred on the wheel, shifted by ``offset`` along x: element
+    centres at xi = (i - (nx-1)/2) a + offset. Under a load the approach is found by Newton on
+    delta with the tangent dF/d delta = 1^T K_cc^-1 1.
+
+    Parameters
+    ----------
+    layer : TreadLayer
+        The tread layer.
+    speed : float
+        Rolling speed v [m s-1] (0: static), below the layer's shear wave speed.
+    radius : float
+        Wheel radius R [m].
+    crown_radius : float
+        Crown radius R_y [m] (inf: a cylinder).
+    element_size : float
+        Element side a [m].
+    shape : tuple of int
+        (ny, nx) elements of the wheel-frame grid.
+    load : float, optional
+        Total normal load [N] (give exactly one of ``load`` and ``approach``).
+    approach : float, optional
+        Prescribed approach delta [m].
+    offset : float
+        Shift of the grid along x [m].
+    oversampling : int
+        FFT points per element side of the kernel (:func:`doppler_kernel`).
+    kernel : ndarray (2 ny - 1, 2 nx - 1), optional
+        A precomputed :func:`doppler_kernel` [m N-1] for this speed and grid.
+    tolerance : float
+        Relative tolerance [1] of the total force against the load.
+
+    Returns
+    -------
+    SteadyRolling
+        Forces, approach, resistance, coefficient, centroid and displacement.
+
+    Raises
+    ------
+    InputError
+        Both or neither of load and approach, a negative speed or one at or beyond the shear wave
+        speed, or a contact reaching the edge of the grid.
+    SolverError
+        The approach under the load does not converge.
+    """
     if (load is None) == (approach is None):
         raise InputError("give either a load or an approach", "set exactly one of them")
     if speed < 0:
@@ -328,8 +435,36 @@ def resistance_curve(
     oversampling: int = 2,
     workers: int = 2,
 ) -> np.ndarray:
-    """Rolling resistance coefficient [1] at each of ``speeds`` [m s-1] by the moving-frame
-    method, as a dask sweep (one task per speed; ``workers`` local processes, 0: serial)."""
+    """Rolling resistance coefficient [1] at each of ``speeds`` by the moving-frame method.
+
+    A dask sweep of :func:`steady_rolling`, one task per speed.
+
+    Parameters
+    ----------
+    layer : TreadLayer
+        The tread layer.
+    speeds : ndarray
+        Rolling speeds [m s-1].
+    radius : float
+        Wheel radius R [m].
+    crown_radius : float
+        Crown radius R_y [m] (inf: a cylinder).
+    element_size : float
+        Element side a [m].
+    shape : tuple of int
+        (ny, nx) elements of the wheel-frame grid.
+    load : float
+        Total normal load [N].
+    oversampling : int
+        FFT points per element side of the kernels.
+    workers : int
+        Local processes (0: serial, synchronous scheduler).
+
+    Returns
+    -------
+    ndarray
+        Resistance coefficient [1] per speed.
+    """
     import dask
 
     tasks = [

@@ -94,8 +94,29 @@ class Wheel:
 
 
 def wheel_height(x: np.ndarray, y: np.ndarray, centre_x: float, centre_y: float, wheel: Wheel):
-    """Height of the undeformed wheel surface above its lowest point [m] at (x, y) [m]: the
-    parabola (x - X)^2/(2R) + (y - Y)^2/(2R_y), the small-angle form of the circle."""
+    """Height [m] of the undeformed wheel surface above its lowest point at (x, y).
+
+    The parabola (x - X)^2/(2R) + (y - Y)^2/(2R_y), the small-angle form of the circle of
+    radius R (and crown radius R_y; inf: a cylinder, no term across).
+
+    Parameters
+    ----------
+    x : ndarray
+        Along-track coordinates [m] (strip coordinates), broadcast against ``y``.
+    y : ndarray
+        Lateral coordinates [m], broadcast against ``x``.
+    centre_x : float
+        Wheel centre X along the strip [m].
+    centre_y : float
+        Wheel centre Y across the strip [m].
+    wheel : Wheel
+        The wheel; its ``radius`` R [m] and ``crown_radius`` R_y [m] are used.
+
+    Returns
+    -------
+    ndarray
+        Height of the wheel surface above its lowest point [m], the broadcast shape of x and y.
+    """
     across = (
         0.0 if math.isinf(wheel.crown_radius) else (y - centre_y) ** 2 / (2 * wheel.crown_radius)
     )
@@ -103,8 +124,26 @@ def wheel_height(x: np.ndarray, y: np.ndarray, centre_x: float, centre_y: float,
 
 
 def crop_kernel(kernel: np.ndarray, ny: int, nx: int) -> np.ndarray:
-    """A centred-offset kernel (..., 2 my - 1, 2 mx - 1) cropped or zero-padded to the offsets
-    of an ny x nx grid (..., 2 ny - 1, 2 nx - 1): offsets beyond the given ones are zero."""
+    """A centred-offset kernel cropped or zero-padded to the offsets of an ny x nx grid.
+
+    Offsets the input does not hold are zero in the output (the Green's functions' finite reach);
+    offsets beyond the grid's are dropped.
+
+    Parameters
+    ----------
+    kernel : ndarray (..., 2 my - 1, 2 mx - 1)
+        Kernel on centred offsets (index my - 1, mx - 1 is offset 0), any units; leading axes
+        (e.g. time) are kept.
+    ny : int
+        Rows of the target grid.
+    nx : int
+        Columns of the target grid.
+
+    Returns
+    -------
+    ndarray (..., 2 ny - 1, 2 nx - 1)
+        The kernel on the target grid's centred offsets, same units.
+    """
     my, mx = (kernel.shape[-2] + 1) // 2, (kernel.shape[-1] + 1) // 2
     out = np.zeros(kernel.shape[:-2] + (2 * ny - 1, 2 * nx - 1))
     cy, cx = min(my, ny), min(mx, nx)
@@ -177,8 +216,18 @@ class WindowedHistory:
         return seg
 
     def fill(self, first_column: int, force: np.ndarray) -> None:
-        """Start at rest: ``force`` (ny, window) at window column ``first_column`` as having
-        acted forever."""
+        """Start at rest: take ``force`` on the window at ``first_column`` as having acted forever.
+
+        Opens the first segment and fills its history with the constant force (the initial static
+        state of the run).
+
+        Parameters
+        ----------
+        first_column : int
+            Strip column of the window's first column.
+        force : ndarray (ny, window)
+            Element forces [N] of the rest state on the window.
+        """
         seg = self._open(first_column)
         grid = np.zeros((self.ny, self.width))
         grid[:, : self.window] = force
@@ -186,7 +235,20 @@ class WindowedHistory:
         seg.last_force_step = 0
 
     def history(self, first_column: int) -> np.ndarray:
-        """w_old [m] (ny, window) of the coming step on the window at ``first_column``."""
+        """History term w_old [m] of the coming step on the window at ``first_column`` (eq. 14, 29).
+
+        The sum over the live segments of their histories on the window's columns.
+
+        Parameters
+        ----------
+        first_column : int
+            Strip column of the window's first column in the coming step.
+
+        Returns
+        -------
+        ndarray (ny, window)
+            Displacement [m] due to the forces of all earlier steps.
+        """
         out = np.zeros((self.ny, self.window))
         for seg in self.segments:
             lo = first_column - seg.first
@@ -198,7 +260,19 @@ class WindowedHistory:
         return out
 
     def push(self, first_column: int, force: np.ndarray) -> None:
-        """Record the solved force (ny, window) of the window at ``first_column``."""
+        """Record the solved force of the window at ``first_column`` for the step just finished.
+
+        Opens a new receiving segment when the window's first column has moved past the current
+        one's S columns, advances every live segment by one step, and drops the segments whose
+        forces no longer reach the window or have faded out (Ng steps after their last force).
+
+        Parameters
+        ----------
+        first_column : int
+            Strip column of the window's first column in the step just solved.
+        force : ndarray (ny, window)
+            Element forces [N] of that step on the window.
+        """
         self.steps += 1
         if not self.segments or first_column >= self.segments[-1].receive_until:
             self._open(first_column)
@@ -229,14 +303,44 @@ class WholeStripHistory:
         self.ny, self.nx, self.window = ny, nx, window
 
     def fill(self, first_column: int, force: np.ndarray) -> None:
+        """Start at rest: take ``force`` on the window at ``first_column`` as having acted forever.
+
+        Parameters
+        ----------
+        first_column : int
+            Strip column of the window's first column.
+        force : ndarray (ny, window)
+            Element forces [N] of the rest state; zero on the rest of the strip.
+        """
         grid = np.zeros((self.ny, self.nx))
         grid[:, first_column : first_column + self.window] = force
         self.h.fill(grid)
 
     def history(self, first_column: int) -> np.ndarray:
+        """History term w_old [m] of the coming step on the window's columns (whole-strip history).
+
+        Parameters
+        ----------
+        first_column : int
+            Strip column of the window's first column in the coming step.
+
+        Returns
+        -------
+        ndarray (ny, window)
+            Displacement [m] due to the forces of all earlier steps.
+        """
         return self.h.history()[:, first_column : first_column + self.window]
 
     def push(self, first_column: int, force: np.ndarray) -> None:
+        """Record the solved force of the window at ``first_column`` for the step just finished.
+
+        Parameters
+        ----------
+        first_column : int
+            Strip column of the window's first column in the step just solved.
+        force : ndarray (ny, window)
+            Element forces [N] of that step; zero on the rest of the strip.
+        """
         grid = np.zeros((self.ny, self.nx))
         grid[:, first_column : first_column + self.window] = force
         self.h.push(grid)
@@ -288,13 +392,62 @@ def roll(
 ) -> RollingResult:
     """Roll ``wheel`` over a road strip for ``steps`` time steps of ``dt`` [s].
 
-    g : (Ng, 2 my - 1, 2 mx - 1) Green's functions [m N-1 s-1] on centred offsets; road :
-    (ny, nx) element heights z1 = z_max [m] of the strip, x_e = (ix + 1/2) a from the strip's
-    left edge, y_e = (iy + 1/2) a; law : interfacial springs (strip-flat element index) for
-    ``formulation = 'springs'``; window : candidate columns (default: twice the contact length
-    of the initial static state plus 4, at least 8); frame_every : record a force map every
-    this many steps (0: none); g_static : compliance of the initial rest state (default
-    dt sum_j g[j], the discrete system's own); whole_strip : reference mode (no window).
+    The run starts from the static rest state at X(0) (solved with ``g_static``, taken as having
+    acted forever), then solves the contact of each step N at X_N = start + v N dt on the moving
+    candidate window (see the module docstring).
+
+    Parameters
+    ----------
+    g : ndarray (Ng, 2 my - 1, 2 mx - 1)
+        Green's functions of the tread [m N-1 s-1] on centred element offsets, time step ``dt``.
+    dt : float
+        Time step [s] (that of ``g``).
+    road : ndarray (ny, nx)
+        Element heights z1 = z_max [m] of the strip; element centres x_e = (ix + 1/2) a from the
+        strip's left edge, y_e = (iy + 1/2) a.
+    element_size : float
+        Element side a [m].
+    wheel : Wheel
+        Speed, radii, start and lateral position, and the load or the approach.
+    steps : int
+        Time steps to run.
+    law : SpringLaw, optional
+        Interfacial springs (strip-flat element index ``iy * nx + ix``); needed for
+        ``formulation = 'springs'``.
+    formulation : str
+        ``'springs'`` (eqs. 29-33) or ``'rigid'`` (rigid contact of the tread surface).
+    window : int, optional
+        Columns of the candidate window (default: twice the contact length of the initial static
+        state plus 4, at least 8; capped at nx).
+    frame_every : int
+        Record a wheel-frame force map every this many steps (0: none).
+    g_static : ndarray (2 my - 1, 2 mx - 1), optional
+        Compliance [m N-1] of the initial rest state (default dt sum_j g[j], the discrete
+        system's own).
+    whole_strip : bool
+        Reference mode: no window, one history on the whole strip.
+    history_kind : str
+        ``'spectral'`` or ``'dense'`` (reference) history per segment.
+    tolerance : float
+        Convergence tolerance of the per-step springs Newton solve [m].
+    load_tolerance : float
+        Relative tolerance [1] of the total force against the load (and of the Newmark residual).
+    progress : callable, optional
+        Called as ``progress(step, steps, 'rolling')`` every 256 steps and at the end.
+
+    Returns
+    -------
+    RollingResult
+        The time series per step and the recorded force maps.
+
+    Raises
+    ------
+    InputError
+        Non-positive speed, both or neither of load and approach, springs without a law, or a
+        wheel leaving the strip.
+    SolverError
+        Contact reaching the window's (or, crowned, the strip's side) edge, or a solve that does
+        not converge.
     """
     g = np.asarray(g, float)
     ny, nx = road.shape
@@ -654,12 +807,28 @@ def _scalar_newton(
 
 # --- after the run -------------------------------------------------------------------------------
 def steady_state_start(result: RollingResult, memory: float, tolerance: float = 1e-3) -> float:
-    """Time [s] from which the run is taken as steady: the first time t >= ``memory`` (the Green's
-    functions' length Ng dt: the rest state's history has faded) after which the approach (under
-    a load) or the total force (prescribed approach) and the resistance stay within ``tolerance``
-    of the mean of the last quarter of the run relative to their scale (mean force, mean
-    |resistance| + tolerance x force x contact/R); on a rough road, where they never settle,
-    ``memory`` itself."""
+    """Time [s] from which the run is taken as steady.
+
+    The first time t >= ``memory`` (the Green's functions' length Ng dt: the rest state's history
+    has faded) after which the approach (under a load) or the total force (prescribed approach)
+    and the resistance stay within ``tolerance`` of the mean of the last quarter of the run,
+    relative to their scale (|mean force|; |mean resistance|, at least 1e-5 x mean force); on a
+    rough road, where they never settle, ``memory`` itself.
+
+    Parameters
+    ----------
+    result : RollingResult
+        The run.
+    memory : float
+        Earliest time that can be steady [s].
+    tolerance : float
+        Relative band [1] around the last quarter's mean.
+
+    Returns
+    -------
+    float
+        Start time of the steady part [s] (at most the last step's time).
+    """
     t = result.time
     primary = (
         result.approach
@@ -686,8 +855,25 @@ def steady_state_start(result: RollingResult, memory: float, tolerance: float = 
 
 
 def memory_time(g: np.ndarray, dt: float, tolerance: float = 1e-3) -> float:
-    """Time [s] after which the step response of the self term, s(t) = dt sum_{j < t/dt} g[j, 0],
-    stays within ``tolerance`` of its final value: how long past forces matter."""
+    """Time [s] after which past forces no longer matter, to ``tolerance``.
+
+    The time after which the step response of the self term, s(t) = dt sum_{j < t/dt} g[j, 0],
+    stays within ``tolerance`` of its final value.
+
+    Parameters
+    ----------
+    g : ndarray (Ng, 2 my - 1, 2 mx - 1)
+        Green's functions [m N-1 s-1] on centred offsets.
+    dt : float
+        Time step of ``g`` [s].
+    tolerance : float
+        Relative band [1] around the final value of the step response.
+
+    Returns
+    -------
+    float
+        Memory time [s] (at least ``dt``).
+    """
     ny, nx = (g.shape[1] + 1) // 2, (g.shape[2] + 1) // 2
     step = dt * np.cumsum(g[:, ny - 1, nx - 1])
     off = np.abs(step - step[-1]) > tolerance * abs(step[-1])
@@ -696,6 +882,20 @@ def memory_time(g: np.ndarray, dt: float, tolerance: float = 1e-3) -> float:
 
 
 def resistance_coefficient(result: RollingResult, steady_time: float) -> float:
-    """Mean resistance / mean total force over t >= ``steady_time``."""
+    """Rolling resistance coefficient [1]: mean resistance / mean total force over the steady part.
+
+    Parameters
+    ----------
+    result : RollingResult
+        The run.
+    steady_time : float
+        Start of the steady part [s] (e.g. from :func:`steady_state_start`); steps at
+        t >= ``steady_time`` are averaged.
+
+    Returns
+    -------
+    float
+        Mean resistance force over mean total force [1] (> 0 opposes the motion).
+    """
     part = result.time >= steady_time
     return float(np.mean(result.resistance_force[part]) / np.mean(result.total_force[part]))

@@ -30,10 +30,24 @@ from tyreroad.ncio import global_attrs, var_attrs
 
 
 def check_speed(speed: float, shear_speed: float) -> None:
-    """The formulation's limit: below the tread's (slowest) shear wave speed. Beyond it the
-    stationary layer radiates shear (and then Rayleigh) waves ahead of the contact, the steady
-    moving-load solution is no longer unique and the flat-layer, normal-contact idealisation
-    (no Mach cone, no tangential traction) does not describe the tyre."""
+    """Refuse a speed at or beyond the tread's (slowest) shear wave speed: the formulation's limit.
+
+    Beyond it the stationary layer radiates shear (and then Rayleigh) waves ahead of the contact,
+    the steady moving-load solution is no longer unique and the flat-layer, normal-contact
+    idealisation (no Mach cone, no tangential traction) does not describe the tyre.
+
+    Parameters
+    ----------
+    speed : float
+        Rolling speed [m/s].
+    shear_speed : float
+        Shear wave speed of the tread at its relaxed modulus [m/s].
+
+    Raises
+    ------
+    InputError
+        ``speed >= shear_speed``.
+    """
     if speed >= shear_speed:
         raise InputError(
             f"rolling.speed = {speed:g} m/s is not below the tread's shear wave speed "
@@ -53,8 +67,43 @@ def compute_rolling(
     inputs: dict[str, str] | None = None,
     config_toml: str = "",
 ) -> xr.Dataset:
-    """Roll over the strip ``road`` (ny, nx) [m] element heights with the tread of ``greens``;
-    returns the rolling.nc dataset."""
+    """Roll over the strip ``road`` with the tread of ``greens``; the rolling.nc dataset.
+
+    Parameters
+    ----------
+    greens : xarray.Dataset
+        greens.nc: Green's functions ``g`` [m N-1 s-1] and the tread's attributes (element size,
+        sampling frequency, static Young's modulus, Poisson's ratio, density).
+    road : ndarray (ny, nx)
+        Element heights z_max [m] of the road strip.
+    element_size : float
+        Element side of the road strip [m]; must equal that of ``greens``.
+    cfg : RollingConfig
+        The ``[rolling]`` section (speed, radius, crown radius, start, lateral offset, load or
+        approach, wheel mass, distance, frame rate, window).
+    formulation : str
+        ``'rigid'`` or ``'springs'``.
+    law : SpringLaw, optional
+        Interfacial springs (strip-flat element index), needed for ``'springs'``.
+    progress : callable, optional
+        Called as ``progress(step, steps, 'rolling')``.
+    inputs : dict of str to str, optional
+        Input datasets recorded in the provenance attributes.
+    config_toml : str
+        The run's configuration as TOML, recorded in the dataset.
+
+    Returns
+    -------
+    xarray.Dataset
+        The rolling.nc dataset (:func:`rolling_dataset`).
+
+    Raises
+    ------
+    DatasetError
+        Element sizes of greens.nc and the road strip differ.
+    InputError
+        A speed at or beyond the shear wave speed, or a bad rolling configuration.
+    """
     a = float(greens.attrs["element_size"])
     if not math.isclose(a, element_size, rel_tol=1e-9):
         raise DatasetError(
@@ -93,7 +142,32 @@ def compute_rolling(
 def rolling_dataset(
     result: RollingResult, memory: float, cfg: RollingConfig, inputs: dict, config_toml: str
 ) -> xr.Dataset:
-    """rolling.nc of a run (names and units as the contract fixes them)."""
+    """The rolling.nc dataset of a run (names and units as the contract fixes them).
+
+    The steady part starts at :func:`~tyreroad.contact.solver.rolling.steady_state_start` with the
+    memory plus the time the contact window takes to pass a point; the resistance coefficient is
+    averaged over it.
+
+    Parameters
+    ----------
+    result : RollingResult
+        The run.
+    memory : float
+        Memory time of the Green's functions [s]
+        (:func:`~tyreroad.contact.solver.rolling.memory_time`).
+    cfg : RollingConfig
+        The ``[rolling]`` section of the run.
+    inputs : dict
+        Input datasets recorded in the provenance attributes.
+    config_toml : str
+        The run's configuration as TOML, recorded in the dataset.
+
+    Returns
+    -------
+    xarray.Dataset
+        Time series, wheel-frame force maps and the attributes (resistance coefficient [1],
+        steady-state time [s], speed [m/s], radii [m], formulation, time step [s]).
+    """
     contact_time = 2.0 * np.max(np.abs(result.window_x)) / result.speed
     steady = steady_state_start(result, memory + contact_time)
     mu = resistance_coefficient(result, steady)
@@ -163,8 +237,24 @@ def rolling_dataset(
 
 
 def force_psd(force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Narrow-band PSD [N^2 Hz^-1] of the force fluctuation (mean removed; Welch, Hann window,
-    segments of up to 1/4 of the record, 50 % overlap) against frequency [Hz]."""
+    """Narrow-band PSD [N^2 Hz^-1] of the force fluctuation against frequency [Hz].
+
+    Mean removed; Welch, Hann window, segments of up to 1/4 of the record, 50 % overlap.
+
+    Parameters
+    ----------
+    force : ndarray
+        Force time series [N].
+    dt : float
+        Time step [s].
+
+    Returns
+    -------
+    frequency : ndarray
+        Frequencies [Hz].
+    psd : ndarray
+        One-sided power spectral density [N^2 Hz^-1].
+    """
     x = np.asarray(force, float) - np.mean(force)
     nper = max(8, min(x.size, 2 ** int(math.floor(math.log2(max(x.size // 4, 8))))))
     f, p = scipy.signal.welch(x, fs=1.0 / dt, window="hann", nperseg=nper, detrend=False)
@@ -172,9 +262,26 @@ def force_psd(force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def third_octave_levels(frequency: np.ndarray, psd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """1/3-octave band levels [dB re 1 N] of a one-sided PSD: L = 10 log10(integral of the PSD
-    over the band / (1 N)^2), bands with exact centres 1000 * 2^(n/3) Hz (IEC 61260 base-2),
-    edges at 2^(+-1/6) times the centre; bands fully inside the PSD's range only."""
+    """1/3-octave band levels [dB re 1 N] of a one-sided PSD.
+
+    L = 10 log10(integral of the PSD over the band / (1 N)^2), bands with exact centres
+    1000 * 2^(n/3) Hz (IEC 61260 base-2), edges at 2^(+-1/6) times the centre; bands fully inside
+    the PSD's range only.
+
+    Parameters
+    ----------
+    frequency : ndarray
+        Evenly spaced frequencies [Hz] from 0 (as :func:`force_psd` gives them).
+    psd : ndarray
+        One-sided PSD [N^2 Hz^-1] at ``frequency``.
+
+    Returns
+    -------
+    centres : ndarray
+        Band centre frequencies [Hz].
+    levels : ndarray
+        Band levels [dB re 1 N] (-inf for a band without power).
+    """
     df = frequency[1] - frequency[0]
     n = np.arange(-30, 14)
     centres = 1000.0 * 2.0 ** (n / 3)
@@ -189,8 +296,22 @@ def third_octave_levels(frequency: np.ndarray, psd: np.ndarray) -> tuple[np.ndar
 
 
 def road_strip(cfg, base_dir=None) -> np.ndarray:
-    """Element heights z_max [m] (ny, nx) of the strip ``[road]`` origin / ``[grid]`` of a
-    config (the rigid formulation's road when no springs.nc is given)."""
+    """Element heights z_max [m] of the strip ``[road]`` origin / ``[grid]`` of a config.
+
+    The rigid formulation's road when no springs.nc is given.
+
+    Parameters
+    ----------
+    cfg : Config
+        A run configuration with ``[road]`` and ``[grid]`` sections.
+    base_dir : path-like, optional
+        Folder that relative road paths are taken from.
+
+    Returns
+    -------
+    ndarray (ny, nx)
+        Element heights z_max [m].
+    """
     from tyreroad.contact.interface.springs import discretise
     from tyreroad.contact.road.windows import load_road
 
@@ -207,7 +328,25 @@ def road_strip(cfg, base_dir=None) -> np.ndarray:
 
 
 def read_rolling(path) -> xr.Dataset:
-    """Read and validate a rolling.nc (:data:`tyreroad.schema.ROLLING`)."""
+    """Read and validate a rolling.nc (:data:`tyreroad.schema.ROLLING`).
+
+    Parameters
+    ----------
+    path : path-like
+        The rolling.nc file.
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset.
+
+    Raises
+    ------
+    InputError
+        The file does not exist.
+    DatasetError
+        The file is unreadable or does not follow the schema.
+    """
     from tyreroad.schema import ROLLING, read_dataset
 
     return read_dataset(path, ROLLING)
