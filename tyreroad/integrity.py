@@ -1,9 +1,9 @@
-"""Dataset integrity: the invariants every consumer of the three datasets relies on.
+"""Dataset integrity: the invariants every consumer of the datasets relies on.
 
-The readers (``read_greens``, ``read_springs``, ``read_contact``) call :func:`require`, so a
-damaged or inconsistent file is refused before it is used; ``tyreroad inspect`` and ``tyreroad
-plot`` report the same checks (:func:`problems`). Each check returns a list of problems (empty:
-the file passes).
+The readers (``read_greens``, ``read_springs``, ``read_contact``, ``read_rolling``,
+``read_reference``) call :func:`require`, so a damaged or inconsistent file is refused before it
+is used; ``tyreroad inspect`` and ``tyreroad plot`` report the same checks (:func:`problems`).
+Each check returns a list of problems (empty: the file passes).
 
 greens.nc (``g[j] dt = s((j+1)dt) - s(j dt)``, the step response s)
     - every value of ``g`` and ``g_static`` finite;
@@ -24,6 +24,16 @@ springs.nc
       ``law_stiffness >= 0`` (the interfacial law is monotone: sec. 2.6 of the paper).
 contact.nc
     - every per-step value finite.
+rolling.nc
+    - every per-time-step value and every force-map value finite (coordinates included).
+reference.nc
+    - every per-step and per-map value finite, except ``contact_stiffness``, which is NaN where
+      it was not computed (``[reference] stiffness = false``); inf is refused there too;
+    - ``total_force``, ``element_force`` and ``pressure`` non-negative (rigid frictionless
+      contact only pushes);
+    - the force-approach curve monotone: ordered by approach, ``total_force`` does not decrease
+      (rigid contact on a positive definite compliance: pushing further in cannot lower the
+      force), beyond ``MONOTONE_TOLERANCE`` of the largest force.
 """
 
 from __future__ import annotations
@@ -42,6 +52,11 @@ SYMMETRY_TOLERANCE = 1e-6
 # Largest grid (elements) whose static matrix is checked by a Cholesky factorisation:
 # n^3/3 flops, ~0.5 s at n = 2500 on one core.
 CHOLESKY_MAX = 2500
+# Largest decrease of reference.nc's total force along increasing approach, relative to its
+# largest force: each step is converged to the file's ``tolerance`` (default 1e-8, config cap
+# 1e-2) on the gaps, so the force is uncertain by about that much; 10 x tolerance (at least 1e-6)
+# keeps honest files while a swapped, sign-flipped or rescaled value (order 1) is refused.
+MONOTONE_TOLERANCE = 1e-6
 
 
 def _finite(ds: xr.Dataset, names) -> list[str]:
@@ -167,7 +182,75 @@ def contact_problems(ds: xr.Dataset) -> list[str]:
     return _finite(ds, names)
 
 
-CHECKS = {"greens": greens_problems, "springs": springs_problems, "contact": contact_problems}
+def rolling_problems(ds: xr.Dataset) -> list[str]:
+    """The integrity problems of a rolling dataset (empty: it passes).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset, loaded.
+
+    Returns
+    -------
+    list of str
+        One sentence per problem.
+    """
+    names = [n for n in ds.variables if {"time", "frame"} & set(ds[n].dims)]
+    return _finite(ds, names)
+
+
+def reference_problems(ds: xr.Dataset) -> list[str]:
+    """The integrity problems of a reference dataset (empty: it passes).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset, loaded.
+
+    Returns
+    -------
+    list of str
+        One sentence per problem.
+    """
+    names = [
+        n
+        for n in ds.variables
+        if {"step", "map_load"} & set(ds[n].dims) and n != "contact_stiffness"
+    ]
+    out = _finite(ds, names)
+    if "contact_stiffness" in ds and np.any(np.isinf(ds["contact_stiffness"].values)):
+        out.append("contact_stiffness holds inf value(s)")
+    if out:
+        return out
+    for name in ("total_force", "element_force", "pressure"):
+        if name in ds and np.any(ds[name].values < 0):
+            out.append(
+                f"{name} is negative ({_count(ds[name].values < 0)}): rigid contact only pushes"
+            )
+    if "approach" in ds and "total_force" in ds and ds.sizes.get("step", 0) > 1:
+        approach = np.asarray(ds["approach"].values, dtype=float)
+        force = np.asarray(ds["total_force"].values, dtype=float)[
+            np.argsort(approach, kind="stable")
+        ]
+        tolerance = float(ds.attrs.get("tolerance", 0.0))
+        slack = max(MONOTONE_TOLERANCE, 10.0 * tolerance) * max(
+            float(np.max(np.abs(force))), 1e-300
+        )
+        if np.any(np.diff(force) < -slack):
+            out.append(
+                "total_force decreases as the approach increases "
+                f"({_count(np.diff(force) < -slack)}): the force-approach curve is not monotone"
+            )
+    return out
+
+
+CHECKS = {
+    "greens": greens_problems,
+    "springs": springs_problems,
+    "contact": contact_problems,
+    "rolling": rolling_problems,
+    "reference": reference_problems,
+}
 
 
 def problems(ds: xr.Dataset, kind: str | None = None) -> list[str]:
@@ -178,7 +261,8 @@ def problems(ds: xr.Dataset, kind: str | None = None) -> list[str]:
     ds : xarray.Dataset
         The dataset, loaded.
     kind : str, optional
-        ``"greens"``, ``"springs"`` or ``"contact"``; other kinds have no checks.
+        ``"greens"``, ``"springs"``, ``"contact"``, ``"rolling"`` or ``"reference"``; other
+        kinds have no checks.
     """
     kind = kind or ds.attrs.get("tyreroad_kind")
     check = CHECKS.get(str(kind))
@@ -193,13 +277,13 @@ def require(ds: xr.Dataset, kind: str, path: str | os.PathLike) -> xr.Dataset:
     ds : xarray.Dataset
         The dataset, loaded.
     kind : str
-        ``"greens"``, ``"springs"`` or ``"contact"``.
+        ``"greens"``, ``"springs"``, ``"contact"``, ``"rolling"`` or ``"reference"``.
     path : path-like
         Where it was read from (for the message).
     """
     found = problems(ds, kind)
     if found:
-        command = {"greens": "green"}.get(kind, kind)
+        command = {"greens": "green", "rolling": "roll"}.get(kind, kind)
         raise DatasetError(
             f"{path}: the {kind} dataset is inconsistent: " + "; ".join(found),
             f"the file is damaged or was edited; recreate it with 'tyreroad {command}'",

@@ -311,13 +311,26 @@ def compute_reference(
 
 
 def read_reference(path: str | Path) -> xr.Dataset:
-    """Read and validate a reference.nc against :data:`tyreroad.schema.REFERENCE`.
+    """Read and validate a reference.nc against :data:`tyreroad.schema.REFERENCE` and its
+    integrity (:func:`tyreroad.integrity.reference_problems`: finite values, non-negative forces,
+    a monotone force-approach curve).
 
     Parameters
     ----------
     path : str | Path
         A reference.nc.
+
+    Returns
+    -------
+    xarray.Dataset
+        The dataset, loaded.
+
+    Raises
+    ------
+    DatasetError
+        The file is unreadable, does not follow the schema or fails an integrity check.
     """
+    from tyreroad.integrity import require
     from tyreroad.schema import REFERENCE, read_dataset
 
-    return read_dataset(path, REFERENCE)
+    return require(read_dataset(path, REFERENCE), "reference", path)

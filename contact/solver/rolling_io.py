@@ -328,7 +328,8 @@ def road_strip(cfg, base_dir=None) -> np.ndarray:
 
 
 def read_rolling(path) -> xr.Dataset:
-    """Read and validate a rolling.nc (:data:`tyreroad.schema.ROLLING`).
+    """Read and validate a rolling.nc (:data:`tyreroad.schema.ROLLING`) and its integrity
+    (:func:`tyreroad.integrity.rolling_problems`: every value finite).
 
     Parameters
     ----------
@@ -345,11 +346,12 @@ def read_rolling(path) -> xr.Dataset:
     InputError
         The file does not exist.
     DatasetError
-        The file is unreadable or does not follow the schema.
+        The file is unreadable, does not follow the schema or holds NaN or inf values.
     """
+    from tyreroad.integrity import require
     from tyreroad.schema import ROLLING, read_dataset
 
-    return read_dataset(path, ROLLING)
+    return require(read_dataset(path, ROLLING), "rolling", path)
 
 
 __all__ = [
