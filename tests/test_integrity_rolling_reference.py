@@ -103,3 +103,21 @@ def test_uncomputed_stiffness_is_not_an_integrity_problem(reference_ds):
     assert reference_problems(ds) == []
     ds["contact_stiffness"].values[1] = np.inf
     assert reference_problems(ds) == ["contact_stiffness holds inf value(s)"]
+
+
+def test_a_reference_without_stiffness_reads_back(tmp_path):
+    """``[reference] stiffness = false`` writes NaN stiffness ("not computed"); its own reader must
+    accept that file (the generic finiteness check of required variables once refused it)."""
+    synth = SyntheticRoadConfig(size=(0.008, 0.008), resolution=1e-4, cutoff_wavelength=3e-4)
+    rc = RoadConfig(synthetic=synth, origin=(0.002, 0.002))
+    ds = compute_reference(
+        load_road(RoadConfig(synthetic=synth)),
+        rc,
+        GridConfig(element_size=1e-3, elements=(4, 4)),
+        TreadConfig(),
+        ContactConfig(max_approach=1e-4, approach_steps=2),
+        ReferenceConfig(stiffness=False),
+    )
+    assert np.all(np.isnan(ds["contact_stiffness"].values))
+    back = read_reference(write_dataset(ds, tmp_path / "reference.nc"))
+    np.testing.assert_array_equal(back["total_force"].values, ds["total_force"].values)

@@ -345,6 +345,7 @@ def open_dataset(
     kind: str | None = None,
     required: Iterable[str] = (),
     allow_undeclared: bool = False,
+    nan_allowed: Iterable[str] = (),
 ) -> xr.Dataset:
     """Read a tyreroad dataset fully into memory and check its kind and required variables.
 
@@ -359,6 +360,8 @@ def open_dataset(
     allow_undeclared : bool, optional
         Accept a file without a ``tyreroad_kind`` attribute (written by another program) when
         it holds the ``required`` variables.
+    nan_allowed : iterable of str, optional
+        Required variables in which NaN means "not computed" and is accepted (inf is not).
 
     Returns
     -------
@@ -398,6 +401,8 @@ def open_dataset(
         )
     for name in required:
         values = ds[name].values
+        if name in nan_allowed:  # NaN marks "not computed" there; inf is still damage
+            values = values[~np.isnan(values)] if values.dtype.kind == "f" else values
         if values.dtype.kind == "f" and not np.all(np.isfinite(values)):
             raise DatasetError(
                 f"{path}: variable {name} holds NaN or inf values",

@@ -52,6 +52,9 @@ class Variable:
         Whether a reader (the solver, a later stage) relies on it.
     coordinate : bool
         A coordinate variable rather than a data variable.
+    not_computed_nan : bool
+        NaN is a legitimate value, meaning "not computed" (e.g. a stiffness the config switched
+        off); readers then do not refuse NaN in it (inf still is).
     """
 
     name: str
@@ -60,6 +63,7 @@ class Variable:
     long_name: str
     required: bool = False
     coordinate: bool = False
+    not_computed_nan: bool = False
 
 
 @dataclass(frozen=True)
@@ -602,6 +606,7 @@ REFERENCE = Schema(
             "N m-1",
             "tangent contact stiffness 1^T G_cc^-1 1 of the contact set",
             required=True,
+            not_computed_nan=True,
         ),
         Variable(
             "active_elements", ("step",), "1", "pixels (road samples) in contact", required=True
@@ -663,7 +668,11 @@ def read_dataset(path: str | os.PathLike, schema: Schema) -> xr.Dataset:
         or attribute is absent or wrong; also NaN or inf in a required variable.
     """
     ds = open_dataset(
-        path, schema.kind, schema.required_variables, allow_undeclared=schema.accepts_foreign
+        path,
+        schema.kind,
+        schema.required_variables,
+        allow_undeclared=schema.accepts_foreign,
+        nan_allowed=tuple(v.name for v in schema.variables if v.not_computed_nan),
     )
     schema.check(ds, path)
     return ds
