@@ -18,6 +18,7 @@ import numpy as np
 from tyreroad.bench import BenchCase
 from tyreroad.contact.config import RoadConfig, SpringsConfig
 from tyreroad.contact.interface import punch, springs
+from tyreroad.contact.interface.laws import SpringLaws
 from tyreroad.tread_model.config import GridConfig, TreadConfig
 
 
@@ -45,7 +46,7 @@ def _window_20x20() -> dict:
     t0 = time.perf_counter()
     springs.compute_springs(*args)
     warm = time.perf_counter() - t0
-    laws = springs.SpringLaws.from_dataset(ds)
+    laws = SpringLaws.from_dataset(ds)
     rng = np.random.default_rng(0)
     m = 15000
     idx = rng.integers(0, laws.saturation_compression.size, m)

@@ -81,7 +81,8 @@ def rolling_floor(ny: int, window: int, reach: int, ng: int, iterations: float) 
     dict
         ``floor_seconds_per_step``, ``history_floor`` and ``solve_floor`` [s].
     """
-    flops_rate, bandwidth = machine_rates()
+    rates = machine_rates()
+    flops_rate, bandwidth = rates["flops"], rates["daxpy"]  # [flop/s], streaming [byte/s]
     width = (window + reach) + window + reach
     cost = spectral_cost(ng, (ny, width))
     live = 2.5
