@@ -354,29 +354,25 @@ class Study:
     seconds: dict = field(default_factory=dict)
     variants: dict = field(default_factory=dict)  # position -> variant -> load -> metric | None
 
-    def variant_errors(self) -> dict:
-        """Relative errors of the refined and representative laws (as :meth:`errors`)."""
+    def _relative_errors(self, results: dict) -> dict:
+        """``results[position][key][load][metric]`` relative to the reference at that load."""
         out: dict = {}
-        for pos, by_v in self.variants.items():
-            for name, by_load in by_v.items():
+        for pos, by_key in results.items():
+            for key, by_load in by_key.items():
                 for load, values in by_load.items():
                     ref = self.reference[pos][load]
-                    out.setdefault(pos, {}).setdefault(name, {})[load] = (
+                    out.setdefault(pos, {}).setdefault(key, {})[load] = (
                         None if values is None else {m: values[m] / ref[m] - 1.0 for m in METRICS}
                     )
         return out
 
+    def variant_errors(self) -> dict:
+        """Relative errors of the refined and representative laws (as :meth:`errors`)."""
+        return self._relative_errors(self.variants)
+
     def errors(self) -> dict:
         """errors[position][n][load][metric]: model / reference - 1 (None: not reached)."""
-        out: dict = {}
-        for pos, by_n in self.model.items():
-            for n, by_load in by_n.items():
-                for load, values in by_load.items():
-                    ref = self.reference[pos][load]
-                    out.setdefault(pos, {}).setdefault(n, {})[load] = (
-                        None if values is None else {m: values[m] / ref[m] - 1.0 for m in METRICS}
-                    )
-        return out
+        return self._relative_errors(self.model)
 
 
 @with_pinned_threads
