@@ -70,17 +70,26 @@ def assert_agree(compiled, reference):
 
 
 @pytest.mark.parametrize(
-    "formulation, representation",
-    [("rigid", "table"), ("springs", "table"), ("springs", "polynomial")],
-)
-def test_compiled_rolling_under_load_agrees_with_the_reference(formulation, representation):
+    "formulation, representation, nested",
+    [("rigid", "table", False), ("springs", "table", False), ("springs", "polynomial", False),
+     ("springs", "table", True)],
+)  # fmt: skip
+def test_compiled_rolling_under_load_agrees_with_the_reference(
+    formulation, representation, nested, monkeypatch
+):
+    # springs under a load: the coupled Newton (springs and load in one bordered system), and
+    # with ``nested`` its fallback, a springs solve inside the scalar Newton on the approach
+    if nested:
+        monkeypatch.setattr(rolling_engine, "_COUPLED_LIMIT", 0)
     g, road, law = case(formulation, representation)
     wheel = Wheel(speed=8.0, radius=0.05, start=0.008, load=15.0)
     compiled, reference = both(g, road, wheel, 120, law, formulation, window=10, frame_every=20)
     assert_agree(compiled, reference)
     # the run exercises what it should: the window moved past the periodic grid's period,
     # contact sets changed, and the load was held
-    hist, _ = rolling_engine.periodic_history(g, DT, road.shape[0], 10, 15)
+    columns = np.round((0.008 + 8.0 * DT * np.arange(121)) / A - 5).astype(int)
+    lags, travel = rolling_engine.lag_cut(columns, 10, 4, g.shape[0])
+    hist, _ = rolling_engine.periodic_history(g[:lags], DT, road.shape[0], 10, travel)
     period = hist[10]  # the periodic columns P (the tuple's ny field)
     assert compiled.last_first_column - int(round(0.008 / A - 5)) > period
     assert np.ptp(reference.active_elements) >= 3
@@ -114,6 +123,10 @@ def test_compiled_rolling_with_a_segmented_reference_across_shifts_of_several_co
     compiled, reference = both(g, road, wheel, 24, law, "springs", window=10)
     assert_agree(compiled, reference)
     assert np.max(np.diff(compiled.wheel_position)) > 1.5 * A
+    # and the lags that cannot reach the window (forces more than window + reach columns
+    # behind it) were cut from the compiled history: here all from lag 10 of 40 on
+    columns = np.round((0.008 + 40.0 * DT * np.arange(25)) / A - 5).astype(int)
+    assert rolling_engine.lag_cut(columns, 10, 4, g.shape[0])[0] <= 10
 
 
 def test_compiled_rolling_refuses_a_load_the_window_cannot_carry():
@@ -165,8 +178,28 @@ def test_a_contact_set_outgrowing_the_kept_inverse_is_solved_again_bigger(formul
             return done
 
     monkeypatch.setattr(rolling_engine, "Engine", SmallEngine)
+    monkeypatch.setattr(rolling_engine, "_COUPLED_LIMIT", 0)  # the nested solve keeps A^-1
     g, road, law = case(formulation)
     wheel = Wheel(speed=8.0, radius=0.05, start=0.008, load=15.0)
     compiled, reference = both(g, road, wheel, 30, law, formulation, window=10)
     assert_agree(compiled, reference)
     assert grown[:3] == [8, 16, 32]
+
+
+def test_lag_cut_is_the_least_lag_beyond_reach_and_the_travel_of_the_rest():
+    # brute force on irregular window motions (0-3 columns a step): J is the least lag from
+    # which every force lies more than the reach behind the receivers of the window, and D the
+    # largest distance back of the forces of lags 1..J-1
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        steps, window, reach, ng = int(rng.integers(5, 60)), 6, 3, int(rng.integers(3, 40))
+        columns = np.concatenate([[5], 5 + np.cumsum(rng.integers(0, 4, steps))])
+        lags, travel = rolling_engine.lag_cut(columns, window, reach, ng)
+        cols = columns[1:]
+
+        need = window + reach
+        reaches = [any(cols[n] - cols[n - j] < need for n in range(j, steps)) for j in range(99)]
+        expect = next((j for j in range(1, ng + 1) if not reaches[j]), ng)
+        assert lags == max(expect, 2) or (lags == ng and expect >= ng)
+        back = [cols[n] - cols[max(n - (lags - 1), 0)] for n in range(steps)]
+        assert travel == max(back)

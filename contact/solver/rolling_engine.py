@@ -93,14 +93,18 @@ import numpy as np
 import pyfftw
 import scipy.fft
 
-from tyreroad.contact.interface.laws import SpringLaw, SpringLaws
+from tyreroad.contact.interface.laws import SpringLaw, SpringLaws, evaluate_all
+from tyreroad.contact.solver._kernels import _converged
 from tyreroad.contact.solver.engine import (
     _RIGID_LAW,
     STATUS_CONVERGED,
     Engine,
     _apply,
+    _column,
+    _forget_kept,
     _history_push,
     _history_w,
+    _norm2,
     _Plans,
     _refresh_springs,
     _remove,
@@ -110,7 +114,6 @@ from tyreroad.contact.solver.engine import (
     _sync_springs,
     build_history,
     engine_supports,
-    fill_history,
 )
 from tyreroad.contact.solver.history import default_partition
 from tyreroad.contact.solver.newton import StepSolution
@@ -123,6 +126,9 @@ _DONE, _FAILED, _LOAD_FAILED, _EDGE = 0, 1, 2, 3
 _APPROACH, _LOAD, _NEWMARK = 0, 1, 2
 # largest candidate window [elements] run compiled (see compiled_rolling_supports)
 WINDOW_LIMIT = 2048
+# largest contact set [elements] the coupled Newton of a loaded springs step factorises afresh
+# (a Cholesky of n^3 / 3 flops per iteration: ~0.4 ms at 192); beyond it the nested solve
+_COUPLED_LIMIT = 192
 # columns of the per-step output table
 _OUT = ("approach", "total_force", "resistance_force", "input_power", "active_elements",
         "spring_work")  # fmt: skip
@@ -279,19 +285,22 @@ def roll_compiled(
     g1 = np.ascontiguousarray(np.asarray(instantaneous, float).transpose(0, 2, 1))
     eng = Engine(g1, dt, np.zeros(m), (window, ny), None, "rigid", tolerance, 60,
                  "quadratic", block=1, dense_limit=dense_limit)  # fmt: skip
-    hist, hist_keep = periodic_history(g, dt, ny, window, _travel(positions, a, g.shape[0]))
+    reach = (g.shape[2] - 1) // 2
+    lags, travel = lag_cut(columns, window, reach, g.shape[0])
+    hist, hist_keep = periodic_history(g[:lags], dt, ny, window, travel)
     px = hist[10]  # the periodic columns P
+    tail = rest_kernel(g, dt, ny)
 
     # the strip's laws stored column by column (the window's laws are then a slice)
     law_t = _RIGID_LAW if rigid else _transposed_law(law.arrays(), ny, nx)
     z1_t = np.ascontiguousarray((z1 - top).T).ravel()
 
-    # the rest state (taken as having acted forever) in the history and the state
+    # the rest state (taken as having acted forever): its history is the separate term of
+    # rest_kernel; the periodic history starts empty
     first0 = int(columns[0])
     rest_f = _to_columns(rest.force, ny, window)
-    grid = np.zeros((px, ny))
-    grid[(first0 + np.arange(window)) % px] = rest_f.reshape(window, ny)
-    fill_history(hist, grid.ravel())
+    rest_at = np.flatnonzero(rest_f).astype(np.int64)
+    rest_t = (tail, rest_at, rest_f[rest_at].copy(), first0)
     force, zeta, stiff, closed = eng.force, eng.compression, eng.stiffness, eng.closed
     force[:] = rest_f
     zeta[:] = _to_columns(rest.compression, ny, window)
@@ -309,7 +318,9 @@ def roll_compiled(
     # delta_{N-1}, delta_{N-2}, wheel velocity, acceleration
     control = np.array([rest_approach, rest_approach, 0.0, 0.0])
     # current first column; solves and iterations (or active-set passes) so far
-    where = np.array([first0, 0, 0], np.int64)
+    # and coupled solves, coupled iterations
+    # (the last: the coupled Newton's largest contact set, read here so that a test may lower it)
+    where = np.array([first0, 0, 0, 0, 0, _COUPLED_LIMIT], np.int64)
     wheel_t = np.array(
         [float(radius), float(crown_radius), float(centre_y), float(wheel_mass), dt, target,
          float(load_tolerance) * (target if mode != _APPROACH else 1.0), float(tolerance)]
@@ -317,7 +328,8 @@ def roll_compiled(
     table = np.zeros((steps, len(_OUT)))
     n_frames = steps // frame_every if frame_every else 0
     frames = np.zeros((n_frames, m))
-    scratch = (np.zeros(px * ny), np.zeros(px * ny), np.zeros(m), np.zeros(m), np.zeros(m))
+    scratch = (np.zeros(px * ny), np.zeros(px * ny), np.zeros(m), np.zeros(m), np.zeros(m),
+               zeta.copy())  # fmt: skip
 
     with pinned():  # one BLAS thread: the dense updates are small (see tyreroad.threads)
         n = 1
@@ -326,7 +338,7 @@ def roll_compiled(
             stop = min(steps, n + chunk - 1)
             status, n_at = _roll(
                 n, stop + 1, rigid, mode, columns, positions, xe, ye, z1_t, wheel_t,
-                law_t, eng._operator(), eng._kept(), eng._state(), hist,
+                law_t, eng._operator(), eng._kept(), eng._state(), hist, rest_t,
                 scratch, control, where, w_prev, zeta_prev, table, frames, frame_every, restart,
             )  # fmt: skip
             restart = False
@@ -393,13 +405,83 @@ def _transposed_law(arrays: tuple, ny: int, nx: int) -> tuple:
     return (arrays[0],) + tuple(reorder(x) for x in arrays[1:])
 
 
-def _travel(positions: np.ndarray, a: float, ng: int) -> int:
-    """Columns D the window's first column moves in Ng steps (the largest over the run), from
-    the wheel positions: at most ceil(Ng v dt / a) + 1 (the rounding of the first column)."""
-    if positions.size < 2:
-        return 1
-    per_step = float(np.max(np.diff(positions)))
-    return int(math.ceil(ng * per_step / a)) + 2
+def lag_cut(columns: np.ndarray, window: int, reach: int, ng: int) -> tuple[int, int]:
+    """The lags of the Green's functions that can reach the window, and how far back their
+    forces lie: ``(J, D)``.
+
+    A force of step N - j lies in the window of that step, at columns up to
+    ``columns[N - j] + window - 1``; the receivers of step N start at ``columns[N]``. Once
+    ``columns[N] - columns[N - j] >= window + L`` (L the column reach of g) for every N, no
+    force j or more steps old reaches any receiver: the lags ``j >= J`` (J the least such j,
+    at most Ng) add exactly zero to the window and are cut from the periodic history. The
+    forces of lags 1..J-1 lie at most ``D = max_N (columns[N] - columns[N - J + 1])`` columns
+    behind the window's first column. At block scale and 20 m/s (0.39 columns a step) J = 100
+    of Ng = 256 and D = 39 instead of 100.
+
+    Parameters
+    ----------
+    columns : ndarray (steps + 1,) of int
+        Strip column of the window's first column at each step (non-decreasing).
+    window : int
+        Columns of the candidate window.
+    reach : int
+        Column reach L of the Green's functions.
+    ng : int
+        Time samples Ng of the Green's functions.
+
+    Returns
+    -------
+    (int, int)
+        J (2 <= J <= Ng, or Ng when smaller) and D [columns].
+    """
+    cols = np.asarray(columns, np.int64)[1:]  # the windows of the solved steps 1..steps
+    steps = cols.size
+    need = window + reach
+
+    def far_enough(j: int) -> bool:  # non-decreasing in j (the columns never move back)
+        return j >= steps or int(np.min(cols[j:] - cols[:-j])) >= need
+
+    lo, hi = 1, ng
+    if far_enough(ng):
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if far_enough(mid):
+                hi = mid
+            else:
+                lo = mid + 1
+    lags = max(min(hi, ng), min(2, ng))
+    back = lags - 1
+    if steps == 0 or back == 0:
+        return lags, 0
+    travel = int(cols[min(back, steps) - 1] - cols[0])
+    if back < steps:
+        travel = max(travel, int(np.max(cols[back:] - cols[:-back])))
+    return lags, travel
+
+
+def rest_kernel(g: np.ndarray, dt: float, ny: int) -> np.ndarray:
+    """``T[n] = dt sum_{j >= n} g[j]`` [m N-1] on the offsets of the strip's rows: the
+    history at step n of the rest state's forces, which acted at every step <= 0 (a constant
+    force on fixed columns; :func:`_rest_history` applies it while it reaches the window).
+
+    Parameters
+    ----------
+    g : ndarray (Ng, 2 my - 1, 2 mx - 1)
+        Green's functions [m N-1 s-1] on centred offsets.
+    dt : float
+        Time step [s].
+    ny : int
+        Rows of the strip (row offsets beyond it are cropped).
+
+    Returns
+    -------
+    ndarray (Ng, 2 cy - 1, 2 mx - 1)
+        The suffix sums, cy = min(my, ny).
+    """
+    my = (g.shape[1] + 1) // 2
+    cy = min(my, ny)
+    kernel = np.asarray(g, float)[:, my - cy : my + cy - 1, :]
+    return np.ascontiguousarray(dt * np.cumsum(kernel[::-1], axis=0)[::-1])
 
 
 def periodic_history(
@@ -446,7 +528,7 @@ def periodic_history(
     cy = min(my, ny)
     kernel = g[:, my - cy : my + cy - 1, :]  # rows cropped to the strip's offsets
     px = scipy.fft.next_fast_len(max(window + reach + travel, 2 * reach + 1), real=True)
-    py = scipy.fft.next_fast_len(2 * ny - 1, real=True)
+    py = scipy.fft.next_fast_len(ny + cy - 1, real=True)  # row offsets |oy| < cy: no aliasing
     pyr = py // 2 + 1
     real = pyfftw.empty_aligned((px, py), dtype="float64")
     spec = pyfftw.empty_aligned((px, pyr), dtype="complex128")
@@ -474,6 +556,30 @@ def _law_view(law, lo, hi):  # pragma: no cover - compiled
     kind, comp, force, stiff, coef, end, f_end, k_end = law
     return (kind, comp[lo:hi], force[lo:hi], stiff[lo:hi], coef[lo:hi], end[lo:hi],
             f_end[lo:hi], k_end[lo:hi])  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _rest_history(rest_t, n, first, ny, out):  # pragma: no cover - compiled
+    """Add the rest state's history at step n to ``out`` (the window at column ``first``,
+    column order): ``sum_s T[n](r - s) F0_s`` over the rest forces F0 on their columns
+    (:func:`rest_kernel`); nothing once n >= Ng or the forces are out of reach."""
+    tail, at, values, first0 = rest_t
+    if n >= tail.shape[0] or at.size == 0:
+        return
+    kern = tail[n]
+    cy = (kern.shape[0] + 1) // 2
+    reach = (kern.shape[1] - 1) // 2
+    window = out.size // ny
+    for q in range(at.size):
+        sx, sy = divmod(at[q], ny)
+        f = values[q]
+        for ix in range(window):
+            dx = first + ix - (first0 + sx)
+            if dx < -reach or dx > reach:
+                continue
+            col = kern[:, dx + reach]
+            for iy in range(max(0, sy - cy + 1), min(ny, sy + cy)):
+                out[ix * ny + iy] += f * col[iy - sy + cy - 1]
 
 
 @numba.njit(cache=True)
@@ -691,13 +797,224 @@ def _solve_loaded(rigid, mode, law, op, kept_t, state, base, guess, control, whe
 
 
 @numba.njit(cache=True)
+def _coupled_residual(law, op, base, zeta, delta, b, force, stiff, interval, r):
+    # pragma: no cover - compiled
+    """The springs residual ``r = zeta - b + G1 F(zeta)`` at approach delta (b = base +
+    delta) with the laws' F and k; returns (total force [N], max |b| [m])."""
+    m = zeta.size
+    for e in range(m):
+        b[e] = base[e] + delta
+    evaluate_all(law, zeta, force, stiff, interval)
+    _apply(op, force, r)
+    total = 0.0
+    bscale = 0.0
+    for e in range(m):
+        r[e] += zeta[e] - b[e]
+        total += force[e]
+        bscale = max(bscale, abs(b[e]))
+    return total, max(bscale, 1e-300)
+
+
+@numba.njit(cache=True)
+def _load_residual(mode, total, delta, control, wheel_t):  # pragma: no cover - compiled
+    """The load equation's residual [N]: total - load, or (Newmark) m a(delta) - load + total."""
+    if mode == 2:
+        mass, dt = wheel_t[3], wheel_t[4]
+        acc = 4.0 / dt**2 * (delta - control[0] - dt * control[2]) - control[3]
+        return mass * acc - wheel_t[5] + total
+    return total - wheel_t[5]
+
+
+@numba.njit(cache=True)
+def _cholesky(a, n):  # pragma: no cover - compiled
+    """A = L L^T in place (lower triangle) of the leading n x n block; False if A is not
+    positive definite."""
+    for j in range(n):
+        s = a[j, j]
+        for k in range(j):
+            s -= a[j, k] * a[j, k]
+        if not s > 0.0:
+            return False
+        ljj = math.sqrt(s)
+        a[j, j] = ljj
+        for i in range(j + 1, n):
+            t = a[i, j]
+            for k in range(j):
+                t -= a[i, k] * a[j, k]
+            a[i, j] = t / ljj
+    return True
+
+
+@numba.njit(cache=True)
+def _cholesky_solve(a, n, x):  # pragma: no cover - compiled
+    """x <- A^-1 x with the factor of :func:`_cholesky`."""
+    for i in range(n):
+        t = x[i]
+        for k in range(i):
+            t -= a[i, k] * x[k]
+        x[i] = t / a[i, i]
+    for i in range(n - 1, -1, -1):
+        t = x[i]
+        for k in range(i + 1, n):
+            t -= a[k, i] * x[k]
+        x[i] = t / a[i, i]
+
+
+@numba.njit(cache=True)
+def _law_inverse(law, e, f):  # pragma: no cover - compiled
+    """The compression [m] at which element e's law carries force f [N] > 0 (the inverse of
+    :func:`~tyreroad.contact.interface.laws.law_value`; table laws: the interval by bisection
+    on the force samples, then the root of the interval's quadratic; beyond the end its
+    linear continuation). NaN for polynomial laws (no closed-form inverse)."""
+    kind, comp, f_tab, k_tab, coef, end, f_end, k_end = law
+    if f >= f_end[e]:
+        return end[e] + (f - f_end[e]) / k_end[e] if k_end[e] > 0.0 else np.nan
+    if kind == 1:
+        return np.nan
+    lo, hi = 0, comp.shape[1] - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if f_tab[e, mid] <= f:
+            lo = mid
+        else:
+            hi = mid
+    z0 = comp[e, lo]
+    dz = comp[e, lo + 1] - z0
+    k0 = k_tab[e, lo]
+    q = f - f_tab[e, lo]
+    root = (dz * k0) ** 2 + 2.0 * dz * (k_tab[e, lo + 1] - k0) * q
+    den = dz * k0 + math.sqrt(max(root, 0.0))
+    t = 2.0 * q / den if den > 0.0 else 1.0
+    return z0 + dz * min(max(t, 0.0), 1.0)
+
+
+@numba.njit(cache=True)
+def _coupled_springs(mode, law, op, state, base, delta, control, wheel_t, work, limit, stats):
+    # pragma: no cover - compiled
+    """The springs step and the load equation in one Newton (a bordered system): unknowns
+    the compressions zeta and the approach delta,
+
+        r(zeta, delta) = zeta - (base + delta) + G1 F(zeta) = 0,
+        s(zeta, delta) = sum F(zeta) + c delta - (load + const) = 0
+
+    (c = 4 m / dt^2 with a wheel mass (Newmark), else 0). With the loaded elements a
+    (k > 0), ``A = diag(1/k_a) + G1_aa`` (one fresh Cholesky factorisation per iteration) and
+    ``y1 = A^-1 r_a``, ``y2 = A^-1 1``: ``d delta = (sum y1 - s) / (sum y2 + c)``,
+    ``dF_a = -y1 + d delta y2``, ``d zeta = -r + d delta - G1 dF``: the exact Newton step of
+    the pair (quadratic convergence), instead of a springs Newton inside a scalar Newton on
+    delta. A backtracking line search on ``|r|^2 + (s / (sum y2 + c))^2`` (Armijo) guards
+    each step. Converged when the springs test of the reference (``_converged`` on r) and
+    ``|s| <= load_tolerance load`` hold together: the reference's two tolerances, so the
+    result is the reference's to them. Returns (status, delta): 0 converged; 1 not (more than
+    :data:`_COUPLED_LIMIT` loaded elements, no contact, a non-positive-definite A or a failed
+    line search: the caller falls back to the nested solve)."""
+    force, zeta, stiff, closed, interval, b = state
+    r, trial, f_t, k_t, r_t, b_t, d, full, gfull = work
+    m = zeta.size
+    tolerance, force_tol = wheel_t[7], wheel_t[6]
+    extra = 4.0 * wheel_t[3] / wheel_t[4] ** 2 if mode == 2 else 0.0
+    total, bscale = _coupled_residual(law, op, base, zeta, delta, b, force, stiff, interval, r)
+    s = _load_residual(mode, total, delta, control, wheel_t)
+    g1t = op[0]
+    column = np.empty(m)
+    stats[0] += 1
+    for _ in range(40):
+        if abs(s) <= force_tol and _converged(r, force, stiff, tolerance, bscale):
+            return 0, delta
+        n = 0
+        for e in range(m):
+            if stiff[e] > 0.0:
+                n += 1
+        if n == 0 or n > limit:
+            return 1, delta
+        members = np.empty(n, dtype=np.int64)
+        n = 0
+        for e in range(m):
+            if stiff[e] > 0.0:
+                members[n] = e
+                n += 1
+        a = np.empty((n, n))
+        for q in range(n):
+            if g1t.shape[0] > 0:
+                col = g1t[members[q]]
+            else:
+                _column(op, members[q], column)
+                col = column
+            for p in range(n):
+                a[p, q] = col[members[p]]
+            a[q, q] += 1.0 / stiff[members[q]]
+        if not _cholesky(a, n):
+            return 1, delta
+        y1 = np.empty(n)
+        y2 = np.ones(n)
+        for p in range(n):
+            y1[p] = r[members[p]]
+        _cholesky_solve(a, n, y1)
+        _cholesky_solve(a, n, y2)
+        den = extra
+        num = -s
+        for p in range(n):
+            den += y2[p]
+            num += y1[p]
+        if not den > 0.0:
+            return 1, delta
+        step = num / den
+        full[:] = 0.0
+        for p in range(n):
+            full[members[p]] = step * y2[p] - y1[p]
+        _apply(op, full, gfull)
+        for e in range(m):
+            d[e] = step - r[e] - gfull[e]
+        merit = math.sqrt(_norm2(r) ** 2 + (s / den) ** 2)
+        alpha = 1.0
+        accepted = False
+        for _ls in range(40):
+            for e in range(m):
+                trial[e] = zeta[e] + alpha * d[e]
+            # the loaded elements move along their force: F + alpha dF, zeta from the law's
+            # inverse (the tread's compliance dominates their residual and is linear in F,
+            # so this converges in far fewer iterations than moving zeta, where the law's
+            # curvature times the large change of the gap per step spoils the linearisation)
+            for p in range(n):
+                e = members[p]
+                f_new = force[e] + alpha * full[e]
+                if f_new > 0.0:
+                    z_new = _law_inverse(law, e, f_new)
+                    if np.isfinite(z_new):
+                        trial[e] = z_new
+                else:
+                    trial[e] = min(trial[e], 0.0)  # opens: the convex law would hold it
+            delta_t = delta + alpha * step
+            total, scale_t = _coupled_residual(law, op, base, trial, delta_t, b_t, f_t, k_t,
+                                               interval, r_t)  # fmt: skip
+            s_t = _load_residual(mode, total, delta_t, control, wheel_t)
+            merit_t = math.sqrt(_norm2(r_t) ** 2 + (s_t / den) ** 2)
+            if merit_t <= (1.0 - 1e-4 * alpha) * merit or (
+                abs(s_t) <= force_tol and _converged(r_t, f_t, k_t, tolerance, scale_t)
+            ):
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            return 1, delta
+        zeta[:] = trial
+        force[:] = f_t
+        stiff[:] = k_t
+        r[:] = r_t
+        b[:] = b_t
+        delta, s, bscale = delta_t, s_t, scale_t
+        stats[1] += 1
+    return 1, delta
+
+
+@numba.njit(cache=True)
 def _roll(start, stop, rigid, mode, columns, positions, xe, ye, z1_t, wheel_t, law,
-          op, kept_t, state, hist, scratch, control, where, w_prev, zeta_prev, table,
+          op, kept_t, state, hist, rest_t, scratch, control, where, w_prev, zeta_prev, table,
           frames, frame_every, restart):  # fmt: skip  # pragma: no cover - compiled
     """The rolling time loop over steps start..stop-1 (1-based step numbers): move the window,
     history, gap, loaded solve, edge check, outputs, push. Returns (status, step)."""
     force, zeta, stiff, closed, interval, b = state
-    hist_out, grid, w_old, base, w_now = scratch
+    hist_out, grid, w_old, base, w_now, zeta_back = scratch
     ny = ye.size
     m = w_old.size
     window = m // ny
@@ -708,26 +1025,45 @@ def _roll(start, stop, rigid, mode, columns, positions, xe, ye, z1_t, wheel_t, l
         for iy in range(ny):
             across[iy] = (ye[iy] - centre_y) ** 2 / (2.0 * crown)
     pair = (np.empty(m), np.empty(m))
+    work = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
+            np.empty(m), np.empty(m), np.empty(m))  # fmt: skip
+    zeta_start = np.empty(m)
     for n in range(start, stop):
         first = columns[n]
         if first != where[0]:
             _shift_window(op, kept_t, state, w_prev, zeta_prev, (first - where[0]) * ny)
+            _shift_array(zeta_back, (first - where[0]) * ny)
             where[0] = first
         law_w = _law_view(law, first * ny, first * ny + m)
         _history_w(hist, hist_out)
         x_wheel = positions[n]
         for ix in range(window):
+            slot = ((first + ix) % px) * ny
+            for iy in range(ny):
+                w_old[ix * ny + iy] = hist_out[slot + iy]
+        _rest_history(rest_t, n, first, ny, w_old)
+        for ix in range(window):
             c = first + ix
-            slot = (c % px) * ny
             along = (xe[c] - x_wheel) ** 2 / (2.0 * radius)
             for iy in range(ny):
                 e = ix * ny + iy
-                w_old[e] = hist_out[slot + iy]
                 base[e] = z1_t[c * ny + iy] - along - across[iy] - w_old[e]
         guess = 2.0 * control[0] - control[1]
         fresh = restart and n == start
-        status, delta = _solve_loaded(rigid, mode, law_w, op, kept_t, state, base, guess,
-                                      control, wheel_t, pair, fresh, where[1:])  # fmt: skip
+        status = 1
+        if not rigid and mode != 0 and where[5] > 0:
+            zeta_start[:] = zeta
+            for e in range(m):
+                zeta[e] = 2.0 * zeta[e] - zeta_back[e]
+            status, delta = _coupled_springs(mode, law_w, op, state, base, guess, control,
+                                             wheel_t, work, where[5], where[3:5])  # fmt: skip
+            if status == 0:
+                _forget_kept(kept_t)
+            else:
+                zeta[:] = zeta_start  # the nested solve from the reference's start
+        if status != 0:
+            status, delta = _solve_loaded(rigid, mode, law_w, op, kept_t, state, base, guess,
+                                          control, wheel_t, pair, fresh, where[1:])  # fmt: skip
         if status != 0:
             return (1 if status == 1 else 2), n
         # the contact must stay inside the window (and, crowned, the strip's width)
@@ -780,5 +1116,6 @@ def _roll(start, stop, rigid, mode, columns, positions, xe, ye, z1_t, wheel_t, l
         control[1] = control[0]
         control[0] = delta
         w_prev[:] = w_now
+        zeta_back[:] = zeta_prev
         zeta_prev[:] = zeta
     return 0, stop
