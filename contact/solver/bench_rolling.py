@@ -12,24 +12,25 @@
 - ``rolling.moving_frame_20_speeds``: the moving-frame (Doppler) resistance-speed curve, 20
   speeds (target < 10 s).
 
-Measured (2026-12, 2 cores shared with other jobs): block, load average ~3, the compiled loop on
-the engine's partitioned history against the two-level history it had before, alternated, three
-runs each (each the median of 3): 1,130 steps/s (1157, 1128, 751) against 726 (726, 823, 535),
-1.55x; set-up 0.29 s / 0.12 s; peak traced memory 121 / 95 MiB (the delay line of K + 1 = 9
-partitions); the reference 167-284 steps/s in the same runs. Floor at a run's machine rates
-(partitioned history) 2,170 steps/s, history alone 6,070: the compiled loop at 0.54 of it
-(earlier, two-level: 945 steps/s at load ~4, 387 at load ~10). Footprint window (reference
-loop, earlier measurement, load ~10): 0.24 steps/s with ~2,500 elements in contact (the rigid
-per-step solve by conjugate gradients, repeated by the load's Newton; floor ~57 steps/s; peak
-memory 1 GB).
+Measured (2026-12, 2 cores shared with other jobs): block, the compiled loop with the coupled
+Newton and the lag-cut history (:mod:`~tyreroad.contact.solver.rolling_engine`) against the
+loop before (nested load Newton, full 144 x 40 history), alternated in one process, medians of
+5 runs, load average 8: 3,040 against 788 steps/s CPU time (1,170 against 307 wall); at load ~6
+5,500-5,770 steps/s CPU. Floor (coupled count) 11,500 steps/s, the history alone 13,900
+(J = 100 lags on an 80 x 40 grid). Earlier (the loop before): 1,130 steps/s wall at load ~3, the
+reference 167-284. Footprint window (reference loop, earlier measurement, load ~10): 0.24
+steps/s with ~2,500 elements in contact (the rigid per-step solve by conjugate gradients,
+repeated by the load's Newton; floor ~57 steps/s; peak memory 1 GB).
 Moving-frame curve of 20 speeds 19.5-22.6 s under load (5.1 s quiet).
 
 Floor of a rolling step (per step, :func:`rolling_floor`): the history term on one periodic grid
 of ``window + reach + travel`` columns (:func:`tyreroad.contact.solver.history.partitioned_cost`;
-the travel of the window in Ng steps sets most of its width: 102 of 141 columns at block scale)
-plus the per-step solve, at least one product with the dense window compliance per Newton
-iteration (M^2 doubles streamed: 400 elements 1.3 MB; 10,000 elements do not fit a dense matrix
-and use FFT products, ~5 per iteration) and, under a load, ~3 solves for the approach.
+the travel of the window over the lags that reach it, J - 1 steps: 39 of 78 columns at block
+scale, over the J = 100 lags) plus the per-step solve: at block scale the coupled Newton's
+Cholesky of the contact set and two products with its columns of G1 per iteration; else at
+least one product with the dense window compliance per Newton iteration (M^2 doubles
+streamed: 400 elements 1.3 MB; 10,000 elements do not fit a dense matrix and use FFT
+products, ~5 per iteration) and, under a load, ~3 solves for the approach.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
 from tyreroad.contact.solver.bench import machine_rates
 from tyreroad.contact.solver.history import default_partition, partitioned_cost
 from tyreroad.contact.solver.rolling import Wheel, roll
+from tyreroad.contact.solver.rolling_engine import lag_cut
 from tyreroad.threads import pinned
 from tyreroad.tread_model.love import element_influence
 from tyreroad.tread_model.timedomain import separable_zener_greens
@@ -63,7 +65,13 @@ def _static(ny: int, nx: int) -> np.ndarray:
 
 
 def rolling_floor(
-    ny: int, window: int, reach: int, ng: int, iterations: float, travel: int = 0
+    ny: int,
+    window: int,
+    reach: int,
+    ng: int,
+    iterations: float,
+    travel: int = 0,
+    contact: float | None = None,
 ) -> dict:
     """Floor of a rolling step: seconds per step at the measured machine rates.
 
@@ -74,7 +82,10 @@ def rolling_floor(
     :func:`~tyreroad.contact.solver.history.default_partition`), the larger of its flop and byte
     time,
     plus the per-step solve: per Newton iteration one product with the dense window compliance
-    (M^2 doubles streamed) up to M = 2,000 elements, ~5 FFT products beyond.
+    (M^2 doubles streamed) up to M = 2,000 elements, ~5 FFT products beyond; or, given the
+    ``contact`` set n (the compiled loop's coupled Newton on small windows), per iteration a
+    Cholesky factorisation of the n x n contact matrix (n^3 / 3 flops) and two products with
+    the n loaded columns of G1 (2 n M doubles from cache at the matrix-vector rate).
 
     Parameters
     ----------
@@ -90,6 +101,8 @@ def rolling_floor(
         Newton iterations per step (including the load's approach solves).
     travel : int
         Columns the window moves in Ng steps.
+    contact : float, optional
+        Elements in contact (the coupled Newton's count; None: the dense-product count).
 
     Returns
     -------
@@ -103,11 +116,13 @@ def rolling_floor(
     cost = partitioned_cost(ng, (ny, (period + 2) // 2), default_partition(ng))
     history = max(cost["flops"] / flops_rate, cost["bytes"] / bandwidth)
     m = ny * window
-    solve = (
-        iterations * 8.0 * m * m / bandwidth
-        if m <= 2000
-        else iterations * 5 * (2.5 * 4 * m * np.log2(4 * m) / flops_rate)
-    )
+    if contact is not None:
+        n = float(contact)
+        solve = iterations * (n**3 / 3.0 / flops_rate + 2 * 8.0 * n * m / rates["dgemv"])
+    elif m <= 2000:
+        solve = iterations * 8.0 * m * m / bandwidth
+    else:
+        solve = iterations * 5 * (2.5 * 4 * m * np.log2(4 * m) / flops_rate)
     return {"floor_seconds_per_step": history + solve, "history_floor": history,
             "solve_floor": solve}  # fmt: skip
 
@@ -125,7 +140,7 @@ def _timed(g, road, wheel, steps, law, formulation, window, engine, memory=False
     marks = []
 
     def progress(n, total, stage):
-        marks.append((n, time.perf_counter()))
+        marks.append((n, time.perf_counter(), time.process_time()))
 
     if memory:
         tracemalloc.start()
@@ -136,18 +151,23 @@ def _timed(g, road, wheel, steps, law, formulation, window, engine, memory=False
     peak = tracemalloc.get_traced_memory()[1] if memory else 0
     if memory:
         tracemalloc.stop()
-    (n0, t0), (n1, t1) = marks[0], marks[-1]
+    (n0, t0, c0), (n1, t1, c1) = marks[0], marks[-1]
     setup = t0 - t - n0 * (t1 - t0) / (n1 - n0)
-    return r, (n1 - n0) / (t1 - t0), setup, seconds, peak
+    return r, (n1 - n0) / (t1 - t0), setup, seconds, peak, (n1 - n0) / (c1 - c0)
 
 
 def _rows_of(out, name, g, road, wheel, steps, law, window, engine):
     """One path of the block case: a run tracing memory, then 3 timed runs (median)."""
-    r, _, setup, seconds, peak = _timed(g, road, wheel, steps, law, "springs", window, engine, True)
-    rates = [_timed(g, road, wheel, steps, law, "springs", window, engine)[1] for _ in range(3)]
+    r, _, setup, seconds, peak, _ = _timed(
+        g, road, wheel, steps, law, "springs", window, engine, True
+    )
+    runs = [_timed(g, road, wheel, steps, law, "springs", window, engine) for _ in range(3)]
+    rates = [run[1] for run in runs]
     out[f"{name}_seconds"] = seconds
     out[f"{name}_steps_per_second"] = float(np.median(rates))
     out[f"{name}_steps_per_second_runs"] = [float(x) for x in rates]
+    # CPU time of the process (single-threaded loop): what the run costs on a loaded machine
+    out[f"{name}_cpu_steps_per_second"] = float(np.median([run[5] for run in runs]))
     out[f"{name}_setup_seconds"] = float(setup)
     out[f"{name}_peak_memory_mib"] = peak / 2**20
     out["active_elements_mean"] = float(np.mean(r.active_elements))
@@ -173,8 +193,11 @@ def block_20x20() -> dict:
     for name, engine in (("compiled", True), ("reference", False)):
         with pinned():  # both paths on one BLAS thread (the reference's dense solves too)
             _rows_of(out, name, g, road, wheel, steps, law, window, engine)
-    travel = int(np.ceil(g.shape[0] * wheel.speed * DT / A)) + 2
-    floor = rolling_floor(ny, window, 19, g.shape[0], 5.0, travel)
+    # the compiled loop's history: the lags that reach the window, on their periodic grid
+    position = wheel.start + wheel.speed * DT * np.arange(steps + 1)
+    lags, travel = lag_cut(np.round(position / A - window / 2).astype(int), window, 19, g.shape[0])
+    # per step ~4.5 coupled Newton iterations and the product of the step's displacement
+    floor = rolling_floor(ny, window, 19, lags, 5.5, travel, out["active_elements_mean"])
     rate = out["compiled_steps_per_second"]
     out.update(
         seconds=out["compiled_seconds"],
@@ -183,6 +206,8 @@ def block_20x20() -> dict:
         target_steps_per_second=5000.0,
         floor_steps_per_second=float(1.0 / floor["floor_seconds_per_step"]),
         history_floor_steps_per_second=float(1.0 / floor["history_floor"]),
+        history_lags=lags,
+        history_period_columns=window + 19 + travel,
         fraction_of_floor=float(rate * floor["floor_seconds_per_step"]),
         reference_fraction_of_floor=float(
             out["reference_steps_per_second"] * floor["floor_seconds_per_step"]

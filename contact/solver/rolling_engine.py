@@ -36,39 +36,55 @@ Moving the window
     :func:`_shift_window` of the engine's kept-set kernels.
 
 History (eqs. 14, 29)
-    One spectral history on a grid *periodic in x* of ``P >= window + L + D`` columns (L the
-    Green's functions' column reach, D the columns the window travels in Ng steps) and padded to
-    ``2 ny - 1`` rows: road column c lives in grid column ``c mod P``. A force at column c acts
-    on receivers within L columns for Ng steps; receivers and sources of that time span lie
-    within ``window + D`` columns of each other, so no offset aliases onto another and the
-    circular convolution is the reference's linear one exactly (the reference sends the forces
-    to segments of ``S + window + L`` columns instead; both keep every past force as long as it
-    acts). The grid never moves: forces leave the window but stay on the grid until their
-    history has faded and the periodic grid column is reused. The history is the engine's
-    uniformly partitioned convolution (:func:`~tyreroad.contact.solver.engine.build_history`,
-    partition length :func:`~tyreroad.contact.solver.history.default_partition`; built on the
-    periodic grid by :func:`periodic_history`, filled by
-    :func:`~tyreroad.contact.solver.engine.fill_history`), so the engine's history kernels run
-    on it unchanged; it sums lags 1..Ng-1 only, so the period above keeps it exact.
+    One spectral history on a grid *periodic in x* and padded to ``ny + cy - 1`` rows (cy - 1
+    the kernel's row reach): road column c lives in grid column ``c mod P``. Only the lags that
+    can reach the window are kept: a force j steps old lies in the window of its step, and once
+    the window has moved ``window + L`` columns on (L the kernel's column reach) it can no
+    longer touch any receiver, so the lags ``j >= J`` (:func:`lag_cut`: the least such J over
+    the run, at most Ng) contribute exactly zero and are cut. The forces of lags 1..J-1 lie at
+    most D columns behind the window's first column, receivers and sources within ``window +
+    D`` columns of each other, so a period ``P >= window + L + D`` keeps every offset apart
+    and the circular convolution is the reference's linear one exactly (the reference sends
+    the forces to segments of ``S + window + L`` columns instead; both keep every past force
+    as long as it acts on the window). At block scale and 20 m/s this is J = 100 of Ng = 256
+    and an 80 x 40 grid instead of 144 x 40 (the history 65 us a step instead of 227, CPU).
+    The grid never moves: forces leave the window but stay on the grid until the periodic
+    column is reused. The history is the engine's uniformly partitioned convolution
+    (:func:`~tyreroad.contact.solver.engine.build_history`, partition length
+    :func:`~tyreroad.contact.solver.history.default_partition` of J; built by
+    :func:`periodic_history`), so the engine's history kernels run on it unchanged; it sums
+    lags 1..J-1 only. The rest state (the forces at X(0), taken as having acted at every step
+    <= 0, on fixed columns) is a separate exact term, ``sum_s T[n](r - s) F0_s`` with the
+    suffix sums ``T[n] = dt sum_{j >= n} g[j]`` (:func:`rest_kernel`, :func:`_rest_history`),
+    for the first Ng steps.
 
 Loading
-    A prescribed approach; or a constant load, delta solved each step by the reference's scalar
-    Newton (tangent ``dF/d delta = 1^T A^-1 1`` from the kept inverse, refined on the exact
-    stiffnesses by two rounds of iterative refinement; bisection safeguard); or with a wheel
-    mass the Newmark average-acceleration residual of the reference, by the same Newton. The
-    Newton is inexact where that is safe: far from the root the springs are solved to the
-    square of the relative load residual (at most 1e-6), the next solve starts from the
-    first-order change ``dzeta = (1 - G1 dF/d delta) d delta``, and the approach accepted is
-    always solved to the step's tolerance, so the result is the reference's to its tolerances.
+    A prescribed approach: the engine's springs or rigid step. A constant load, or with a
+    wheel mass the Newmark average-acceleration residual of the reference, on springs: one
+    Newton on the compressions and the approach together (:func:`_coupled_springs`; a bordered
+    system, a fresh Cholesky factorisation of the contact matrix per iteration, ~4.5
+    iterations a step at block scale), started from the linear extrapolation of the last two
+    steps' compressions and approaches; its loaded elements move along their force (the
+    law's inverse, :func:`_law_inverse`), which the tread's compliance makes nearly linear.
+    Contact sets beyond ``_COUPLED_LIMIT`` elements, polynomial-law edge cases the line search
+    cannot take, and the rigid formulation use the nested solve: the reference's scalar Newton
+    on delta (tangent ``dF/d delta = 1^T A^-1 1`` from the kept inverse, refined on the exact
+    stiffnesses by two rounds of iterative refinement; bisection safeguard) around the
+    engine's step, inexact where that is safe (far from the root the springs are solved to
+    the square of the relative load residual, at most 1e-6; the next solve starts from the
+    first-order change ``dzeta = (1 - G1 dF/d delta) d delta``; the approach accepted is always
+    solved to the step's tolerance). Both stop on the reference's two tests (springs residual,
+    load residual), so the result is the reference's to its tolerances.
 
 Speed (``tyreroad bench --only rolling``)
-    At block scale the solve dominates: ~20 chord iterations of the springs step over the ~4
-    solves of the load's Newton; the history on the periodic grid (Ng = 256 at 20 m/s: a
-    144 x 40 grid, partition length 32) is ~1/3 of the floor. On the engine's partitioned
-    history the block case runs 1,130 steps/s against 726 on the two-level scheme it replaced
-    (medians of 3 alternated runs, load average ~3), 0.54 of the floor. Windows beyond
-    :data:`WINDOW_LIMIT` elements are left to the reference (see
-    :func:`compiled_rolling_supports`).
+    Block case (20 x 20 window, ~34 elements in contact, Ng = 256 at 20 m/s), per step: the
+    history 65 us CPU, ~4.5 coupled iterations of ~20 us. Before (the nested solve: ~3.5
+    solves of ~2.3 springs iterations and a kept-inverse rebuild for each tangent, on the full
+    144 x 40 history) against after, alternated in one process, medians of 5, load 8: 788 ->
+    3,040 steps/s CPU (307 -> 1,170 wall); at load ~6 the new loop ran 5,500-5,770 steps/s
+    CPU over 1,536 steps. Floor (``bench_rolling.rolling_floor``) 11,500 steps/s: the history
+    on the 80 x 40 grid 13,900, the solve ~70,000. Windows beyond :data:`WINDOW_LIMIT`
+    elements are left to the reference (see :func:`compiled_rolling_supports`).
 
 Outputs per step are those of the reference (position, approach, total force, resistance
 ``sum F (x_e - X) / R``, input power ``sum F dw / dt``, active elements, spring work) and the
@@ -79,7 +95,8 @@ cannot hold (a contact set beyond the kept inverse's capacity) grows the capacit
 again.
 
 Module layout: public API (:func:`compiled_rolling_supports`, :func:`roll_compiled`), then the
-Python-side builders (:func:`periodic_history`, the transposed window and laws), then the
+Python-side builders (:func:`lag_cut`, :func:`rest_kernel`, :func:`periodic_history`, the
+transposed window and laws), then the
 compiled kernels (section ``compiled kernels``).
 """
 
