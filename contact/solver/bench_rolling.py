@@ -21,7 +21,12 @@ loop before (nested load Newton, full 144 x 40 history), alternated in one proce
 reference 167-284. Footprint window (reference loop, earlier measurement, load ~10): 0.24
 steps/s with ~2,500 elements in contact (the rigid per-step solve by conjugate gradients,
 repeated by the load's Newton; floor ~57 steps/s; peak memory 1 GB).
-Moving-frame curve of 20 speeds 19.5-22.6 s under load (5.1 s quiet).
+Moving-frame curve of 20 speeds: 5.1 s against 52.5 s for the code before (alternated in one
+process, medians of 5, load average 5.5-8; coefficients equal to 7e-15): the LU solves on one
+BLAS thread (two threads spinning on a loaded machine made each ~30x slower), the load and the
+active set in one iteration (:func:`~tyreroad.contact.solver.moving_frame.loaded_lcp`), the
+compliance on one quadrant of the wavenumber grid, contiguous warm-started chains of speeds on
+dask threads (no process start-up). Earlier: 19.5-22.6 s under load (5.1 s quiet).
 
 Floor of a rolling step (per step, :func:`rolling_floor`): the history term on one periodic grid
 of ``window + reach + travel`` columns (:func:`tyreroad.contact.solver.history.partitioned_cost`;

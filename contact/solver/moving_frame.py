@@ -30,8 +30,14 @@ the road-frame driver :mod:`tyreroad.contact.solver.rolling`) is then a real lin
 complementarity problem on the wheel-frame element grid: find F >= 0 with the gap
 ``g = profile - delta + K F >= 0`` and F g = 0, with K non-symmetric. It is solved by a primal-dual
 active set (Hintermueller, Ito & Kunisch 2002, doi:10.1137/S1052623401383558) with LU solves of
-the closed set; under a load the approach is found by Newton on delta with the tangent
-``dF/d delta = 1^T K_cc^-1 1`` (piecewise linear in delta: finite convergence).
+the closed set; under a load the approach is one more unknown of the same active set (on a
+closed set the forces are linear in delta and the load fixes it: :func:`loaded_lcp`, one LU per
+set), with Newton on delta (tangent ``dF/d delta = 1^T K_cc^-1 1``, piecewise linear in delta:
+finite convergence) around complete LCP solves as the fallback. Speed: the compliance is
+evaluated on one quadrant of the wavenumber grid (U_z depends on |k| and omega = -v k_x, and
+U_z(k, -omega) = conj U_z(k, omega)); the dense solves run on one BLAS thread; a resistance
+curve (:func:`resistance_curve`) chains neighbouring speeds, each active set starting from the
+last one's.
 Resistance: ``F_r = sum_e F_e xi_e / R`` (xi from the wheel centre; > 0 opposes the motion).
 
 Two compliances (``sampling``). By default U_z(k, omega) itself: the continuous problem, the
@@ -59,6 +65,7 @@ import scipy.fft
 import scipy.linalg
 
 from tyreroad.errors import DatasetError, InputError, SolverError
+from tyreroad.threads import with_pinned_threads
 from tyreroad.tread_model import timedomain
 from tyreroad.tread_model.layer import plane_strain_modulus, surface_compliance
 from tyreroad.tread_model.love import element_influence
@@ -311,14 +318,7 @@ def doppler_kernel(
     ny, nx = shape
     a = float(element_size)
     h = a / oversampling
-    extent = max(nx, ny) * a
-    wake = speed * _longest_time(layer.modulus)
-    # images of the creep wake (decaying like exp(-x / (v tau))) are ~exp(-12) at 12 wakes; a
-    # wake longer than the cell has crept only by ~L / (v tau) at the images: the cell is capped
-    length = max(8.0 * extent, min(12.0 * wake + 2.0 * extent, 16.0 * extent))
-    if cell is not None:
-        length = max(float(cell), 2 * extent)
-    n = scipy.fft.next_fast_len(int(math.ceil(length / h)))
+    n = _cell_points(layer, speed, a, shape, oversampling, cell)
     kx = 2 * np.pi * scipy.fft.fftfreq(n, h)
     ky = kx
     kxx, kyy = np.meshgrid(kx, ky)  # [iy, ix]
@@ -339,10 +339,13 @@ def doppler_kernel(
     e_star_tail = float(plane_strain_modulus(e_tail, nu))
     kpos = np.where(kk == 0.0, 1.0, kk)
     with np.errstate(invalid="ignore", over="ignore"):
-        # U_z depends on |k| and omega = -v k_x only: the rows k_y and -k_y are equal
+        # U_z depends on |k| and omega = -v k_x only: the rows k_y and -k_y are equal, and
+        # U_z(k, -omega) = conj U_z(k, omega): the column -k_x is the conjugate of k_x. Only
+        # the quadrant k_x, k_y >= 0 is evaluated (a quarter of the grid).
         half = n // 2 + 1
         u = np.empty(kk.shape, dtype=complex)
-        u[:half] = compliance(kpos[:half], omega[:half])
+        u[:half, :half] = compliance(kpos[:half, :half], omega[:half, :half])
+        u[:half, half:] = np.conj(u[:half, 1 : n - half + 1][:, ::-1])
         u[half:] = u[1 : n - half + 1][::-1]
     diff = u - 2.0 / (e_star_tail * kpos)
     # The column k_x = 0 is excited at omega = 0 (relaxed), but the relaxed band of a slow
@@ -362,6 +365,20 @@ def doppler_kernel(
     regular = fine[(oy * oversampling % n)[:, None], (ox * oversampling % n)[None, :]]
     love = element_influence(ox * a, oy * a, a, e_tail, nu)
     return regular + love
+
+
+def _cell_points(layer, speed, element_size, shape, oversampling, cell=None) -> int:
+    """FFT points n along each side of :func:`doppler_kernel`'s periodic cell (side n h,
+    h = a / oversampling)."""
+    ny, nx = shape
+    extent = max(nx, ny) * element_size
+    wake = speed * _longest_time(layer.modulus)
+    # images of the creep wake (decaying like exp(-x / (v tau))) are ~exp(-12) at 12 wakes; a
+    # wake longer than the cell has crept only by ~L / (v tau) at the images: the cell is capped
+    length = max(8.0 * extent, min(12.0 * wake + 2.0 * extent, 16.0 * extent))
+    if cell is not None:
+        length = max(float(cell), 2 * extent)
+    return scipy.fft.next_fast_len(int(math.ceil(length * oversampling / element_size)))
 
 
 def _cell_mean(compliance, speed, e_star_tail, kx, ky, axis=-1) -> np.ndarray:
@@ -406,6 +423,7 @@ class SteadyRolling:
     coefficient: float
     centroid: float
     displacement: np.ndarray
+    closed: np.ndarray | None = None  # (ny, nx) elements in contact (a warm start elsewhere)
 
 
 def solve_lcp(
@@ -467,6 +485,73 @@ def solve_lcp(
     )
 
 
+def loaded_lcp(
+    kernel_matrix: np.ndarray,
+    profile: np.ndarray,
+    load: float,
+    closed: np.ndarray,
+    max_iterations: int = 200,
+) -> tuple[np.ndarray, np.ndarray, float, float] | None:
+    """Rigid contact under a total load: the complementarity problem of :func:`solve_lcp` with
+    the approach delta as one more unknown and ``sum F = load`` as one more equation.
+
+    On a closed set C the forces are linear in delta, ``F_C = delta x1 - x2`` with
+    ``x1 = K_CC^-1 1`` and ``x2 = K_CC^-1 profile_C`` (one LU factorisation, two solves), so
+    the load fixes ``delta = (load + 1^T x2) / 1^T x1`` in closed form; then the primal-dual
+    active-set update of :func:`solve_lcp` at that delta, until the set repeats. One
+    factorisation per set instead of a Newton on delta around a complete LCP solve per trial
+    delta (the same solution: complementary, and the load to rounding).
+
+    Parameters
+    ----------
+    kernel_matrix : ndarray (M, M)
+        Element compliance matrix K [m N-1] (need not be symmetric).
+    profile : ndarray (M,)
+        Undeformed wheel height above its lowest point [m] (penetration ``delta - profile``).
+    load : float
+        Total normal load [N] (> 0).
+    closed : ndarray (M,) of bool
+        Initial guess of the elements in contact (at least one).
+    max_iterations : int
+        Largest number of active-set updates.
+
+    Returns
+    -------
+    (force, closed, delta, stiffness) or None
+        Element forces [N], the closed set, the approach [m] and the tangent ``dF/d delta =
+        1^T K_CC^-1 1`` [N m-1]; None if the set cycles, empties or does not settle (the
+        caller then falls back to the Newton on delta).
+    """
+    m = profile.size
+    closed = closed.copy()
+    seen = set()
+    ones = np.ones(m)
+    for _ in range(max_iterations):
+        idx = np.flatnonzero(closed)
+        if idx.size == 0:
+            return None
+        lu = scipy.linalg.lu_factor(kernel_matrix[np.ix_(idx, idx)], check_finite=False)
+        x = scipy.linalg.lu_solve(lu, np.stack([ones[idx], profile[idx]], axis=1))
+        stiffness = float(np.sum(x[:, 0]))
+        if not (stiffness > 0 and np.all(np.isfinite(x))):
+            return None
+        delta = (load + float(np.sum(x[:, 1]))) / stiffness
+        force = np.zeros(m)
+        force[idx] = delta * x[:, 0] - x[:, 1]
+        b = delta - profile
+        tol = 64 * np.finfo(float).eps * max(float(np.max(np.abs(b))), 1e-300)
+        pen = b - kernel_matrix @ force
+        new = np.where(closed, force > 0, pen > tol)
+        if np.array_equal(new, closed):
+            return force, closed, delta, stiffness
+        key = new.tobytes()
+        if key in seen:
+            return None
+        seen.add(key)
+        closed = new
+    return None
+
+
 def wheel_profile(xi: np.ndarray, y: np.ndarray, radius: float, crown_radius: float) -> np.ndarray:
     """Undeformed wheel height above its lowest point [m] on the wheel-frame grid.
 
@@ -493,6 +578,7 @@ def wheel_profile(xi: np.ndarray, y: np.ndarray, radius: float, crown_radius: fl
     return xi[None, :] ** 2 / (2 * radius) + across
 
 
+@with_pinned_threads  # one BLAS thread: the LU solves are small (see tyreroad.threads)
 def steady_rolling(
     layer: TreadLayer,
     speed: float,
@@ -507,12 +593,14 @@ def steady_rolling(
     kernel: np.ndarray | None = None,
     tolerance: float = 1e-10,
     sampling: TimeSampling | None = None,
+    closed: np.ndarray | None = None,
 ) -> SteadyRolling:
     """Steady rolling of a rigid smooth wheel over a smooth road, in the wheel frame.
 
     The grid of ny x nx elements is centred on the wheel, shifted by ``offset`` along x: element
-    centres at xi = (i - (nx-1)/2) a + offset. Under a load the approach is found by Newton on
-    delta with the tangent dF/d delta = 1^T K_cc^-1 1.
+    centres at xi = (i - (nx-1)/2) a + offset. Under a load the forces and the approach are
+    found together by the loaded active set (:func:`loaded_lcp`), or, should it not settle, by
+    Newton on delta with the tangent dF/d delta = 1^T K_cc^-1 1 around :func:`solve_lcp`.
 
     Parameters
     ----------
@@ -543,6 +631,10 @@ def steady_rolling(
     sampling : TimeSampling, optional
         Evaluate the kernel with the time-sampled compliance of a greens.nc (the time
         stepping's discretisation, :class:`SampledCompliance`) instead of U_z(k, omega).
+    closed : ndarray (ny, nx) of bool, optional
+        Start of the active set under a load (e.g. the ``closed`` of the solution at a nearby
+        speed); default: the elements the undeformed wheel penetrates at a first estimate of
+        delta.
 
     Returns
     -------
@@ -587,20 +679,14 @@ def steady_rolling(
     else:
         # start from the stiffness of the element under the wheel centre
         delta = math.sqrt(load * float(kernel[ny - 1, nx - 1]) * 1e-3) + 1e-9
-        closed = None
-        for _ in range(100):
-            force, closed = solve(delta, closed)
-            total = force.sum()
-            idx = np.flatnonzero(closed)
-            if idx.size == 0:
-                delta *= 2.0
-                continue
-            stiff = float(np.sum(scipy.linalg.solve(mat[np.ix_(idx, idx)], np.ones(idx.size))))
-            if abs(total - load) <= tolerance * load:
-                break
-            delta += (load - total) / stiff
-        else:
-            raise SolverError("the approach under the load did not converge", "check the load")
+        start = profile < delta if closed is None else np.asarray(closed, bool).ravel()
+        if not start.any():
+            start = profile <= profile.min()
+        loaded = loaded_lcp(mat, profile, float(load), start)
+        if loaded is not None:
+            force, _, delta, _ = loaded
+        else:  # the set did not settle: Newton on delta around complete LCP solves
+            force, delta = _newton_on_delta(solve, mat, delta, float(load), tolerance)
     force = force.reshape(ny, nx)
     if (
         force[:, 0].any()
@@ -623,7 +709,26 @@ def steady_rolling(
         resistance / total if total > 0 else 0.0,
         float(np.sum(force * xi[None, :]) / total) if total > 0 else 0.0,
         (mat @ force.ravel()).reshape(ny, nx),
+        force > 0,
     )
+
+
+def _newton_on_delta(solve, mat, delta, load, tolerance):
+    """Newton on delta for sum F(delta) = load, each trial an LCP solve ``solve(delta, closed)``
+    (tangent 1^T K_cc^-1 1; doubling while nothing touches). Returns (force, delta)."""
+    closed = None
+    for _ in range(100):
+        force, closed = solve(delta, closed)
+        total = force.sum()
+        idx = np.flatnonzero(closed)
+        if idx.size == 0:
+            delta *= 2.0
+            continue
+        stiff = float(np.sum(scipy.linalg.solve(mat[np.ix_(idx, idx)], np.ones(idx.size))))
+        if abs(total - load) <= tolerance * load:
+            return force, delta
+        delta += (load - total) / stiff
+    raise SolverError("the approach under the load did not converge", "check the load")
 
 
 def resistance_curve(
@@ -636,10 +741,16 @@ def resistance_curve(
     load: float,
     oversampling: int = 2,
     workers: int = 2,
+    scheduler: str = "threads",
 ) -> np.ndarray:
     """Rolling resistance coefficient [1] at each of ``speeds`` by the moving-frame method.
 
-    A dask sweep of :func:`steady_rolling`, one task per speed.
+    A dask sweep of :func:`steady_rolling`: the speeds, in increasing order, split into
+    ``workers`` contiguous chains of about equal cost (a speed costs ~n^2, n the FFT points of
+    its kernel's cell, which grows with the creep wake v tau), one task per chain; within a
+    chain each speed's active set starts from the solution at the speed before (the contact
+    changes little between neighbouring speeds: fewer LU factorisations). The results do not
+    depend on the split (each solve converges to the same complementary solution).
 
     Parameters
     ----------
@@ -660,30 +771,55 @@ def resistance_curve(
     oversampling : int
         FFT points per element side of the kernels.
     workers : int
-        Local processes (0: serial, synchronous scheduler).
+        Parallel tasks (0: serial, synchronous scheduler).
+    scheduler : str
+        dask scheduler of the tasks: ``'threads'`` (default: the compliance, the FFTs and the
+        LU solves run in numpy/scipy with the GIL released, and no process has to start and
+        import the package, ~1-2 s each) or ``'processes'``.
 
     Returns
     -------
     ndarray
-        Resistance coefficient [1] per speed.
+        Resistance coefficient [1] per speed (in the order given).
     """
     import dask
 
+    speeds = np.asarray(speeds, float)
+    order = np.argsort(speeds, kind="stable")
+    cost = np.array(
+        [_cell_points(layer, float(v), element_size, shape, oversampling) ** 2 for v in speeds]
+    )[order]
+    chains = _contiguous_chains(cost, max(1, workers))
     tasks = [
-        dask.delayed(steady_rolling)(
-            layer,
-            float(v),
-            radius,
-            crown_radius,
-            element_size,
-            shape,
-            load=load,
-            oversampling=oversampling,
+        dask.delayed(_curve_chain)(
+            layer, speeds[order[chain]], radius, crown_radius, element_size, shape, load,
+            oversampling,
         )
-        for v in speeds
-    ]
+        for chain in chains
+    ]  # fmt: skip
     if workers:
-        results = dask.compute(*tasks, scheduler="processes", num_workers=workers)
+        parts = dask.compute(*tasks, scheduler=scheduler, num_workers=workers)
     else:
-        results = dask.compute(*tasks, scheduler="synchronous")
-    return np.array([r.coefficient for r in results])
+        parts = dask.compute(*tasks, scheduler="synchronous")
+    out = np.empty(speeds.size)
+    out[order] = np.concatenate(parts)
+    return out
+
+
+def _contiguous_chains(cost: np.ndarray, parts: int) -> list[np.ndarray]:
+    """Split indices 0..n-1 into at most ``parts`` contiguous runs of about equal summed cost."""
+    total = np.cumsum(cost)
+    cuts = np.searchsorted(total, total[-1] * np.arange(1, parts) / parts, side="right")
+    return [c for c in np.split(np.arange(cost.size), np.unique(cuts)) if c.size]
+
+
+def _curve_chain(layer, speeds, radius, crown_radius, element_size, shape, load, oversampling):
+    """Coefficients [1] of consecutive speeds, each solve warm-started from the last."""
+    closed = None
+    out = []
+    for v in speeds:
+        res = steady_rolling(layer, float(v), radius, crown_radius, element_size, shape,
+                             load=load, oversampling=oversampling, closed=closed)  # fmt: skip
+        closed = res.closed
+        out.append(res.coefficient)
+    return np.array(out)
