@@ -342,8 +342,64 @@ class RollingConfig(Section):
     window: int | None = option(
         None, doc="columns of the moving contact window (default from the rest state)", ge=4
     )
+    # tread-pattern relief (tyreroad.contact.solver.rolling.tread_relief): in the tread's own
+    # coordinates, period = the circumference 2 pi radius; grooves are elements without rubber
+    groove_pitch: float | None = option(
+        None,
+        doc="pitch of transverse tread grooves along the circumference (rounded to a whole "
+        "number around it; none: no transverse grooves)",
+        units="m",
+        gt=0,
+    )
+    groove_width: float = option(
+        0.0, doc="width of the transverse grooves along the circumference", units="m", ge=0
+    )
+    longitudinal_grooves: tuple[float, ...] | None = option(
+        None, doc="lateral centres of longitudinal grooves from the wheel centre", units="m"
+    )
+    longitudinal_groove_width: float = option(
+        0.0, doc="width of the longitudinal grooves", units="m", ge=0
+    )
+    relief_file: str | None = option(
+        None,
+        doc="tread relief height map (.npy: rows across, columns along the circumference; "
+        ".nc: relief(y, s)); > 0 recessed, NaN no rubber",
+        path=True,
+    )
+    relief_spacing: tuple[float, ...] | None = option(
+        None, doc="sample spacing [along, across] of a .npy relief_file", units="m", length=2
+    )
+    relief_phase: float = option(
+        0.0, doc="tread coordinate along the circumference in contact at t = 0", units="m", ge=0
+    )
 
     def __post_init__(self) -> None:
+        check(
+            self.groove_pitch is None or 0 < self.groove_width < self.groove_pitch,
+            "rolling.groove_width",
+            f"{self.groove_width} m with a groove pitch of {self.groove_pitch} m",
+            "give a groove width > 0 and below rolling.groove_pitch",
+        )
+        check(
+            not self.longitudinal_grooves or self.longitudinal_groove_width > 0,
+            "rolling.longitudinal_groove_width",
+            "longitudinal grooves without a width",
+            "give rolling.longitudinal_groove_width > 0 (metres)",
+        )
+        check(
+            self.relief_file is None or str(self.relief_file).endswith((".npy", ".nc")),
+            "rolling.relief_file",
+            f"{self.relief_file!r} is neither a .npy nor a .nc file",
+            "give a NumPy array (.npy, with rolling.relief_spacing) or a netCDF file with "
+            "relief(y, s) [m]",
+        )
+        check(
+            not (self.relief_file and str(self.relief_file).endswith(".npy"))
+            or (self.relief_spacing is not None and min(self.relief_spacing) > 0),
+            "rolling.relief_spacing",
+            "a .npy relief map needs its sample spacing",
+            "give rolling.relief_spacing = [along, across] in metres, both > 0",
+        )
         if self.load is None and self.approach is None:
             object.__setattr__(self, "load", 1000.0)  # the default: a constant axle load
         check(

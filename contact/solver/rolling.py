@@ -7,12 +7,21 @@ the road strip, the tread's Green's functions are those of the stationary flat l
 curvature is neglected: R >> h), and only the belt moves. The undeformed tread surface over
 element e at time t is
 
-    z2_e(t) = z2_ref - delta(t) + (x_e - X(t))^2 / (2 R) + (y_e - Y)^2 / (2 R_y),
+    z2_e(t) = z2_ref - delta(t) + (x_e - X(t))^2 / (2 R) + (y_e - Y)^2 / (2 R_y) + relief_e,
 
 a parabola: the small-angle form of the circle of radius R (and crown radius R_y; inf: a
 cylinder), accurate while the contact half-length is << R. X(t) = start + v t; z2_ref = the
 highest road element of the strip (delta = 0: the undeformed wheel bottom at that height). It
 neglects belt flexibility, the layer's curvature, tangential (friction) forces and slip.
+
+Tread-pattern relief (``relief_e``, :func:`tread_relief`): a height map of the tread surface in
+the tread's own coordinates (arc length s along the circumference 2 pi R, its period; lateral
+y - Y), > 0 where the surface lies recessed. Without slip the tread material over road cell e
+stays over it for the whole passage, so relief_e is constant in time for a cell: the relief at
+``s = (x_e - start + phase) mod 2 pi R``. Grooves are elements *without rubber*: they carry no
+force whatever the gap (springs formulation: their law is zero). The layer's Green's functions
+stay those of the unbroken flat layer: a groove removes the contact, not the rubber's
+stiffness around it (neglected, as the layer's curvature is).
 
 Each time step N solves the contact of the Andersson & Kropp model (2008,
 doi:10.1016/j.jsv.2008.04.013, eqs. 29-33: springs; or the rigid formulation) with the gap of
@@ -137,6 +146,97 @@ def wheel_height(x: np.ndarray, y: np.ndarray, centre_x: float, centre_y: float,
         0.0 if math.isinf(wheel.crown_radius) else (y - centre_y) ** 2 / (2 * wheel.crown_radius)
     )
     return (x - centre_x) ** 2 / (2 * wheel.radius) + across
+
+
+def tread_relief(
+    x: np.ndarray,
+    y: np.ndarray,
+    start: float,
+    centre_y: float,
+    circumference: float,
+    phase: float = 0.0,
+    groove_pitch: float | None = None,
+    groove_width: float = 0.0,
+    longitudinal_grooves: tuple[float, ...] = (),
+    longitudinal_width: float = 0.0,
+    height_map: np.ndarray | None = None,
+    map_spacing: tuple[float, float] | None = None,
+) -> np.ndarray:
+    """The tread-pattern relief over each road cell [m]: ``relief_e`` of the undeformed tread
+    surface, NaN where the tread has no rubber (a groove).
+
+    Road cell (x_e, y_e) is touched by tread coordinates ``s = (x_e - start + phase) mod C``
+    (C the circumference; rolling without slip) and ``y_t = y_e - Y``. Transverse grooves
+    (across the tread) of width w repeat along s every pitch p, rounded to a whole number of
+    pitches around the circumference (C / round(C / p)), the first starting at s = 0;
+    longitudinal grooves of width w_l are centred at the lateral positions given; a height map
+    (rows y_t centred on the wheel centre, columns s from 0, spacing (ds, dy); NaN: no rubber)
+    repeats along s with its own length (a pattern pitch, or the whole circumference) and is
+    read at the nearest sample; beyond its width the relief is 0.
+
+    Parameters
+    ----------
+    x : ndarray (nx,)
+        Road cell centres along the strip [m].
+    y : ndarray (ny,)
+        Road cell centres across the strip [m].
+    start : float
+        Wheel centre x at t = 0 [m] (tread coordinate s = phase touches there).
+    centre_y : float
+        Wheel centre Y [m].
+    circumference : float
+        Tread circumference 2 pi R [m] (the period along s).
+    phase : float
+        Tread coordinate s [m] at the wheel's contact point at t = 0.
+    groove_pitch : float, optional
+        Pitch of the transverse grooves along the circumference [m] (None: none).
+    groove_width : float
+        Width of the transverse grooves along s [m].
+    longitudinal_grooves : tuple of float
+        Lateral centres of the longitudinal grooves from the wheel centre [m].
+    longitudinal_width : float
+        Width of the longitudinal grooves [m].
+    height_map : ndarray (my, ms), optional
+        Relief [m] on the tread's grid (NaN: no rubber).
+    map_spacing : (float, float), optional
+        Sample spacing (ds, dy) of ``height_map`` [m].
+
+    Returns
+    -------
+    ndarray (ny, nx)
+        Relief [m] over each road cell (NaN: no rubber).
+    """
+    s = np.mod(np.asarray(x, float) - start + phase, circumference)[None, :]
+    yt = (np.asarray(y, float) - centre_y)[:, None]
+    relief = np.zeros((yt.size, s.size))
+    if height_map is not None:
+        hmap = np.asarray(height_map, float)
+        ds, dy = map_spacing
+        rows = np.rint(yt[:, 0] / dy + (hmap.shape[0] - 1) / 2).astype(int)
+        cols = np.rint(s[0] / ds).astype(int) % hmap.shape[1]
+        inside = (rows >= 0) & (rows < hmap.shape[0])
+        relief[inside] = hmap[rows[inside][:, None], cols[None, :]]
+    groove = np.zeros(relief.shape, bool)
+    if groove_pitch:
+        pitch = circumference / max(1, round(circumference / groove_pitch))
+        groove |= np.broadcast_to(np.mod(s, pitch) < groove_width, relief.shape)
+    for centre in longitudinal_grooves:
+        groove |= np.broadcast_to(np.abs(yt - centre) < longitudinal_width / 2, relief.shape)
+    relief[groove] = np.nan
+    return relief
+
+
+class _NoRubber:
+    """A spring law with no force on the elements without rubber (``mask``, strip-flat index):
+    force and stiffness zero there whatever the compression."""
+
+    def __init__(self, law: SpringLaw, mask: np.ndarray):
+        self.law, self.mask = law, np.asarray(mask, bool).ravel()
+
+    def evaluate(self, compression: np.ndarray, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        force, stiff = self.law.evaluate(compression, index)
+        off = self.mask[np.broadcast_to(index, np.shape(force))]
+        return np.where(off, 0.0, force), np.where(off, 0.0, stiff)
 
 
 def crop_kernel(kernel: np.ndarray, ny: int, nx: int) -> np.ndarray:
@@ -398,6 +498,7 @@ def roll(
     load_tolerance: float = 1e-9,
     progress: Callable[[int, int, str], None] | None = None,
     engine: bool = True,
+    relief: np.ndarray | None = None,
 ) -> RollingResult:
     """Roll ``wheel`` over a road strip for ``steps`` time steps of ``dt`` [s].
 
@@ -449,6 +550,10 @@ def roll(
         (rigid, or springs with :class:`~tyreroad.contact.interface.laws.SpringLaws`; windowed
         spectral history; windows up to ``rolling_engine.WINDOW_LIMIT`` elements); False: this
         readable reference loop.
+    relief : ndarray (ny, nx), optional
+        Tread-pattern relief over each road cell [m] (:func:`tread_relief`; > 0: the tread
+        surface recessed), NaN where the tread has no rubber (those elements never carry
+        force; springs formulation only).
 
     Returns
     -------
@@ -476,6 +581,24 @@ def roll(
         )
     if formulation == "springs" and law is None:
         raise InputError("the springs formulation needs spring laws", "give --springs")
+    relief = np.zeros(road.shape) if relief is None else np.asarray(relief, float)
+    if relief.shape != road.shape:
+        raise InputError(
+            f"the tread relief has shape {relief.shape}, the road strip {road.shape}",
+            "give the relief over the strip's cells (rolling.tread_relief)",
+        )
+    no_rubber = np.isnan(relief)
+    if no_rubber.any() and formulation == "rigid":
+        raise InputError(
+            "a tread pattern with grooves (elements without rubber) needs the springs formulation",
+            "set contact.formulation = 'springs', or give the grooves as a finite depth in "
+            "the relief map",
+        )
+    relief = np.where(no_rubber, 0.0, relief)
+    if no_rubber.any():
+        law_all, law = law, _NoRubber(law, no_rubber)
+    else:
+        law_all = law
     xe = (np.arange(nx) + 0.5) * a
     ye = (np.arange(ny) + 0.5) * a
     centre_y = float(ny * a / 2 if wheel.lateral is None else wheel.lateral)
@@ -491,7 +614,7 @@ def roll(
         comp = Compliance(crop_kernel(static_kernel, ny, width), (ny, width))
         cols = slice(first, first + width)
         h = wheel_height(xe[cols][None, :], ye[:, None], position(0), centre_y, wheel)
-        base = (z1[:, cols] - top - h).ravel()
+        base = (z1[:, cols] - top - relief[:, cols] - h).ravel()
         idx = _flat_index(ny, nx, first, width)
         return _solve_loaded(
             comp, base, law, idx, formulation, wheel.load, delta, tolerance, load_tolerance
@@ -535,18 +658,20 @@ def roll(
     if engine and not whole_strip:
         from tyreroad.contact.solver import rolling_engine
 
-        if rolling_engine.compiled_rolling_supports(law, formulation, history_kind, ny * window):
+        if rolling_engine.compiled_rolling_supports(
+            law_all, formulation, history_kind, ny * window
+        ):
             columns = np.array([first_column(n) for n in range(steps + 1)])
             for n in range(1, steps + 1):
                 check_inside(n, int(columns[n]))
             static = Compliance(crop_kernel(static_kernel, ny, window), (ny, window))
             fields = rolling_engine.roll_compiled(
-                g, crop_kernel(g[:1], ny, window), dt, z1, a, steps, law, formulation, window,
+                g, crop_kernel(g[:1], ny, window), dt, z1, a, steps, law_all, formulation, window,
                 frame_every, columns, np.array([position(n) for n in range(steps + 1)]),
                 centre_y, wheel.radius, wheel.crown_radius, wheel.load, wheel.approach,
                 wheel.wheel_mass, rest, delta0, static.matvec(rest.force),
                 lambda force, t: _check_edges(force, wheel, False, t), tolerance,
-                load_tolerance, progress,
+                load_tolerance, progress, relief=relief, no_rubber=no_rubber,
             )  # fmt: skip
             return RollingResult(
                 **fields, window_x=(np.arange(window) - window // 2) * a, y=ye - centre_y,
@@ -588,7 +713,7 @@ def roll(
         cols = slice(first, first + window)
         w_old = history.history(first)
         h = wheel_height(xe[cols][None, :], ye[:, None], position(n), centre_y, wheel)
-        base = (z1[:, cols] - top - h - w_old).ravel()  # b = base + delta
+        base = (z1[:, cols] - top - relief[:, cols] - h - w_old).ravel()  # b = base + delta
         idx = _flat_index(ny, nx, first, window)
         start = None
         if prev_state is not None and formulation == "springs":

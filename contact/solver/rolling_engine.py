@@ -214,6 +214,8 @@ def roll_compiled(
     progress: Callable[[int, int, str], None] | None = None,
     chunk: int = 256,
     dense_limit: int = 4096,
+    relief: np.ndarray | None = None,
+    no_rubber: np.ndarray | None = None,
 ) -> dict[str, np.ndarray | int]:
     """The rolling run of :func:`~tyreroad.contact.solver.rolling.roll` from its rest state, in
     compiled code (see the module docstring); ``roll`` builds its result from the fields.
@@ -277,6 +279,11 @@ def roll_compiled(
         Steps per compiled call (progress reports between calls).
     dense_limit : int
         Largest contact set the kept inverse may hold [elements].
+    relief : ndarray (ny, nx), optional
+        Tread-pattern relief over each road cell [m] (finite; the reference's, its NaN
+        replaced by 0).
+    no_rubber : ndarray (ny, nx) of bool, optional
+        Elements without rubber (springs: their law is zero, they never carry force).
 
     Returns
     -------
@@ -310,7 +317,13 @@ def roll_compiled(
 
     # the strip's laws stored column by column (the window's laws are then a slice)
     law_t = _RIGID_LAW if rigid else _transposed_law(law.arrays(), ny, nx)
-    z1_t = np.ascontiguousarray((z1 - top).T).ravel()
+    if no_rubber is not None and np.any(no_rubber):
+        if rigid:
+            raise ValueError("elements without rubber need the springs formulation")
+        law_t = _without_rubber(law_t, np.ascontiguousarray(np.asarray(no_rubber, bool).T).ravel())
+    # the relief is constant in time over a road cell: it joins the road's heights
+    lowered = z1 - top - (0.0 if relief is None else np.asarray(relief, float))
+    z1_t = np.ascontiguousarray(lowered.T).ravel()
 
     # the rest state (taken as having acted forever): its history is the separate term of
     # rest_kernel; the periodic history starts empty
@@ -420,6 +433,17 @@ def _transposed_law(arrays: tuple, ny: int, nx: int) -> tuple:
         )
 
     return (arrays[0],) + tuple(reorder(x) for x in arrays[1:])
+
+
+def _without_rubber(law_t: tuple, mask: np.ndarray) -> tuple:
+    """The law tuple with zero force and stiffness for the elements of ``mask`` (column
+    order): no rubber, no force at any compression."""
+    kind, comp, force, stiff, coef, end, f_end, k_end = law_t
+    force, stiff, coef = force.copy(), stiff.copy(), coef.copy()
+    f_end, k_end = f_end.copy(), k_end.copy()
+    for values in (force, stiff, coef, f_end, k_end):
+        values[mask] = 0.0
+    return kind, comp, force, stiff, coef, end, f_end, k_end
 
 
 def lag_cut(columns: np.ndarray, window: int, reach: int, ng: int) -> tuple[int, int]:

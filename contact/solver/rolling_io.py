@@ -24,6 +24,7 @@ from tyreroad.contact.solver.rolling import (
     resistance_coefficient,
     roll,
     steady_state_start,
+    tread_relief,
 )
 from tyreroad.errors import DatasetError, InputError
 from tyreroad.ncio import global_attrs, var_attrs
@@ -135,11 +136,86 @@ def compute_rolling(
     )
     steps = max(2, int(round(cfg.distance / cfg.speed * fs)))
     frame_every = int(round(fs / cfg.frame_rate)) if cfg.frame_rate > 0 else 0
+    relief = relief_from_config(cfg, (np.arange(nx) + 0.5) * a, (np.arange(ny) + 0.5) * a,
+                                wheel.lateral)  # fmt: skip
     result = roll(
-        g, dt, road, a, wheel, steps, law, formulation, cfg.window, frame_every, progress=progress
-    )
+        g, dt, road, a, wheel, steps, law, formulation, cfg.window, frame_every,
+        progress=progress, relief=relief,
+    )  # fmt: skip
     memory = memory_time(g, dt)
     return rolling_dataset(result, memory, cfg, inputs or {}, config_toml)
+
+
+def relief_from_config(
+    cfg: RollingConfig, x: np.ndarray, y: np.ndarray, centre_y: float
+) -> np.ndarray | None:
+    """The tread-pattern relief of ``[rolling]`` over the strip's cells [m]
+    (:func:`~tyreroad.contact.solver.rolling.tread_relief`; NaN: no rubber), or None without
+    one: transverse grooves (``groove_pitch``, ``groove_width``), longitudinal grooves
+    (``longitudinal_grooves``, ``longitudinal_groove_width``) and a height map
+    (``relief_file``: a .npy array with ``relief_spacing``, or a netCDF file with
+    ``relief(y, s)`` [m] on uniform coordinates ``s`` from 0 and ``y`` centred on the wheel),
+    all in the tread's coordinates (period: the circumference 2 pi ``radius``).
+
+    Parameters
+    ----------
+    cfg : RollingConfig
+        ``[rolling]``.
+    x, y : ndarray
+        Strip cell centres along and across [m].
+    centre_y : float
+        Wheel centre Y [m].
+
+    Raises
+    ------
+    InputError
+        A relief file that cannot be read, is not a 2-D map, or has non-uniform or off-centre
+        coordinates.
+    """
+    if not (cfg.groove_pitch or cfg.longitudinal_grooves or cfg.relief_file):
+        return None
+    height_map, spacing = None, None
+    if cfg.relief_file:
+        height_map, spacing = _read_relief(str(cfg.relief_file), cfg.relief_spacing)
+    return tread_relief(
+        x, y, cfg.start, centre_y, 2 * math.pi * cfg.radius, cfg.relief_phase,
+        cfg.groove_pitch, cfg.groove_width, tuple(cfg.longitudinal_grooves or ()),
+        cfg.longitudinal_groove_width, height_map, spacing,
+    )  # fmt: skip
+
+
+def _read_relief(path: str, spacing) -> tuple[np.ndarray, tuple[float, float]]:
+    """The relief map of ``rolling.relief_file`` and its spacing (ds, dy) [m]."""
+    fix = "give a 2-D map [m]: rows across the tread, columns along its circumference"
+    try:
+        if path.endswith(".npy"):
+            hmap = np.load(path, allow_pickle=False)
+            ds, dy = (float(v) for v in spacing)
+        else:
+            with xr.open_dataset(path) as ds_:
+                var = ds_["relief"].transpose("y", "s")
+                hmap = np.asarray(var.values, float)
+                s_c, y_c = np.asarray(var["s"], float), np.asarray(var["y"], float)
+            ds = float(np.mean(np.diff(s_c))) if s_c.size > 1 else 1.0
+            dy = float(np.mean(np.diff(y_c))) if y_c.size > 1 else 1.0
+            uniform = np.allclose(np.diff(s_c), ds, rtol=1e-6) and np.allclose(
+                np.diff(y_c), dy, rtol=1e-6
+            )
+            if not (uniform and abs(s_c[0]) < 1e-6 * ds and abs(np.mean(y_c)) < 0.5 * dy):
+                raise InputError(
+                    f"rolling.relief_file {path}: the coordinates s and y must be uniform, s "
+                    "from 0 and y centred on the wheel centre",
+                    "resample the map onto such a grid",
+                )
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"rolling.relief_file {path} cannot be read as a relief map ({exc})",
+                         fix) from None  # fmt: skip
+    hmap = np.asarray(hmap, float)
+    if hmap.ndim != 2 or hmap.size == 0:
+        raise InputError(f"rolling.relief_file {path} holds an array of shape {hmap.shape}", fix)
+    if not np.all(np.isfinite(hmap) | np.isnan(hmap)):
+        raise InputError(f"rolling.relief_file {path} holds infinite heights", fix)
+    return hmap, (ds, dy)
 
 
 def rolling_dataset(
