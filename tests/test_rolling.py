@@ -277,6 +277,47 @@ def test_lcp_solution_is_complementary_for_a_nonsymmetric_kernel():
     assert np.max(np.abs(force * gap)) < 1e-9 * np.max(force) * np.max(np.abs(b))
 
 
+def test_loaded_active_set_equals_newton_on_the_approach():
+    # the load as one more equation of the active set (loaded_lcp: delta in closed form on each
+    # closed set) against Newton on delta around complete LCP solves (the fallback), same
+    # non-symmetric kernel: the same complementary solution; the load to rounding (1e-12)
+    from tyreroad.contact.solver.moving_frame import _newton_on_delta, loaded_lcp
+
+    layer = zener_layer(1e-3)
+    k = doppler_kernel(layer, 5.0, 5e-4, (8, 10), oversampling=2)
+    iy, ix = np.divmod(np.arange(80), 10)
+    mat = k[iy[:, None] - iy[None, :] + 7, ix[:, None] - ix[None, :] + 9]
+    xi, y = (np.arange(10) - 4.5) * 5e-4, (np.arange(8) - 3.5) * 5e-4
+    profile = (xi[None, :] ** 2 / 0.1 + y[:, None] ** 2 / 0.1).ravel()
+    load = 1.0
+    force, closed, delta, _ = loaded_lcp(mat, profile, load, profile <= profile.min())
+    ref_force, ref_delta = _newton_on_delta(
+        lambda d, c: solve_lcp(mat, d - profile, c), mat, 1e-6, load, 1e-13
+    )
+    assert 4 < np.count_nonzero(closed) < 60
+    assert force.sum() == pytest.approx(load, rel=1e-12)
+    assert delta == pytest.approx(ref_delta, rel=1e-10)
+    np.testing.assert_allclose(force, ref_force, atol=1e-10 * force.max())
+
+
+def test_resistance_curve_does_not_depend_on_how_the_speeds_are_chained():
+    # one warm-started chain (serial) against two chains on dask threads, the speeds given out
+    # of order: the same coefficients to the solver's rounding (each solve converges to the same
+    # complementary solution whatever its start)
+    from tyreroad.contact.solver.moving_frame import resistance_curve
+
+    layer = zener_layer(1e-3)
+    speeds = np.array([3.0, 0.3, 1.0, 10.0])
+    serial = resistance_curve(layer, speeds, 0.05, 0.05, 5e-4, (8, 12), 3.0, workers=0)
+    chained = resistance_curve(layer, speeds, 0.05, 0.05, 5e-4, (8, 12), 3.0, workers=2)
+    single = [
+        steady_rolling(layer, v, 0.05, 0.05, 5e-4, (8, 12), load=3.0, oversampling=2).coefficient
+        for v in speeds
+    ]
+    np.testing.assert_allclose(serial, single, rtol=1e-9)
+    np.testing.assert_allclose(chained, single, rtol=1e-9)
+
+
 # --- the two methods agree ---------------------------------------------------------------------
 RIB_TAU = 2.5e-4  # [s] Zener relaxation time of the rib's tread (retardation 3 tau = 0.75 ms)
 
