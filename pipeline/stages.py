@@ -485,6 +485,24 @@ def road_hashes(config: Config) -> dict[str, str]:
     return {"road": str(load_road(road).attrs["sha256"])}
 
 
+def relief_hash(config: Config) -> dict[str, str]:
+    """sha256 of ``[rolling] relief_file`` (the tread-pattern height map) when one is given.
+
+    Parameters
+    ----------
+    config : Config
+        The whole config.
+
+    Returns
+    -------
+    dict of str to str
+        ``{"rolling.relief_file": sha256}``, or empty.
+    """
+    rolling = getattr(config, "rolling", None)
+    name = rolling.relief_file if rolling is not None else None
+    return file_hash(config, name, "rolling.relief_file")
+
+
 def history_hash(config: Config) -> dict[str, str]:
     """sha256 of ``[contact] history_file`` when the loading history comes from a file.
 
@@ -981,7 +999,7 @@ ROLLING = Stage(
     read=_read("tyreroad.contact.solver.rolling_io", "read_rolling"),
     upstream=("greens", "springs"),
     optional_upstream=("springs",),
-    hashes=(road_hashes,),
+    hashes=(road_hashes, relief_hash),
     figures=_figures("rolling_figures"),
     command=Command(
         "roll",
