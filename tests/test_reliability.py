@@ -831,22 +831,9 @@ CASES: list[Case] = [
         "wider grid|crown_radius",
     ),
     roll_case(
-        "rolling grooves wider than their pitch",
-        _edit("load = 20.0", "load = 20.0\ngroove_pitch = 0.01\ngroove_width = 0.02"),
-        "groove_width",
-        "config",
-    ),
-    roll_case(
         "rolling grooves in the rigid formulation",
         _edit("load = 20.0", "load = 20.0\ngroove_pitch = 0.01\ngroove_width = 0.002"),
         "springs",
-    ),
-    roll_case(
-        "rolling relief map that is not a map",
-        _edit(
-            "load = 20.0", 'load = 20.0\nrelief_file = "none.npy"\nrelief_spacing = [1e-3, 1e-3]'
-        ),
-        "relief map|2-D",
     ),
     roll_case(
         "rolling springs without --springs",

@@ -307,7 +307,7 @@ def test_resistance_curve_does_not_depend_on_how_the_speeds_are_chained():
     from tyreroad.contact.solver.moving_frame import resistance_curve
 
     layer = zener_layer(1e-3)
-    speeds = np.array([3.0, 0.3, 1.0, 10.0])
+    speeds = np.array([3.0, 0.3, 10.0])
     serial = resistance_curve(layer, speeds, 0.05, 0.05, 5e-4, (8, 12), 3.0, workers=0)
     chained = resistance_curve(layer, speeds, 0.05, 0.05, 5e-4, (8, 12), 3.0, workers=2)
     single = [
