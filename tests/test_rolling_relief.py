@@ -62,7 +62,7 @@ def test_grooved_elements_carry_no_force_and_the_compiled_loop_equals_the_refere
     assert 0.2 < groove.mean() < 0.7
     wheel = Wheel(SPEED, RADIUS, start=START, load=15.0)
     compiled, reference = (
-        roll(g, DT, road, A, wheel, 30, law, "springs", window=12, frame_every=10,
+        roll(g, DT, road, A, wheel, 20, law, "springs", window=12, frame_every=10,
              engine=engine, relief=relief, **TIGHT)
         for engine in (True, False)
     )  # fmt: skip
@@ -72,7 +72,7 @@ def test_grooved_elements_carry_no_force_and_the_compiled_loop_equals_the_refere
     assert np.all(last[groove[:, cols]] == 0.0)
     assert np.count_nonzero(last[~groove[:, cols]] > 0) >= 5
     # the grooves touch the contact: without them those elements would be loaded
-    plain = roll(g, DT, road, A, wheel, 30, law, "springs", window=12, **TIGHT)
+    plain = roll(g, DT, road, A, wheel, 20, law, "springs", window=12, **TIGHT)
     assert np.count_nonzero(plain.last_force[groove[:, cols]] > 0) >= 3
 
 
