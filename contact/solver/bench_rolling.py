@@ -13,13 +13,13 @@
   speeds (target < 10 s).
 
 Measured (2026-12, 2 cores shared with other jobs): block, the compiled loop with the coupled
-Newton and the lag-cut history (:mod:`~tyreroad.contact.solver.rolling_engine`) against the
-loop before (nested load Newton, full 144 x 40 history), alternated in one process, medians of
-5 runs, load average 8: 3,040 against 788 steps/s CPU time (1,170 against 307 wall); at load ~6
-5,500-5,770 steps/s CPU. Floor (coupled count) 11,500 steps/s, the history alone 13,900
-(J = 100 lags on an 80 x 40 grid). Earlier (the loop before): 1,130 steps/s wall at load ~3, the
-reference 167-284. Footprint window (reference loop, earlier measurement, load ~10): 0.24
-steps/s with ~2,500 elements in contact (the rigid per-step solve by conjugate gradients,
+Newton and the lag-cut history (:mod:`~tyreroad.contact.solver.rolling_engine`) against the loop
+before (nested load Newton, full 144 x 40 history), alternated in one process, medians of 5 runs:
+5,659 against 1,242 steps/s CPU time (2,813 against 620 wall) at load 8.5; 3,040 against 788 (1,170
+against 307 wall) in an earlier run at load 8. Floor (coupled count) 11,500 steps/s, the history
+alone 13,900 (J = 100 lags on an 80 x 40 grid). Earlier (the loop before): 1,130 steps/s wall at
+load ~3, the reference 167-284. Footprint window (reference loop, earlier measurement, load ~10):
+0.24 steps/s with ~2,500 elements in contact (the rigid per-step solve by conjugate gradients,
 repeated by the load's Newton; floor ~57 steps/s; peak memory 1 GB).
 Moving-frame curve of 20 speeds: 5.1 s against 52.5 s for the code before (alternated in one
 process, medians of 5, load average 5.5-8; coefficients equal to 7e-15): the LU solves on one

@@ -80,9 +80,9 @@ Speed (``tyreroad bench --only rolling``)
     Block case (20 x 20 window, ~34 elements in contact, Ng = 256 at 20 m/s), per step: the
     history 65 us CPU, ~4.5 coupled iterations of ~20 us. Before (the nested solve: ~3.5
     solves of ~2.3 springs iterations and a kept-inverse rebuild for each tangent, on the full
-    144 x 40 history) against after, alternated in one process, medians of 5, load 8: 788 ->
-    3,040 steps/s CPU (307 -> 1,170 wall); at load ~6 the new loop ran 5,500-5,770 steps/s
-    CPU over 1,536 steps. Floor (``bench_rolling.rolling_floor``) 11,500 steps/s: the history
+    144 x 40 history) against after, alternated in one process, medians of 5: 1,242 -> 5,659
+    steps/s CPU (620 -> 2,813 wall) at load 8.5; 788 -> 3,040 CPU (307 -> 1,170 wall) in an
+    earlier run at load 8. Floor (``bench_rolling.rolling_floor``) 11,500 steps/s: the history
     on the 80 x 40 grid 13,900, the solve ~70,000. Windows beyond :data:`WINDOW_LIMIT`
     elements are left to the reference (see :func:`compiled_rolling_supports`).
 
