@@ -65,7 +65,7 @@ import scipy.fft
 import scipy.linalg
 
 from tyreroad.errors import DatasetError, InputError, SolverError
-from tyreroad.threads import with_pinned_threads
+from tyreroad.threads import pinned, with_pinned_threads
 from tyreroad.tread_model import timedomain
 from tyreroad.tread_model.layer import plane_strain_modulus, surface_compliance
 from tyreroad.tread_model.love import element_influence
@@ -797,10 +797,13 @@ def resistance_curve(
         )
         for chain in chains
     ]  # fmt: skip
-    if workers:
-        parts = dask.compute(*tasks, scheduler=scheduler, num_workers=workers)
-    else:
-        parts = dask.compute(*tasks, scheduler="synchronous")
+    # one BLAS thread for the whole sweep: each solve pins its own too, and threads entering and
+    # leaving those limits concurrently then only ever restore this one
+    with pinned():
+        if workers:
+            parts = dask.compute(*tasks, scheduler=scheduler, num_workers=workers)
+        else:
+            parts = dask.compute(*tasks, scheduler="synchronous")
     out = np.empty(speeds.size)
     out[order] = np.concatenate(parts)
     return out
