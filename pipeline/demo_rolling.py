@@ -10,7 +10,8 @@ crown R_y = 80 mm at a prescribed approach of 0.32 mm (about 72 N, a contact of 
 road texture shows in the contact force: its spectrum is the excitation of the tyre (under a
 constant load the total force would be constant and the approach would fluctuate instead).
 
-The resistance on this road is reported with its standard error (:func:`block_standard_error`),
+The resistance on this road is reported with its standard error
+(:func:`~tyreroad.contact.solver.rolling_io.steady_standard_error`),
 and the report says when it is not distinguishable from zero, as it is here: on a rough road the
 resistance ``sum F (x_e - X) / R`` is dominated by the road's geometry (the pressure on the
 faces of the stones ahead of and behind the wheel centre; per step ~0.3 N against a mean of a
@@ -32,7 +33,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -198,6 +198,11 @@ def run_rolling_case(
 def summarise(ds: xr.Dataset) -> dict[str, float]:
     """The rolling case's numbers from its rolling.nc.
 
+    The steady means and spreads are :func:`~tyreroad.contact.solver.rolling_io.steady_summary`'s,
+    the resistance's standard error
+    :func:`~tyreroad.contact.solver.rolling_io.steady_standard_error`'s; the spectrum is of the
+    total force over the steady part.
+
     Parameters
     ----------
     ds : xr.Dataset
@@ -208,95 +213,43 @@ def summarise(ds: xr.Dataset) -> dict[str, float]:
     dict of str to float
         ``steady_time`` [s] (start of the steady part), ``steps``, ``force_mean`` and
         ``force_std`` [N], ``approach_mean`` [m], ``resistance_mean`` [N] and
-        ``resistance_stderr`` [N] (:func:`block_standard_error` over blocks of twice the
-        resistance's correlation time), ``coefficient`` [1] and ``coefficient_stderr`` [1] (the
+        ``resistance_stderr`` [N] (block averages over blocks of twice the resistance's
+        correlation time), ``coefficient`` [1] and ``coefficient_stderr`` [1] (the
         resistance's standard error over the mean force), ``active_mean`` (elements in
         contact), ``peak_frequency`` [Hz] (largest narrow-band PSD of the total force over the
         steady part, 0 Hz excluded),
         ``peak_band`` [Hz] and ``peak_level`` [dB re 1 N] (the strongest 1/3-octave band).
     """
-    from tyreroad.contact.solver.rolling_io import force_psd, third_octave_levels
+    from tyreroad.contact.solver.rolling_io import (
+        force_psd,
+        steady_mask,
+        steady_standard_error,
+        steady_summary,
+        third_octave_levels,
+    )
 
-    t = np.asarray(ds["time"].values, float)
-    steady = float(ds.attrs["steady_state_time"])
-    part = t >= steady
+    steady = steady_summary(ds)
+    part = steady_mask(ds["time"].values, steady["steady_state_time"])
     force = np.asarray(ds["total_force"].values, float)[part]
-    dt = float(ds.attrs["time_step"])
-    f, p = force_psd(force, dt)
+    f, p = force_psd(force, float(ds.attrs["time_step"]))
     centres, levels = third_octave_levels(f, p)
     best = int(np.argmax(levels))
-    resistance = np.asarray(ds["resistance_force"].values, float)[part]
-    stderr = block_standard_error(resistance, 2 * correlation_steps(resistance))
+    stderr = steady_standard_error(np.asarray(ds["resistance_force"].values, float)[part])
     return {
-        "steady_time": steady,
-        "steps": int(t.size),
-        "force_mean": float(np.mean(force)),
-        "force_std": float(np.std(force)),
-        "approach_mean": float(np.mean(np.asarray(ds["approach"].values, float)[part])),
-        "resistance_mean": float(np.mean(resistance)),
+        "steady_time": steady["steady_state_time"],
+        "steps": steady["steps"],
+        "force_mean": steady["mean_total_force"],
+        "force_std": steady["std_total_force"],
+        "approach_mean": steady["mean_approach"],
+        "resistance_mean": steady["mean_resistance_force"],
         "resistance_stderr": stderr,
         "coefficient": float(ds.attrs["rolling_resistance_coefficient"]),
-        "coefficient_stderr": stderr / abs(float(np.mean(force))),
-        "active_mean": float(np.mean(np.asarray(ds["active_elements"].values)[part])),
+        "coefficient_stderr": stderr / abs(steady["mean_total_force"]),
+        "active_mean": steady["mean_active_elements"],
         "peak_frequency": float(f[1:][np.argmax(p[1:])]),
         "peak_band": float(centres[best]),
         "peak_level": float(levels[best]),
     }
-
-
-def correlation_steps(x: np.ndarray) -> int:
-    """Steps until the autocorrelation of ``x`` (mean removed) first drops to zero or below.
-
-    Parameters
-    ----------
-    x : ndarray (n,)
-        A series (any unit).
-
-    Returns
-    -------
-    int
-        The first lag [steps] with autocorrelation <= 0 (at least 1; ``n`` when it stays
-        positive; 1 for a constant series).
-    """
-    d = np.asarray(x, float) - np.mean(x)
-    power = float(d @ d)
-    if power == 0.0:
-        return 1
-    lags = np.correlate(d, d, "full")[d.size - 1 :] / power
-    below = np.flatnonzero(lags <= 0.0)
-    return int(below[0]) if below.size else int(d.size)
-
-
-def block_standard_error(x: np.ndarray, block: int) -> float:
-    """Standard error of the mean of a correlated series by block averages (batch means).
-
-    The series is cut into ``nb = n // block`` consecutive blocks (the remainder at the end is
-    dropped; ``block`` is reduced so that at least 4 blocks remain, or 2 for n < 8) and the
-    standard error is ``std(block means, ddof=1) / sqrt(nb)``: for blocks longer than the
-    correlation time the block means are nearly independent. For a resistance whose mean over
-    a block is a boundary term (a stored energy difference over the block's length) the block
-    means are anti-correlated (their boundary terms telescope), so this errs on the large side.
-
-    Parameters
-    ----------
-    x : ndarray (n,)
-        The series (n >= 2).
-    block : int
-        Block length [steps].
-
-    Returns
-    -------
-    float
-        The standard error of ``mean(x)`` (unit of x).
-    """
-    x = np.asarray(x, float)
-    n = x.size
-    if n < 2:
-        raise ValueError(f"a standard error needs at least 2 values, got {n}")
-    block = max(1, min(int(block), n // (4 if n >= 8 else 2)))
-    blocks = n // block
-    means = x[: blocks * block].reshape(blocks, block).mean(axis=1)
-    return float(np.std(means, ddof=1) / math.sqrt(blocks))
 
 
 def report_section(case: dict[str, Any]) -> list[str]:

@@ -690,12 +690,13 @@ def _coord_for(key: str, values: list[Any]) -> tuple[str, xr.DataArray]:
     return name, xr.DataArray(array.reshape(len(values), -1), dims=dims, attrs=attrs)
 
 
-# The steady means a rolling sweep gathers: (sweep.nc name, rolling.nc time series).
+# The steady means a rolling sweep gathers (names of rolling_io.steady_summary), each from the
+# rolling.nc time series of the same name without ``mean_``.
 ROLLING_MEANS = (
-    ("mean_total_force", "total_force"),
-    ("mean_approach", "approach"),
-    ("mean_resistance_force", "resistance_force"),
-    ("mean_input_power", "input_power"),
+    "mean_total_force",
+    "mean_approach",
+    "mean_resistance_force",
+    "mean_input_power",
 )
 # The scalar attributes of rolling.nc a rolling sweep gathers as variables.
 ROLLING_SCALARS = ("rolling_resistance_coefficient", "steady_state_time")
@@ -706,9 +707,10 @@ def rolling_summary(ds: xr.Dataset) -> xr.Dataset:
 
     The resistance coefficient [1] and the steady-state start [s] are the dataset's own
     attributes; the steady means of total force [N], approach [m], resistance force [N] and
-    input power [W] average the steps at ``time >= steady_state_time``, the part the
-    coefficient is averaged over (:func:`tyreroad.contact.solver.rolling.resistance_coefficient`),
-    so ``coefficient = mean_resistance_force / mean_total_force``. Names, units and meanings
+    input power [W] are those of
+    :func:`~tyreroad.contact.solver.rolling_io.steady_summary` (the steps at
+    ``time >= steady_state_time``, the part the coefficient is averaged over), so
+    ``coefficient = mean_resistance_force / mean_total_force``. Names, units and meanings
     come from :data:`tyreroad.schema.ROLLING`.
 
     Parameters
@@ -721,6 +723,7 @@ def rolling_summary(ds: xr.Dataset) -> xr.Dataset:
     xr.Dataset
         Scalar variables, the attributes of ``ds`` (its per-step series are left out).
     """
+    from tyreroad.contact.solver.rolling_io import steady_summary
     from tyreroad.schema import ROLLING as SCHEMA
 
     variables = {v.name: v for v in SCHEMA.variables}
@@ -733,11 +736,11 @@ def rolling_summary(ds: xr.Dataset) -> xr.Dataset:
         data[name] = xr.DataArray(
             float(ds.attrs[name]), attrs={"units": units.rstrip("]"), "long_name": meaning}
         )
-    steady = ds["time"].values >= float(ds.attrs["steady_state_time"])
-    for name, series in ROLLING_MEANS:
-        declared = variables[series]
+    steady = steady_summary(ds)
+    for name in ROLLING_MEANS:
+        declared = variables[name.removeprefix("mean_")]
         data[name] = xr.DataArray(
-            float(np.mean(ds[series].values[steady])),
+            steady[name],
             attrs={
                 "units": declared.units,
                 "long_name": f"steady mean of the {declared.long_name}",

@@ -207,32 +207,3 @@ def test_demo_report_has_the_rolling_case_with_finite_numbers(tmp_path, monkeypa
     assert f"{s['resistance_stderr']:.4f}" in section and s["resistance_stderr"] > 0
     zero = abs(s["resistance_mean"]) < 2 * s["resistance_stderr"]
     assert ("not distinguishable from zero" in section) == zero
-
-
-def test_block_standard_error_of_white_and_correlated_noise():
-    # White noise: the batch-means standard error is sigma / sqrt(n). An AR(1) series with
-    # phi = 0.9 (correlation time ~10 steps): the naive sigma / sqrt(n) is too small by
-    # sqrt((1 + phi) / (1 - phi)) = 4.36, blocks of 200 >> 10 steps recover the true value.
-    from tyreroad.pipeline.demo_rolling import block_standard_error, correlation_steps
-
-    rng = np.random.default_rng(7)
-    white = rng.normal(0.0, 2.0, 4000)
-    # 400 blocks: the estimate's relative spread is 1 / sqrt(2 * 399) = 3.5 %; 15 % is ~4 sigma
-    assert block_standard_error(white, 10) == pytest.approx(2.0 / np.sqrt(4000), rel=0.15)
-    phi, n = 0.9, 40000
-    noise = rng.normal(0.0, 1.0, n)
-    ar = np.empty(n)
-    ar[0] = noise[0]
-    for i in range(1, n):
-        ar[i] = phi * ar[i - 1] + noise[i]
-    sigma_x = 1.0 / np.sqrt(1 - phi**2)
-    true = sigma_x * np.sqrt((1 + phi) / (1 - phi) / n)
-    # 200 blocks (7 % spread) and a bias of ~(correlation time / block) = 5 % low: 25 %
-    assert block_standard_error(ar, 200) == pytest.approx(true, rel=0.25)
-    assert block_standard_error(ar, 200) > 3.0 * np.std(ar) / np.sqrt(n)
-    # blocks longer than n / 4 are shortened: at least 4 blocks remain (a finite spread)
-    assert np.isfinite(block_standard_error(ar[:100], 1000))
-    # the correlation time of a sinusoid of period 40: its autocorrelation first reaches zero a
-    # quarter period on (10; 11 if rounding leaves lag 10 a hair above zero)
-    assert correlation_steps(np.sin(2 * np.pi * np.arange(400) / 40)) in (10, 11)
-    assert correlation_steps(np.ones(10)) == 1

@@ -1,6 +1,9 @@
 """The rolling stage at its edges: the ``[rolling]`` config section, rolling.nc (the time series,
-wheel-frame force maps and the steady-state resistance coefficient), and the force spectra
-(narrow-band PSD, 1/3-octave band levels in dB re 1 N).
+wheel-frame force maps and the steady-state resistance coefficient), the steady-state numbers of
+a rolling.nc (:func:`steady_summary`: means and spreads over the steady part; the block-average
+standard error of a steady mean, :func:`steady_standard_error`; the one place the demo's rolling
+case and the rolling sweeps take them from), and the force spectra (narrow-band PSD, 1/3-octave
+band levels in dB re 1 N).
 
 The physics is in :mod:`tyreroad.contact.solver.rolling` (road frame, time stepping) and
 :mod:`tyreroad.contact.solver.moving_frame` (wheel frame, Doppler, smooth roads).
@@ -340,6 +343,147 @@ def force_psd(force: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     return f, p
 
 
+# The per-step series of rolling.nc whose steady means and spreads :func:`steady_summary` gives.
+STEADY_SERIES = ("total_force", "approach", "resistance_force", "input_power", "active_elements")
+
+
+def steady_mask(time: np.ndarray, steady_time: float) -> np.ndarray:
+    """The steps of the steady part: ``time >= steady_time``, the steps the resistance
+    coefficient is averaged over (:func:`~tyreroad.contact.solver.rolling.resistance_coefficient`).
+
+    Parameters
+    ----------
+    time : ndarray (n,)
+        Times of the steps [s].
+    steady_time : float
+        Start of the steady part [s] (rolling.nc's ``steady_state_time``).
+
+    Returns
+    -------
+    ndarray of bool (n,)
+    """
+    return np.asarray(time, float) >= steady_time
+
+
+def correlation_steps(x: np.ndarray) -> int:
+    """Steps until the autocorrelation of ``x`` (mean removed) first drops to zero or below.
+
+    Direct sums (``numpy.correlate``, O(n^2)): exact to round-off at every lag, which decides the
+    step where the autocorrelation crosses zero.
+
+    Parameters
+    ----------
+    x : ndarray (n,)
+        A series (any unit).
+
+    Returns
+    -------
+    int
+        The first lag [steps] with autocorrelation <= 0 (at least 1; ``n`` when it stays
+        positive; 1 for a constant series).
+    """
+    d = np.asarray(x, float) - np.mean(x)
+    power = float(d @ d)
+    if power == 0.0:
+        return 1
+    lags = np.correlate(d, d, "full")[d.size - 1 :] / power
+    below = np.flatnonzero(lags <= 0.0)
+    return int(below[0]) if below.size else int(d.size)
+
+
+def block_standard_error(x: np.ndarray, block: int) -> float:
+    """Standard error of the mean of a correlated series by block averages (batch means).
+
+    The series is cut into ``nb = n // block`` consecutive blocks (the remainder at the end is
+    dropped; ``block`` is reduced so that at least 4 blocks remain, or 2 for n < 8) and the
+    standard error is ``std(block means, ddof=1) / sqrt(nb)``: for blocks longer than the
+    correlation time the block means are nearly independent. For a resistance whose mean over
+    a block is a boundary term (a stored energy difference over the block's length) the block
+    means are anti-correlated (their boundary terms telescope), so this errs on the large side.
+
+    Parameters
+    ----------
+    x : ndarray (n,)
+        The series (n >= 2).
+    block : int
+        Block length [steps].
+
+    Returns
+    -------
+    float
+        The standard error of ``mean(x)`` (unit of x).
+
+    Raises
+    ------
+    ValueError
+        Fewer than 2 values.
+    """
+    x = np.asarray(x, float)
+    n = x.size
+    if n < 2:
+        raise ValueError(f"a standard error needs at least 2 values, got {n}")
+    block = max(1, min(int(block), n // (4 if n >= 8 else 2)))
+    blocks = n // block
+    means = x[: blocks * block].reshape(blocks, block).mean(axis=1)
+    return float(np.std(means, ddof=1) / math.sqrt(blocks))
+
+
+def steady_standard_error(x: np.ndarray) -> float:
+    """Standard error of the steady mean of ``x``: :func:`block_standard_error` over blocks of
+    twice its correlation time (:func:`correlation_steps`), long enough for nearly independent
+    block means.
+
+    Parameters
+    ----------
+    x : ndarray (n,)
+        The steady part of a series (n >= 2; any unit).
+
+    Returns
+    -------
+    float
+        The standard error of ``mean(x)`` (unit of x).
+    """
+    return block_standard_error(x, 2 * correlation_steps(x))
+
+
+def steady_summary(ds: xr.Dataset) -> dict[str, float | int]:
+    """The steady-state numbers of one rolling.nc: where its steady part starts, and the mean and
+    standard deviation over it of every series of :data:`STEADY_SERIES` it holds.
+
+    The steady part is the steps at ``time >= steady_state_time`` (:func:`steady_mask`), the
+    part the dataset's ``rolling_resistance_coefficient`` is averaged over, so
+    ``mean_resistance_force / mean_total_force`` is that coefficient. Standard errors of a mean
+    need the series' correlation (O(n^2), :func:`steady_standard_error`) and are left to the
+    caller that reports one.
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A rolling dataset (the time series and the ``steady_state_time`` attribute [s]).
+
+    Returns
+    -------
+    dict
+        ``steady_state_time`` [s], ``steps`` (all), ``steady_steps``, and per series ``S``
+        ``mean_S`` and ``std_S`` (population standard deviation) in the series' unit (total
+        force [N], approach [m], resistance force [N], input power [W], active elements [1]).
+    """
+    time = np.asarray(ds["time"].values, float)
+    steady_time = float(ds.attrs["steady_state_time"])
+    part = steady_mask(time, steady_time)
+    out: dict[str, float | int] = {
+        "steady_state_time": steady_time,
+        "steps": int(time.size),
+        "steady_steps": int(np.count_nonzero(part)),
+    }
+    for name in STEADY_SERIES:
+        if name in ds:
+            values = np.asarray(ds[name].values)[part]
+            out[f"mean_{name}"] = float(np.mean(values))
+            out[f"std_{name}"] = float(np.std(values))
+    return out
+
+
 def third_octave_levels(frequency: np.ndarray, psd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """1/3-octave band levels [dB re 1 N] of a one-sided PSD.
 
@@ -434,12 +578,18 @@ def read_rolling(path) -> xr.Dataset:
 
 
 __all__ = [
+    "STEADY_SERIES",
     "RollingConfig",
+    "block_standard_error",
     "check_speed",
     "compute_rolling",
+    "correlation_steps",
     "dumps_toml",
     "force_psd",
     "read_rolling",
     "rolling_dataset",
+    "steady_mask",
+    "steady_standard_error",
+    "steady_summary",
     "third_octave_levels",
 ]
