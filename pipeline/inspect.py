@@ -70,11 +70,11 @@ def greens_numbers(ds: xr.Dataset) -> list[str]:
             f"h/a = {float(ds.attrs.get('thickness', np.nan)) / float(a):.3g})"
         )
     if "g" in ds and "time" in ds.dims:
+        from tyreroad.integrity import greens_time_step, static_sum
+
         t = ds["time"].values
-        fs = ds.attrs.get("sampling_frequency")
-        dt = 1.0 / float(fs) if fs else float(t[0])
-        summed = dt * ds["g"].sum("time").values
-        err = np.max(np.abs(summed - gs.values)) / np.max(np.abs(gs.values))
+        dt = greens_time_step(ds)
+        err = np.max(np.abs(static_sum(ds) - gs.values)) / np.max(np.abs(gs.values))
         lines.append(f"static sum check max|dt*sum(g) - g_static| / max|g_static| = {err:.2e}")
         tail = float(np.abs(ds["g"].isel(time=-1)).max() / np.abs(ds["g"]).max())
         lines.append(f"last sample / peak of |g| = {tail:.2e} (decay within the record)")

@@ -117,3 +117,37 @@ def test_a_reference_without_stiffness_reads_back(tmp_path):
     assert np.all(np.isnan(ds["contact_stiffness"].values))
     back = read_reference(write_dataset(ds, tmp_path / "reference.nc"))
     np.testing.assert_array_equal(back["total_force"].values, ds["total_force"].values)
+
+
+def test_static_sum_telescopes_to_the_step_response_at_the_record_end():
+    # g[j] dt = s((j+1) dt) - s(j dt) with s(t) = (1 - exp(-t/tau)) g_static: dt * sum_j g[j]
+    # telescopes to s(Ng dt) = (1 - exp(-Ng dt / tau)) g_static exactly (round-off: 1e-14).
+    # The same dt comes from the sampling_frequency attribute or from time[0] = dt.
+    import xarray as xr
+
+    from tyreroad.integrity import greens_problems, greens_time_step, static_sum
+
+    static = element_influence(A * np.arange(-3, 4), A * np.arange(-3, 4), A, 25e6, 0.48)
+    ng, tau = 16, 4 * DT
+    s = 1.0 - np.exp(-DT * np.arange(ng + 1) / tau)
+    g = (np.diff(s) / DT)[:, None, None] * static[None]
+    ds = xr.Dataset(
+        {
+            "g": (("time", "offset_y", "offset_x"), g),
+            "g_static": (("offset_y", "offset_x"), static),
+        },
+        coords={"time": DT * np.arange(1, ng + 1)},
+        attrs={"sampling_frequency": 1.0 / DT},
+    )
+    expected = (1.0 - np.exp(-ng * DT / tau)) * static
+    np.testing.assert_allclose(static_sum(ds), expected, rtol=1e-14)
+    bare = ds.copy()
+    bare.attrs = {}
+    assert greens_time_step(bare) == pytest.approx(DT, rel=1e-15)
+    np.testing.assert_allclose(static_sum(bare), expected, rtol=1e-14)
+    assert static_sum(ds.drop_vars("g")) is None  # a static-only file
+    # the record ends at exp(-4) = 1.8 % short of g_static: within the 5 % of the check; a
+    # g_static rescaled by 10 % is not
+    assert greens_problems(ds) == []
+    ds["g_static"] = 1.1 * ds["g_static"]
+    assert any("misses g_static" in p for p in greens_problems(ds))

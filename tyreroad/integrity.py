@@ -70,6 +70,52 @@ def _finite(ds: xr.Dataset, names) -> list[str]:
     return out
 
 
+def _finite_along(
+    ds: xr.Dataset, dims: tuple[str, ...], skip: tuple[str, ...] = (), coordinates: bool = True
+) -> list[str]:
+    """:func:`_finite` of every variable of ``ds`` that spans one of ``dims`` (the per-step or
+    per-map values of a result dataset), except those in ``skip``; ``coordinates=False`` looks
+    at the data variables only."""
+    names = ds.variables if coordinates else ds.data_vars
+    return _finite(ds, [n for n in names if set(dims) & set(ds[n].dims) and n not in skip])
+
+
+def static_sum(ds: xr.Dataset) -> np.ndarray | None:
+    """The static sum ``dt * sum_j g[j]`` [m N-1] of a greens dataset (paper eqs. 13-14 with
+    0-based g: it equals ``g_static`` once the response has decayed within the record); None for
+    a static-only file (no time records).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A greens dataset (dt from :func:`greens_time_step`).
+
+    Returns
+    -------
+    ndarray (offset_y, offset_x) or None
+    """
+    if "g" not in ds or "time" not in ds["g"].dims:
+        return None
+    return greens_time_step(ds) * np.asarray(ds["g"].sum("time").values, dtype=float)
+
+
+def greens_time_step(ds: xr.Dataset) -> float:
+    """The time step dt [s] of a greens dataset's records: ``1 / sampling_frequency`` (its
+    attribute), else the first time of the records (``time = (j + 1) dt``).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A greens dataset with time records.
+
+    Returns
+    -------
+    float
+    """
+    fs = ds.attrs.get("sampling_frequency")
+    return 1.0 / float(fs) if fs else float(ds["time"].values[0])
+
+
 def greens_problems(ds: xr.Dataset) -> list[str]:
     """The integrity problems of a greens dataset (empty: it passes).
 
@@ -86,11 +132,8 @@ def greens_problems(ds: xr.Dataset) -> list[str]:
     self_term = float(gs[cy, cx])
     if not self_term > 0:
         return [f"the self term g_static(0, 0) = {self_term:.4g} m/N is not positive"]
-    if "g" in ds and "time" in ds["g"].dims:
-        fs = ds.attrs.get("sampling_frequency")
-        t = ds["time"].values
-        dt = 1.0 / float(fs) if fs else float(t[0])
-        summed = dt * np.asarray(ds["g"].sum("time").values, dtype=float)
+    summed = static_sum(ds)
+    if summed is not None:
         miss = float(np.max(np.abs(summed - gs))) / self_term
         if not miss <= STATIC_SUM_TOLERANCE:
             out.append(
@@ -178,8 +221,7 @@ def contact_problems(ds: xr.Dataset) -> list[str]:
     """
     if "case" in ds.dims:
         return []
-    names = [n for n in ds.data_vars if "step" in ds[n].dims or "time" in ds[n].dims]
-    return _finite(ds, names)
+    return _finite_along(ds, ("step", "time"), coordinates=False)
 
 
 def rolling_problems(ds: xr.Dataset) -> list[str]:
@@ -195,8 +237,7 @@ def rolling_problems(ds: xr.Dataset) -> list[str]:
     list of str
         One sentence per problem.
     """
-    names = [n for n in ds.variables if {"time", "frame"} & set(ds[n].dims)]
-    return _finite(ds, names)
+    return _finite_along(ds, ("time", "frame"))
 
 
 def reference_problems(ds: xr.Dataset) -> list[str]:
@@ -212,12 +253,7 @@ def reference_problems(ds: xr.Dataset) -> list[str]:
     list of str
         One sentence per problem.
     """
-    names = [
-        n
-        for n in ds.variables
-        if {"step", "map_load"} & set(ds[n].dims) and n != "contact_stiffness"
-    ]
-    out = _finite(ds, names)
+    out = _finite_along(ds, ("step", "map_load"), skip=("contact_stiffness",))
     if "contact_stiffness" in ds and np.any(np.isinf(ds["contact_stiffness"].values)):
         out.append("contact_stiffness holds inf value(s)")
     if out:
