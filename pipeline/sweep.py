@@ -7,11 +7,14 @@ A ``[sweep]`` table names dotted config keys with a list of values each::
     mode = "product"          # every combination; "zip" pairs the i-th values
     names = ["A", "B", ...]   # optional case labels
 
-Each case is an ordinary run through the same content-addressed cache, so cases that share the
-tread, grid and sampling share one greens.nc: the distinct Green's functions are computed first
-(one task each) and the cases wait for theirs. Results come back as contact datasets and are
-combined into one ``sweep.nc`` along a ``case`` dimension with the swept values as coordinates. A
-failing case is reported and the finished ones are kept.
+Each case is an ordinary run through the same content-addressed cache, so cases whose inputs to a
+stage are the same (the same cache key) share that stage's dataset: cases that share the tread,
+grid and sampling share one greens.nc, cases that differ only in ``[contact]`` one springs.nc, a
+rolling sweep over ``rolling.speed`` one contact.nc. On a cluster every distinct stage key is one
+task of the dask graph (it waits for the tasks of its upstream keys), and each case waits for
+the tasks of its stages, so no dataset is computed twice however the cases are scheduled. Results
+come back as contact datasets and are combined into one ``sweep.nc`` along a ``case`` dimension
+with the swept values as coordinates. A failing case is reported and the finished ones are kept.
 
 A config with ``[rolling]`` (whose keys may then be swept too, e.g. ``"rolling.speed"``) makes
 every case roll the wheel: ``sweep.nc`` then holds, along ``case``, the scalar summaries of each
@@ -58,7 +61,6 @@ from tyreroad.progress import ProgressCallback
 
 SWEEPABLE = ("tread", "grid", "greens", "road", "springs", "contact", "rolling")
 OPTIONAL = ("rolling",)  # sweepable sections a config may lack (None in Config)
-SHARED = "greens"  # the stage many cases share: computed first, one task per distinct key
 TARGET = "contact"  # the stage whose datasets are combined along ``case`` (without [rolling])
 ROLLING = "rolling"  # ... and with [rolling]: the scalar summaries of its rolling.nc
 CONNECT_TIMEOUT = 5.0  # [s] an unreachable scheduler fails after this long
@@ -343,9 +345,9 @@ def check_budget(
 ) -> list[SweepCase]:
     """Refuse a sweep past the budget before any case runs: every case's stages (each case is
     estimated from its own config, so a swept key that scales the work is seen at its largest),
-    memory x ``workers``; and the whole sweep's time, the cases' estimates summed (one shared
-    Green's function set counted once, CASE_SECONDS per case besides) over the workers running
-    at once.
+    memory x ``workers``; and the whole sweep's time, the cases' estimates summed (a stage's
+    dataset that cases share, the same cache key, counted once; CASE_SECONDS per case besides)
+    over the workers running at once.
 
     Parameters
     ----------
@@ -380,12 +382,16 @@ def check_budget(
             enforce(estimates, limits, max(workers, 1))
         except ConfigError as err:
             raise ConfigError(f"sweep case {case.name}: {err.problem}", err.fix) from None
+        try:
+            keys = stage_keys(case.config, stages)
+        except TyreroadError:  # a missing input file: the case reports it when it runs
+            keys = {}
         for est in estimates:
-            if est.stage == SHARED:
-                key = case.config.section_toml(*stages[SHARED].sections)
-                if key in shared:
+            if est.stage in keys:
+                shared_key = (est.stage, keys[est.stage][0])
+                if shared_key in shared:
                     continue
-                shared.add(key)
+                shared.add(shared_key)
             total += est.seconds
     seconds = total / max(workers, 1)
     if seconds > limits.time:
@@ -399,17 +405,37 @@ def check_budget(
 
 
 # --- tasks (run on the workers) --------------------------------------------------------------
-def _greens_task(config: Config, cache_dir: str, stages: Registry) -> str:
-    """Compute (or find) one Green's function set in the shared cache; return what happened."""
-    key, toml, inputs = stage_keys(config, stages)[SHARED]
+def _stage_task(
+    name: str,
+    config: Config,
+    cache_dir: str,
+    stages: Registry,
+    key: str,
+    toml: str,
+    inputs: dict[str, str],
+    upstream_keys: dict[str, str],
+    *_after: Any,
+) -> dict[str, Any]:
+    """Compute (or find) the dataset of stage ``name`` under ``key`` in the shared cache, its
+    upstream datasets taken from there (their tasks, ``_after``, ran first); what happened."""
     cache = Cache(cache_dir)
-    if cache.lookup(SHARED, key) is None:
-        start = time.perf_counter()
-        ds = run_stage(stages[SHARED], config, {})
-        seconds = time.perf_counter() - start
-        cache.store(SHARED, key, ds, toml, inputs)
-        return f"computed ({seconds:.1f} s)"
-    return "cached"
+    if cache.lookup(name, key) is not None:
+        return {"status": "cached", "seconds": 0.0}
+    upstream = {}
+    for up, up_key in upstream_keys.items():
+        entry = cache.lookup(up, up_key)
+        if entry is None:
+            raise InputError(
+                f"the {up} dataset (key {up_key[:12]}) that {name} needs is not in the cache "
+                f"{cache_dir} after its task",
+                "give every worker the same cache folder (a shared disk), then run again",
+            )
+        upstream[up] = stages[up].read(entry)
+    start = time.perf_counter()
+    ds = run_stage(stages[name], config, upstream)
+    seconds = time.perf_counter() - start
+    cache.store(name, key, ds, toml, inputs)
+    return {"status": "computed", "seconds": seconds}
 
 
 def _case_task(
@@ -639,41 +665,64 @@ def run_cases(
     from distributed import as_completed
 
     client = pool.client()
-    greens_futures: dict[str, Any] = {}
-    case_futures = {}
+    # One task per distinct (stage, cache key), submitted after the tasks of its upstream keys;
+    # the case that first needs a key owns its result in the case's statuses (as in a serial
+    # sweep, where the first case computes a dataset and the others find it cached).
+    where = hashlib.sha256(str(cache_dir).encode()).hexdigest()[:8]  # same key, other cache
+    stage_futures: dict[tuple[str, str], Any] = {}
+    owners: dict[tuple[str, str], str] = {}
+    case_futures: dict[Any, tuple[str, dict[str, str]]] = {}
     for case in cases:
-        dep = None
+        deps: list[Any] = []
+        case_keys: dict[str, str] = {}
         if use_cache:
             try:
-                key = stage_keys(case.config, stages)[SHARED][0]
+                keys = stage_keys(case.config, stages)
             except TyreroadError as exc:
                 finish(case.name, None, exc)
                 continue
-            if key not in greens_futures:
-                greens_futures[key] = client.submit(
-                    _greens_task,
-                    case.config,
-                    str(cache_dir),
-                    stages,
-                    key=f"greens-{key}",
-                    pure=False,
-                )
-            dep = greens_futures[key]
+            for name, (key, toml, inputs) in keys.items():
+                task = (name, key)
+                if task not in stage_futures:
+                    upstream = {u: keys[u][0] for u in stages[name].upstream}
+                    after = [stage_futures[(u, k)] for u, k in upstream.items()]
+                    stage_futures[task] = client.submit(
+                        _stage_task,
+                        name,
+                        case.config,
+                        str(cache_dir),
+                        stages,
+                        key,
+                        toml,
+                        inputs,
+                        upstream,
+                        *after,
+                        key=f"{name}-{key}-{where}",
+                    )
+                    owners[task] = case.name
+                deps.append(stage_futures[task])
+                case_keys[name] = key
         future = client.submit(
-            _case_task, case.config, str(cache_dir), use_cache, stages, dep, pure=False
+            _case_task, case.config, str(cache_dir), use_cache, stages, deps, pure=False
         )
-        case_futures[future] = case.name
-    greens_names = {f: k for k, f in greens_futures.items()}
-    for future in as_completed([*greens_futures.values(), *case_futures]):
-        if future in greens_names:
-            if future.status != "error":  # a failure is reported by the cases that need it
-                log(f"greens {greens_names[future][:12]}: {future.result()}")
-            continue
-        name = case_futures[future]
-        if future.status == "error":
+        case_futures[future] = (case.name, case_keys)
+    for future in as_completed(list(case_futures)):
+        name, case_keys = case_futures[future]
+        if future.status == "error":  # a failed stage task fails the cases that need it
             finish(name, None, future.exception())
-        else:
-            finish(name, future.result(), None)
+            continue
+        outcome = future.result()
+        for stage, key in case_keys.items():
+            task = stage_futures[(stage, key)]
+            if owners[(stage, key)] == name and stage in outcome["stages"]:
+                ran = task.result()
+                if ran["status"] == "computed":
+                    outcome["stages"][stage] = {
+                        "status": "computed",
+                        "seconds": round(ran["seconds"], 3),
+                        "key": key,
+                    }
+        finish(name, outcome, None)
     return done, failed
 
 

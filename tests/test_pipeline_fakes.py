@@ -23,7 +23,7 @@ from tyreroad.errors import SolverError
 from tyreroad.ncio import global_attrs, sha256_file, write_dataset
 from tyreroad.pipeline.config import Config
 from tyreroad.pipeline.stages import REGISTRY, modulus_table_hash
-from tyreroad.schema import CONTACT, GREENS, SCHEMAS, SPRINGS
+from tyreroad.schema import CONTACT, GREENS, ROLLING, SCHEMAS, SPRINGS
 from tyreroad.tread_model.love import rectangle_displacement
 
 CALLS: Counter = Counter()
@@ -171,6 +171,47 @@ def fake_contact(greens: xr.Dataset, springs: xr.Dataset, cfg: Config, progress=
     return ds
 
 
+def fake_rolling(greens: xr.Dataset, springs: xr.Dataset | None, cfg: Config, progress=None):
+    """A wheel at constant load settling exponentially into a Winkler bed, 16 steps, with a
+    resistance proportional to the speed: cheap, deterministic, a different result per speed."""
+    _record("rolling")
+    w = cfg.rolling
+    dt = 1.0 / cfg.greens.sampling_frequency
+    t = dt * np.arange(16)
+    load = w.load if w.load is not None else 10.0
+    force = np.full(t.size, load)
+    resistance = 1e-4 * w.speed * force
+    ny, nx = (springs.sizes["y"], springs.sizes["x"]) if springs is not None else (2, 2)
+    a = cfg.grid.element_size
+    ds = xr.Dataset(
+        {
+            "wheel_position": ROLLING.variable("wheel_position", w.start + w.speed * t),
+            "approach": ROLLING.variable("approach", 1e-4 * (1.0 - np.exp(-t / (2 * dt)))),
+            "total_force": ROLLING.variable("total_force", force),
+            "resistance_force": ROLLING.variable("resistance_force", resistance),
+            "input_power": ROLLING.variable("input_power", w.speed * resistance),
+            "active_elements": ROLLING.variable("active_elements", np.full(t.size, 4, np.int32)),
+            "element_force": ROLLING.variable("element_force", np.zeros((1, ny, nx))),
+        },
+        coords={
+            "time": ROLLING.variable("time", t),
+            "x": ROLLING.variable("x", a * (np.arange(nx) - nx // 2)),
+            "y": ROLLING.variable("y", a * (np.arange(ny) - ny // 2)),
+        },
+    )
+    ds.attrs = global_attrs("rolling", cfg.section_toml("rolling"))
+    ds.attrs.update(
+        rolling_resistance_coefficient=1e-4 * w.speed,
+        steady_state_time=float(t[8]),
+        speed=w.speed,
+        radius=w.radius,
+        crown_radius=w.crown_radius,
+        formulation=cfg.contact.formulation,
+        time_step=dt,
+    )
+    return ds
+
+
 def fake_road_hashes(cfg: Config) -> dict[str, str]:
     return {"road": sha256_file(cfg.resolve(cfg.road.file))} if cfg.road.file else {}
 
@@ -206,6 +247,7 @@ FAKE_STAGES = (
         figures=_springs_figures_without_road,
     )
     .replace("contact", compute=fake_contact)
+    .replace("rolling", compute=fake_rolling, figures=None)
 )
 
 
@@ -220,16 +262,24 @@ def main(argv: list[str]) -> None:
 
 # --- the fakes themselves must keep the schema, or the tests built on them prove nothing ------
 def test_fake_datasets_follow_the_schema(tmp_path):
+    from tyreroad.contact.config import RollingConfig
     from tyreroad.contact.interface.springs import read_springs
     from tyreroad.contact.solver.dataset import check_compatible, read_contact
+    from tyreroad.contact.solver.rolling_io import read_rolling
     from tyreroad.tread_model.greens import read_greens
 
     cfg = Config()
     g = fake_greens(cfg)
     s = fake_springs(cfg)
     c = fake_contact(g, s, cfg)
-    readers = {"greens": read_greens, "springs": read_springs, "contact": read_contact}
-    for kind, ds in (("greens", g), ("springs", s), ("contact", c)):
+    r = fake_rolling(g, s, Config(rolling=RollingConfig()))
+    readers = {
+        "greens": read_greens,
+        "springs": read_springs,
+        "contact": read_contact,
+        "rolling": read_rolling,
+    }
+    for kind, ds in (("greens", g), ("springs", s), ("contact", c), ("rolling", r)):
         write_dataset(ds, tmp_path / f"{kind}.nc")  # raises on missing units/long_name
         # the real readers check variables, dims, units and attributes against the schema
         back = readers[kind](tmp_path / f"{kind}.nc")

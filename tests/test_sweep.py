@@ -3,6 +3,7 @@ a failing case kept apart, an unreachable scheduler."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 
@@ -42,6 +43,41 @@ def _sweep(config, out, cache, **options):
 def _config(tmp_path, text=SWEEP):
     (tmp_path / "sweep.toml").write_text(text)
     return load_config(tmp_path / "sweep.toml")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """One local 2-worker dask cluster for this module's cluster tests (starting one costs
+    5-10 s on the shared machine); the workers cannot import the test folder, so the stand-in
+    stages are shipped to them by value."""
+    cloudpickle.register_pickle_by_value(fakes)
+    try:
+        with sweep_mod.Workers(workers=2) as pool:
+            yield pool
+    finally:
+        cloudpickle.unregister_pickle_by_value(fakes)
+
+
+@contextlib.contextmanager
+def _worker_env(pool, **env):
+    """Environment variables set in the cluster's worker processes for a block (the stand-in
+    stages read them there: a failing case, the call log)."""
+
+    def set_env(values):  # a local function: cloudpickle ships it by value
+        import os
+
+        for name, value in values.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+    client = pool.client()
+    client.run(set_env, env)
+    try:
+        yield
+    finally:
+        client.run(set_env, dict.fromkeys(env))
 
 
 def test_product_and_zip(tmp_path):
@@ -157,20 +193,15 @@ def test_grids_that_differ_keep_only_the_totals(tmp_path):
     assert ds["grid_elements"].shape == (2, 2)
 
 
-def test_local_dask_cluster_matches_serial(tmp_path):
-    # The workers cannot import the test folder: ship the stand-in stages by value.
-    cloudpickle.register_pickle_by_value(fakes)
-    try:
-        progress = []
-        dask = _sweep(
-            _config(tmp_path),
-            tmp_path / "dask",
-            tmp_path / "cache-dask",
-            workers=2,
-            progress=lambda d, t, m: progress.append((d, t)),
-        )
-    finally:
-        cloudpickle.unregister_pickle_by_value(fakes)
+def test_local_dask_cluster_matches_serial(tmp_path, cluster):
+    progress = []
+    dask = _sweep(
+        _config(tmp_path),
+        tmp_path / "dask",
+        tmp_path / "cache-dask",
+        workers=cluster,
+        progress=lambda d, t, m: progress.append((d, t)),
+    )
     serial = _sweep(
         _config(tmp_path),
         tmp_path / "serial",
@@ -184,6 +215,41 @@ def test_local_dask_cluster_matches_serial(tmp_path):
     assert progress[-1] == (3, 3)
     # One greens entry for the three cases, computed once by its own task.
     assert len(list((tmp_path / "cache-dask" / "greens").glob("*.json"))) == 1
+
+
+def test_cluster_computes_each_shared_stage_once(tmp_path, cluster):
+    # Every distinct (stage, cache key) is one task of the dask graph: on 2 workers, a rolling
+    # sweep over rolling.speed (a key greens, springs and contact do not read) computes each of
+    # those once, however the cases are scheduled (before, each case ran its own stages, and
+    # two cases running at once both computed the springs.nc and contact.nc they shared).
+    # Calls are counted in the worker processes through a log file.
+    from collections import Counter
+
+    log = tmp_path / "calls.log"
+    text = SWEEP.replace("[sweep]", "[rolling]\nspeed = 10.0\nload = 10.0\n[sweep]").replace(
+        '"road.origin" = [[0.0, 0.0], [0.025, 0.0], [0.0, 0.025]]',
+        '"rolling.speed" = [5.0, 10.0, 15.0]',
+    )
+    with _worker_env(cluster, TYREROAD_FAKE_LOG=str(log)):
+        run = _sweep(_config(tmp_path, text), tmp_path / "out", tmp_path / "cache", workers=cluster)
+    assert Counter(log.read_text().split()) == {
+        "greens": 1,
+        "springs": 1,
+        "contact": 1,
+        "rolling": 3,
+    }
+    assert run["cases"] == ["A", "B", "C"] and not run["failed"]
+    # the statuses read as a serial sweep's: the first case computed what the others share
+    status = {
+        n: {s: v["status"] for s, v in r["stages"].items()} for n, r in run["results"].items()
+    }
+    shared = ("greens", "springs", "contact")
+    assert all(status["A"][s] == "computed" for s in shared), status
+    assert all(status[n][s] == "cached" for n in "BC" for s in shared), status
+    assert all(status[n]["rolling"] == "computed" for n in "ABC"), status
+    # each speed's own result came back (the stand-in's coefficient is 1e-4 x speed)
+    rolled = xr.open_dataset(run["dataset"]).load()
+    np.testing.assert_allclose(rolled["rolling_resistance_coefficient"], [5e-4, 1e-3, 1.5e-3])
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
@@ -201,18 +267,9 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, monkeypatch):
     assert time.monotonic() - start < 15  # the connect timeout, not dask's default of 30 s
 
 
-def test_failing_case_on_the_cluster(tmp_path, monkeypatch):
-    monkeypatch.setenv("TYREROAD_FAKE_FAIL", "0.025")  # inherited by the worker processes
-    cloudpickle.register_pickle_by_value(fakes)
-    try:
-        summary = _sweep(
-            _config(tmp_path),
-            tmp_path / "out",
-            tmp_path / "cache",
-            workers=2,
-        )
-    finally:
-        cloudpickle.unregister_pickle_by_value(fakes)
+def test_failing_case_on_the_cluster(tmp_path, cluster):
+    with _worker_env(cluster, TYREROAD_FAKE_FAIL="0.025"):  # case B's origin
+        summary = _sweep(_config(tmp_path), tmp_path / "out", tmp_path / "cache", workers=cluster)
     assert list(summary["failed"]) == ["B"] and "fake solver failure" in summary["failed"]["B"]
     assert sorted(summary["cases"]) == ["A", "C"]
 
@@ -240,3 +297,40 @@ def test_warm_sweep_reads_nothing_and_rewrites_nothing(tmp_path, monkeypatch):
     entry.write_bytes(entry.read_bytes()[:-10])
     third = sweep(0)
     assert dict(fakes.CALLS) == {"contact": 1} and third["dataset"].stat().st_mtime_ns != stamp
+
+
+def test_sweep_time_counts_each_shared_stage_once(tmp_path):
+    # The sweep's time estimate sums each distinct (stage, key) once, as the sweep computes it:
+    # a rolling sweep over 3 speeds costs greens + springs + contact once and the rolling
+    # stage three times (plus CASE_SECONDS per case). The budget is refused just below that
+    # total and accepted just above it (1e-9 either side: the same numbers summed in another
+    # order; counting springs and contact per case would add ~0.9 % here).
+    from tyreroad.limits import stage_estimates
+    from tyreroad.pipeline.stages import REGISTRY
+
+    text = (
+        SWEEP.replace(
+            "[sweep]",
+            "[rolling]\nspeed = 10.0\nload = 10.0\nstart = 0.02\ndistance = 0.01\n[sweep]",
+        )
+        .replace("elements = [4, 4]", "elements = [40, 4]")
+        .replace(
+            '"road.origin" = [[0.0, 0.0], [0.025, 0.0], [0.0, 0.025]]',
+            '"rolling.speed" = [5.0, 10.0, 15.0]',
+        )
+    )
+    config = _config(tmp_path, text)
+    cases = expand_sweep(config)
+    per_case = [
+        {
+            e.stage: e.seconds
+            for e in stage_estimates(c.config, [s.name for s in REGISTRY.plan(c.config)])
+        }
+        for c in cases
+    ]
+    assert set(per_case[0]) == {"greens", "springs", "contact", "rolling"}
+    once = sum(per_case[0][s] for s in ("greens", "springs", "contact"))
+    total = sweep_mod.CASE_SECONDS * 3 + once + sum(p["rolling"] for p in per_case)
+    assert len(sweep_mod.check_budget(config, time_limit=(1 + 1e-9) * total)) == 3
+    with pytest.raises(ConfigError, match="would take"):
+        sweep_mod.check_budget(config, time_limit=(1 - 1e-9) * total)
