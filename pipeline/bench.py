@@ -4,7 +4,9 @@ Each stage lists its cases as ``CASES`` (a list of :class:`tyreroad.bench.BenchC
 the ``bench`` module beside it (:data:`MODULES`). A case's ``run()`` times its own work and
 returns metrics (at least ``seconds``; ideally ``floor_seconds`` from counted flops and bytes).
 The JSON file records the machine (cpu model, cores, memory, Python, numpy, the BLAS in use)
-so that numbers from different machines can be compared.
+so that numbers from different machines can be compared. A case's ``smoke`` runs its code path on
+reduced sizes (:func:`run_cases` ``smoke=True``): what the test suite runs to check every case
+works, in seconds.
 """
 
 from __future__ import annotations
@@ -120,7 +122,9 @@ def machine_info() -> dict[str, Any]:
     return info
 
 
-def run_cases(cases: list[BenchCase], quick: bool = False, only: str | None = None) -> list[dict]:
+def run_cases(
+    cases: list[BenchCase], quick: bool = False, only: str | None = None, smoke: bool = False
+) -> list[dict]:
     """Run the selected cases; a case that raises is reported and the others still run.
 
     Parameters
@@ -131,6 +135,9 @@ def run_cases(cases: list[BenchCase], quick: bool = False, only: str | None = No
         Skip the slow (footprint-scale) ones.
     only : str, optional
         Run only cases whose name contains this.
+    smoke : bool, optional
+        Run each case's ``smoke`` (its code path on reduced sizes: a check that it works, not a
+        measurement) instead of ``run``; a case without one is skipped.
 
     Returns
     -------
@@ -151,10 +158,19 @@ def run_cases(cases: list[BenchCase], quick: bool = False, only: str | None = No
                 }
             )
             continue
+        if smoke and case.smoke is None:
+            rows.append(
+                {
+                    "name": case.name,
+                    "skipped": "no smoke run",
+                    "target_seconds": case.target_seconds,
+                }
+            )
+            continue
         print(f"running {case.name}: {case.description}", file=sys.stderr, flush=True)
         start = time.perf_counter()
         try:
-            metrics = dict(case.run())
+            metrics = dict(case.smoke() if smoke else case.run())
         except Exception as exc:  # a broken case must not hide the others' numbers
             rows.append(
                 {
@@ -231,6 +247,30 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def report_json(rows: list[dict], notes: list[str]) -> str:
+    """The JSON file of a bench run: when, the machine (:func:`machine_info`), notes, the rows.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows of :func:`run_cases`.
+    notes : list of str
+        The notes of :func:`collect`.
+
+    Returns
+    -------
+    str
+        The JSON text.
+    """
+    report = {
+        "created": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "machine": machine_info(),
+        "notes": notes,
+        "cases": rows,
+    }
+    return json.dumps(report, indent=1, default=str)
+
+
 def main_bench(args: argparse.Namespace) -> int:
     """``tyreroad bench [--quick] [--only NAME] [--json FILE]``.
 
@@ -254,14 +294,8 @@ def main_bench(args: argparse.Namespace) -> int:
         )
     rows = run_cases(cases, quick=args.quick, only=args.only)
     print(table(rows))
-    report = {
-        "created": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
-        "machine": machine_info(),
-        "notes": notes,
-        "cases": rows,
-    }
     path = Path(args.json)
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_text(path, json.dumps(report, indent=1, default=str))
+    write_text(path, report_json(rows, notes))
     print(f"wrote {path}")
     return 1 if any("error" in r for r in rows) else 0

@@ -74,6 +74,7 @@ CASES: list[BenchCase] = [
         "tread Green's functions, 20 x 20 elements, 256 samples at 51.2 kHz",
         run_standard,
         target_seconds=10.0,
+        smoke=lambda: _run((4, 4), trace_memory=False),
     ),
     BenchCase(
         "greens-footprint",

@@ -28,6 +28,10 @@ class BenchCase:
         The time the case should stay under [s].
     slow : bool
         A footprint-scale case, skipped by ``tyreroad bench --quick``.
+    smoke : callable, optional
+        ``smoke() -> dict``: the same code path as ``run`` on reduced sizes and steps (seconds,
+        not minutes), returning the same metrics; what the test suite runs to check that the
+        case works (its numbers are not speeds worth quoting).
     """
 
     name: str
@@ -35,3 +39,4 @@ class BenchCase:
     run: Callable[[], dict]
     target_seconds: float | None = None
     slow: bool = False  # footprint-scale cases; skipped by ``tyreroad bench --quick``
+    smoke: Callable[[], dict] | None = None

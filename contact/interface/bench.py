@@ -27,15 +27,17 @@ def _clear_caches() -> None:
         cached.cache_clear()
 
 
-def _window_20x20() -> dict:
+def _window_20x20(n: int = 20) -> dict:
+    """The springs.nc of an n x n window of 1 mm elements (20: the case; fewer: its smoke run)."""
     from tyreroad.contact.road import synthetic as roughness
 
-    recipe = dataclasses.replace(roughness.RECIPES["dense_asphalt_0_8"], size=(0.024, 0.024))
+    side = (n + 4) * 1e-3  # the window and a 2 mm margin around it
+    recipe = dataclasses.replace(roughness.RECIPES["dense_asphalt_0_8"], size=(side, side))
     road = roughness.synthetic_road(recipe)
     args = (
         road,
         RoadConfig(origin=(0.002, 0.002)),
-        GridConfig(element_size=1e-3, elements=(20, 20)),
+        GridConfig(element_size=1e-3, elements=(n, n)),
         TreadConfig(),
         SpringsConfig(),
     )
@@ -63,7 +65,7 @@ def _window_20x20() -> dict:
         "warm_seconds": warm,
         "evaluate_15000_seconds": evaluate,
         "samples": samples,
-        "samples_per_element": samples / 400,
+        "samples_per_element": samples / n**2,
         "table_error_max": float(ds.table_error.max()),
         "polynomial_error_median": float(np.median(ds.polynomial_error.values)),
         "polynomial_monotone_fraction": float(ds.polynomial_monotone.mean()),
@@ -86,11 +88,13 @@ CASES: list[BenchCase] = [
         "springs.nc of 20 x 20 elements of 1 mm at 38 um (~700 samples each), cold start",
         _window_20x20,
         target_seconds=2.0,
+        smoke=lambda: _window_20x20(4),
     ),
     BenchCase(
         "springs.kappa_table",
         "kappa(a/h) table for nu = 0.48, bonded: 81 Nystrom solves (a/h = 1e-3 .. 100)",
         _kappa_table,
         target_seconds=0.5,
+        smoke=_kappa_table,  # 0.2-0.5 s: its own smoke run
     ),
 ]

@@ -71,12 +71,12 @@ def _peak(func) -> float:
         tracemalloc.stop()
 
 
-def _greens(base: str) -> dict:
+def _greens(base: str, n: int = 256, repeats: int = REPEATS) -> dict:
     def build():
-        return static.static_element_greens(38e-6, 256, 256, E, NU, H, base)
+        return static.static_element_greens(38e-6, n, n, E, NU, H, base)
 
     with _pinned():
-        wall, cpu, _ = _timed(build)
+        wall, cpu, _ = _timed(build, repeats)
         peak = _peak(build)
     return {"seconds": wall, "cpu_seconds": cpu, "peak_memory_mib": peak}
 
@@ -91,9 +91,17 @@ def _road_window(n: int) -> tuple[np.ndarray, float]:
     return np.asarray(road.values[sy, sx], float), a
 
 
-def run_solve_256() -> dict:
-    """One 256 x 256 solve of the bundled road beside ContactMechanics (module doc)."""
-    z, a = _road_window(256)
+def run_solve_256(n: int = 256, rounds: int = 3) -> dict:
+    """One 256 x 256 solve of the bundled road beside ContactMechanics (module doc).
+
+    Parameters
+    ----------
+    n : int
+        Pixels per side of the window.
+    rounds : int
+        Alternating rounds of the two solvers (medians).
+    """
+    z, a = _road_window(n)
     n = z.shape[0]
     approach = 0.2 * float(np.ptp(z))
     with _pinned():
@@ -126,7 +134,7 @@ def run_solve_256() -> dict:
             pass
         walls, cpus, peer_walls, peer_cpus = [], [], [], []
         result = peer_result = None
-        for _ in range(3):  # alternate, so both see the same machine load
+        for _ in range(rounds):  # alternate, so both see the same machine load
             w, c, result = _timed(ours, 1)
             walls.append(w)
             cpus.append(c)
@@ -227,18 +235,21 @@ CASES: list[BenchCase] = [
         "static Green's functions, half-space, 256 x 256 elements (Love, corner grid)",
         lambda: _greens("halfspace"),
         target_seconds=0.2,
+        smoke=lambda: _greens("halfspace", 32, 1),
     ),
     BenchCase(
         "reference.greens_layer_256",
         "static Green's functions, bonded 10 mm layer, 256 x 256 elements of 38 um",
         lambda: _greens("bonded"),
         target_seconds=2.0,
+        smoke=lambda: _greens("bonded", 32, 1),
     ),
     BenchCase(
         "reference.solve_256",
         "one rigid static solve, 256 x 256 bundled-road window, beside ContactMechanics",
         run_solve_256,
         target_seconds=None,
+        smoke=lambda: run_solve_256(32, 1),
     ),
     BenchCase(
         "reference.solve_1024",

@@ -126,12 +126,19 @@ def _rates(n: int, repeats: int, working_set: int) -> dict:
     return {"flops": flops, "daxpy": daxpy, "dgemv": a.nbytes / best}
 
 
-def static_curve() -> dict:
-    """The static method's 200-step curve on a rough 20 x 20 window: seconds and iterations."""
-    n = 20
+def static_curve(n: int = 20, steps: int = 200) -> dict:
+    """The static method's 200-step curve on a rough 20 x 20 window: seconds and iterations.
+
+    Parameters
+    ----------
+    n : int
+        Elements per side of the window.
+    steps : int
+        Approach steps.
+    """
     compliance = Compliance(_static_kernel(n, n), (n, n))
     z1 = _rough(n, n)
-    approaches = ramp_approaches(2e-4, 200)
+    approaches = ramp_approaches(2e-4, steps)
     t = time.perf_counter()
     run_static(compliance, z1, approaches[-2:], LAW)  # loads the compiled products (numba cache)
     warm_up = time.perf_counter() - t
@@ -375,26 +382,41 @@ def _run_case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs, refe
     }
 
 
-def time_all_active(steps: int = 4096) -> dict:
+def time_all_active(
+    steps: int = 4096, reference_steps: int = 512, runs: int = 5, reference_runs: int = 3
+) -> dict:
     """20 x 20, flat window: all 400 elements in contact throughout.
 
     Parameters
     ----------
     steps : int
         Timed steps per run.
+    reference_steps, runs, reference_runs : int
+        Timed steps of the reference path; runs of the engine and of the reference (medians).
     """
-    return _case(20, 20, np.zeros(400), 8e-5, 1e-5, steps, 512)
+    return _case(20, 20, np.zeros(400), 8e-5, 1e-5, steps, reference_steps, runs, reference_runs)
 
 
-def time_partial(steps: int = 4096) -> dict:
+def time_partial(
+    steps: int = 4096, reference_steps: int = 512, runs: int = 5, reference_runs: int = 3
+) -> dict:
     """20 x 20 rough window in partial contact: the contact set changes most steps.
 
     Parameters
     ----------
     steps : int
         Timed steps per run.
+    reference_steps, runs, reference_runs : int
+        Timed steps of the reference path; runs of the engine and of the reference (medians).
     """
-    return _case(20, 20, _rough(20, 20, seed=2), 8e-5, 2e-5, steps, 512)
+    return _case(
+        20, 20, _rough(20, 20, seed=2), 8e-5, 2e-5, steps, reference_steps, runs, reference_runs
+    )
+
+
+# the smoke runs of the time cases (tyreroad.bench.BenchCase.smoke): every path of the case
+# (engine, reference, machine rates, floor) on a few steps
+_SMOKE_STEPS = {"steps": 32, "reference_steps": 8, "runs": 1, "reference_runs": 1}
 
 
 def time_footprint(steps: int = 256) -> dict:
@@ -416,18 +438,21 @@ CASES: list[BenchCase] = [
         "static method, 20x20 springs, 200 approach steps (quasi-static curve)",
         static_curve,
         target_seconds=1.0,
+        smoke=lambda: static_curve(8, 20),
     ),
     BenchCase(
         "solver.time_20x20_all_active",
         "time stepping, 20x20 all active, Ng = 256 (target 10,000 steps/s; real time 51,200)",
         time_all_active,
         target_seconds=4096 / 10000,
+        smoke=lambda: time_all_active(**_SMOKE_STEPS),
     ),
     BenchCase(
         "solver.time_20x20_partial",
         "time stepping, 20x20 rough window in partial contact, Ng = 256 (target 15,000 steps/s)",
         time_partial,
         target_seconds=4096 / 15000,
+        smoke=lambda: time_partial(**_SMOKE_STEPS),
     ),
     BenchCase(
         "solver.time_footprint_150x100",

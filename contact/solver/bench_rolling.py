@@ -141,7 +141,8 @@ def _case(ny, nx, ng=256, radius=0.3, crown=0.1, load=40.0):
 
 def _timed(g, road, wheel, steps, law, formulation, window, engine, memory=False):
     """One run: steps/s of the time loop after its first 256 steps (the progress reports;
-    the rest state, plans and kernel spectra excluded), set-up seconds, peak traced memory."""
+    the rest state, plans and kernel spectra excluded; a run of at most 256 steps: of the whole
+    run, set-up included), set-up seconds, peak traced memory."""
     marks = []
 
     def progress(n, total, stage):
@@ -149,24 +150,26 @@ def _timed(g, road, wheel, steps, law, formulation, window, engine, memory=False
 
     if memory:
         tracemalloc.start()
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     r = roll(g, DT, road, A, wheel, steps, law, formulation, window, progress=progress,
              engine=engine)  # fmt: skip
-    seconds = time.perf_counter() - t
+    seconds, cpu_seconds = time.perf_counter() - t, time.process_time() - cpu
     peak = tracemalloc.get_traced_memory()[1] if memory else 0
     if memory:
         tracemalloc.stop()
     (n0, t0, c0), (n1, t1, c1) = marks[0], marks[-1]
+    if n1 == n0:  # one report (a run of <= 256 steps, the smoke run): the whole run's rates
+        return r, steps / seconds, 0.0, seconds, peak, steps / max(cpu_seconds, 1e-9)
     setup = t0 - t - n0 * (t1 - t0) / (n1 - n0)
     return r, (n1 - n0) / (t1 - t0), setup, seconds, peak, (n1 - n0) / (c1 - c0)
 
 
-def _rows_of(out, name, g, road, wheel, steps, law, window, engine):
-    """One path of the block case: a run tracing memory, then 3 timed runs (median)."""
+def _rows_of(out, name, g, road, wheel, steps, law, window, engine, repeats=3):
+    """One path of the block case: a run tracing memory, then ``repeats`` timed runs (median)."""
     r, _, setup, seconds, peak, _ = _timed(
         g, road, wheel, steps, law, "springs", window, engine, True
     )
-    runs = [_timed(g, road, wheel, steps, law, "springs", window, engine) for _ in range(3)]
+    runs = [_timed(g, road, wheel, steps, law, "springs", window, engine) for _ in range(repeats)]
     rates = [run[1] for run in runs]
     out[f"{name}_seconds"] = seconds
     out[f"{name}_steps_per_second"] = float(np.median(rates))
@@ -178,9 +181,17 @@ def _rows_of(out, name, g, road, wheel, steps, law, window, engine):
     out["active_elements_mean"] = float(np.mean(r.active_elements))
 
 
-def block_20x20() -> dict:
+def block_20x20(steps: int = 512, repeats: int = 3) -> dict:
     """Bench case ``rolling.block_20x20``: 512 steps of a crowned wheel, 20 x 20 window, springs;
     the compiled loop and the reference side by side in one run.
+
+    Parameters
+    ----------
+    steps : int
+        Steps per run (the rate is timed from the progress report at step 256 on; shorter runs,
+        the smoke run's, are timed whole).
+    repeats : int
+        Timed runs per path (median).
 
     Returns
     -------
@@ -190,14 +201,14 @@ def block_20x20() -> dict:
         seconds, peak traced memory [MiB]; their ratio; the target 5,000 steps/s, the floor
         and the fraction of it; mean contact elements; the load average of the machine.
     """
-    ny, nx, window, steps = 20, 400, 20, 512
+    ny, nx, window = 20, 400, 20
     law = SpringLaws.from_law(PowerLawSprings(2e8), ny * nx, 1e-4, 128)
     g, road, wheel = _case(ny, nx, radius=0.05, crown=0.05)
     roll(g, DT, road, A, wheel, 4, law, "springs", window)  # compilation, plans
     out = {"load_average_1min": os.getloadavg()[0]}
     for name, engine in (("compiled", True), ("reference", False)):
         with pinned():  # both paths on one BLAS thread (the reference's dense solves too)
-            _rows_of(out, name, g, road, wheel, steps, law, window, engine)
+            _rows_of(out, name, g, road, wheel, steps, law, window, engine, repeats)
     # the compiled loop's history: the lags that reach the window, on their periodic grid
     position = wheel.start + wheel.speed * DT * np.arange(steps + 1)
     lags, travel = lag_cut(np.round(position / A - window / 2).astype(int), window, 19, g.shape[0])
@@ -258,10 +269,17 @@ def footprint_window() -> dict:
     }
 
 
-def moving_frame_curve() -> dict:
+def moving_frame_curve(speeds: int = 20, workers: int = 2) -> dict:
     """Bench case ``rolling.moving_frame_20_speeds``: the moving-frame resistance curve, 20 speeds.
 
     Zener tread (4 mm, bonded), speeds 0.1-40 m/s, 14 x 24 elements of 0.5 mm, 12 N, two workers.
+
+    Parameters
+    ----------
+    speeds : int
+        Speeds of the curve (geometric from 0.1 to 40 m/s).
+    workers : int
+        Workers of the curve (:func:`~.moving_frame.resistance_curve`: chains of speeds).
 
     Returns
     -------
@@ -272,15 +290,15 @@ def moving_frame_curve() -> dict:
     from tyreroad.tread_model.modulus import ZenerModulus
 
     layer = TreadLayer(0.004, NU, 1100.0, "bonded", ZenerModulus(E, 3 * E, 1e-3))
-    speeds = np.geomspace(0.1, 40.0, 20)
+    speed_values = np.geomspace(0.1, 40.0, speeds)
     t = time.perf_counter()
-    mu = resistance_curve(layer, speeds, 0.05, 0.05, 5e-4, (14, 24), 12.0, workers=2)
+    mu = resistance_curve(layer, speed_values, 0.05, 0.05, 5e-4, (14, 24), 12.0, workers=workers)
     seconds = time.perf_counter() - t
     return {
         "seconds": seconds,
-        "speeds": len(speeds),
+        "speeds": len(speed_values),
         "peak_coefficient": float(np.max(mu)),
-        "peak_speed": float(speeds[int(np.argmax(mu))]),
+        "peak_speed": float(speed_values[int(np.argmax(mu))]),
     }
 
 
@@ -289,6 +307,7 @@ CASES: list[BenchCase] = [
         "rolling.block_20x20",
         "rolling, 20x20 window, springs, rough strip, Ng = 256: steps/s (target 5,000)",
         block_20x20,
+        smoke=lambda: block_20x20(steps=24, repeats=1),
     ),
     BenchCase(
         "rolling.footprint_window",
@@ -301,5 +320,6 @@ CASES: list[BenchCase] = [
         "moving-frame (Doppler) resistance-speed curve, 20 speeds",
         moving_frame_curve,
         target_seconds=10.0,
+        smoke=lambda: moving_frame_curve(speeds=2),  # a speed per worker
     ),
 ]
