@@ -12,9 +12,12 @@ cases work, not their speed (speed is never asserted in a test).
 import json
 import math
 
+import pytest
+
 from tyreroad.pipeline.bench import MODULES, collect, report_json, run_cases, table
 
 
+@pytest.mark.slow  # ~10-20 s of CPU: every quick case's smoke run, a worker process among them
 def test_every_bench_case_runs_and_gives_a_complete_row():
     cases, problems = collect()
     assert not problems, problems  # every module of MODULES imports and lists CASES
