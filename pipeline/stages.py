@@ -791,6 +791,24 @@ def saturation_notes(ds: xr.Dataset) -> list[str]:
     return [note] if note else []
 
 
+def steady_notes(ds: xr.Dataset) -> list[str]:
+    """The warning of a rolling dataset whose steady part is a few steps only, if any
+    (:func:`tyreroad.contact.solver.rolling_io.steady_notes`).
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A rolling dataset.
+
+    Returns
+    -------
+    list of str
+    """
+    from tyreroad.contact.solver.rolling_io import steady_notes as notes
+
+    return notes(ds)
+
+
 def tread_from_greens(
     config: Config, greens: xr.Dataset, source: str = "the greens dataset"
 ) -> Config:
@@ -1000,6 +1018,7 @@ ROLLING = Stage(
     upstream=("greens", "springs"),
     optional_upstream=("springs",),
     hashes=(road_hashes, relief_hash),
+    notes=steady_notes,
     figures=_figures("rolling_figures"),
     command=Command(
         "roll",

@@ -150,3 +150,17 @@ def test_demo_and_sweep_report_the_same_steady_numbers():
     part = ds["resistance_force"].values[ds["time"].values >= 6e-3]
     assert demo["resistance_stderr"] == steady_standard_error(part)
     assert demo["coefficient_stderr"] == demo["resistance_stderr"] / 20.0
+
+
+def test_a_run_too_short_to_be_steady_is_flagged():
+    # 10 of 16 steps steady: no warning; a run whose steady part is its last step (it ended
+    # before the memory plus the contact's passage) is flagged, naming the steps and the fix.
+    from tyreroad.contact.solver.rolling_io import steady_notes
+    from tyreroad.pipeline.stages import REGISTRY
+
+    ds = _made_up_run()
+    assert steady_notes(ds) == [] and REGISTRY["rolling"].notes(ds) == []
+    short = ds.assign_attrs(steady_state_time=float(ds["time"][-1]))
+    (note,) = steady_notes(short)
+    assert "only 1 of the run's 16 steps are steady" in note and "rolling.distance" in note
+    assert REGISTRY["rolling"].notes(short) == [note]

@@ -484,6 +484,45 @@ def steady_summary(ds: xr.Dataset) -> dict[str, float | int]:
     return out
 
 
+# A steady part shorter than this many steps, or than this fraction of the run, gets a warning:
+# its means are a few steps' values (on a flat road the approach still ripples as elements pass,
+# ~2-5 steps per element at 10-20 m/s and 51.2 kHz; on a rough road the correlation time is
+# longer), not a steady state's.
+STEADY_MIN_STEPS = 8
+STEADY_MIN_FRACTION = 0.1
+
+
+def steady_notes(ds: xr.Dataset) -> list[str]:
+    """A warning when a rolling.nc's steady part is too short to average (fewer than
+    :data:`STEADY_MIN_STEPS` steps or :data:`STEADY_MIN_FRACTION` of the run): the run ended
+    before the Green's functions' memory plus the contact's passage, so the coefficient and the
+    steady means are those of its last few steps.
+
+    Parameters
+    ----------
+    ds : xr.Dataset
+        A rolling dataset.
+
+    Returns
+    -------
+    list of str
+        The warning, or nothing.
+    """
+    s = steady_summary(ds)
+    n, steps = s["steady_steps"], s["steps"]
+    if n >= STEADY_MIN_STEPS and n >= STEADY_MIN_FRACTION * steps:
+        return []
+    speed = float(ds.attrs.get("speed", 0.0))
+    time = np.asarray(ds["time"].values, float)
+    start_distance = speed * (s["steady_state_time"] - time[0]) if speed > 0 else 0.0
+    return [
+        f"only {n} of the run's {steps} steps are steady (from t = "
+        f"{1e3 * s['steady_state_time']:.3g} ms): the rolling resistance coefficient and the "
+        "steady means average those steps alone, not a steady state; roll a longer "
+        f"rolling.distance (the steady part starts ~{1e3 * start_distance:.3g} mm in)"
+    ]
+
+
 def third_octave_levels(frequency: np.ndarray, psd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """1/3-octave band levels [dB re 1 N] of a one-sided PSD.
 
@@ -589,6 +628,7 @@ __all__ = [
     "read_rolling",
     "rolling_dataset",
     "steady_mask",
+    "steady_notes",
     "steady_standard_error",
     "steady_summary",
     "third_octave_levels",
