@@ -891,6 +891,12 @@ def combine(cases: list[SweepCase], done: dict[str, dict], failed: dict[str, str
         coords="different",
         compat="equals",
     )
+    for variable in combined.variables.values():
+        # Cases of different lengths (approach steps) are padded with NaN, which turns integer
+        # counts into floats; writing them back as integers would store the NaN as -2^63.
+        encoded = variable.encoding.get("dtype")
+        if variable.dtype.kind == "f" and encoded is not None and np.dtype(encoded).kind in "iu":
+            del variable.encoding["dtype"]
     combined = combined.assign_coords(
         case=xr.DataArray(
             [c.name for c in finished], dims="case", attrs={"units": "1", "long_name": "sweep case"}

@@ -334,3 +334,25 @@ def test_sweep_time_counts_each_shared_stage_once(tmp_path):
     assert len(sweep_mod.check_budget(config, time_limit=(1 + 1e-9) * total)) == 3
     with pytest.raises(ConfigError, match="would take"):
         sweep_mod.check_budget(config, time_limit=(1 - 1e-9) * total)
+
+
+def test_cases_of_different_lengths_keep_their_counts_and_pad_with_nan(tmp_path):
+    # approach_steps differs: the shorter cases are padded along step with NaN; an integer count
+    # (active_elements) then holds NaN there, not -2^63 from a cast back to int on writing
+    text = SWEEP.replace(
+        '"road.origin" = [[0.0, 0.0], [0.025, 0.0], [0.0, 0.025]]',
+        '"contact.approach_steps" = [4, 6, 8]',
+    )
+    summary = _sweep(_config(tmp_path, text), tmp_path / "out", tmp_path / "cache")
+    ds = xr.open_dataset(summary["dataset"]).load()
+    active = ds["active_elements"]
+    for name, steps in zip("ABC", (4, 6, 8), strict=True):
+        single = xr.open_dataset(tmp_path / "out" / "cases" / name / "contact.nc")
+        np.testing.assert_array_equal(
+            active.sel(case=name).values[: steps + 1], single["active_elements"].values
+        )
+        assert np.all(np.isnan(active.sel(case=name).values[steps + 1 :]))
+    # equal lengths stay integers
+    (tmp_path / "same").mkdir()
+    same = _sweep(_config(tmp_path / "same"), tmp_path / "same-out", tmp_path / "cache")
+    assert xr.open_dataset(same["dataset"])["active_elements"].dtype.kind in "iu"
