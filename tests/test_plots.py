@@ -43,14 +43,9 @@ def files(tmp_path_factory):
         ),
     ],
 )
-def test_plot_file_draws_what_fits(files, tmp_path, kind, names):
-    paths = plots.plot_file(files[kind], tmp_path)
-    assert {p.stem for p in paths} == names
-    assert {p.suffix for p in paths} == {".png", ".pdf"}
-    assert all(p.stat().st_size > 1000 for p in paths)
-
-
-def test_figures_have_titles_labels_and_units(files, tmp_path, monkeypatch):
+def test_plot_file_draws_what_fits(files, tmp_path, monkeypatch, kind, names):
+    # each figure of the kind, as PNG and PDF; every panel titled, both axes labelled with a unit
+    # in brackets; every figure closed afterwards
     seen = []
     original = plots.save
 
@@ -64,9 +59,11 @@ def test_figures_have_titles_labels_and_units(files, tmp_path, monkeypatch):
         return original(fig, out_dir, name)
 
     monkeypatch.setattr(plots, "save", spy)
-    for path in files.values():
-        plots.plot_file(path, tmp_path)
-    assert len(seen) >= 9
+    paths = plots.plot_file(files[kind], tmp_path)
+    assert {p.stem for p in paths} == names
+    assert {p.suffix for p in paths} == {".png", ".pdf"}
+    assert all(p.stat().st_size > 1000 for p in paths)
+    assert {name for name, *_ in seen} == names  # every figure went through save
     for name, title, xlabel, ylabel in seen:
         assert title, name
         assert "[" in xlabel and "]" in xlabel, (name, xlabel)  # a unit in brackets

@@ -34,17 +34,25 @@ def _springs(tread, grid, position):
 
 
 @pytest.fixture(scope="module")
-def paper_case():
+def paper_inputs():
+    """The default tread's Green's functions (20 x 20 elements of 1 mm) and the springs of the
+    bundled road at A-D: computed once for every test of this module."""
     tread, grid = TreadConfig(), GridConfig()
     greens = greens_mod.compute_greens(tread, grid, GreensConfig())
+    return greens, {position: _springs(tread, grid, position) for position in "ABCD"}
+
+
+@pytest.fixture(scope="module")
+def paper_case(paper_inputs):
+    greens, springs = paper_inputs
+    grid = GridConfig()
     curves = {}
     for position in "ABCD":
-        springs = _springs(tread, grid, position)
         for formulation in ("springs", "rigid"):
             cfg = ContactConfig(
                 formulation=formulation, max_approach=MAX_APPROACH, approach_steps=STEPS
             )
-            curves[position, formulation] = compute_contact(greens, springs, cfg)
+            curves[position, formulation] = compute_contact(greens, springs[position], cfg)
     ny, nx = grid.ny, grid.nx
     flat = Compliance(greens["g_static"].values, (ny, nx))
     flat_stiffness = float(np.sum(flat.solve(np.arange(nx * ny), np.ones(nx * ny))))
@@ -100,13 +108,19 @@ def test_positions_differ(paper_case):
 
 
 @pytest.mark.slow
-def test_discretisation_spread_at_100_newton():
+def test_discretisation_spread_at_100_newton(paper_case):
     # Fig. 9: 10 x 10 ... 20 x 20 elements over the same 2 cm window; the paper reports a spread of
     # the stiffness at 100 N under 5 %. Our road and Green's functions differ from the paper's; we
-    # require under 10 % (measured 6.4 % at position A when this test was written).
+    # require under 10 % (measured 6.4 % at position A when this test was written). The 20 x 20
+    # curve is the module's springs curve at A (the same tread, grid, road and contact config).
     tread = TreadConfig()
+    curves, _ = paper_case
+    assert GridConfig(element_size=0.02 / 20, elements=(20, 20)) == GridConfig()
     stiffness = []
     for n in (10, 12, 14, 16, 18, 20):
+        if n == 20:
+            stiffness.append(_at_force(curves["A", "springs"], 100.0))
+            continue
         grid = GridConfig(element_size=0.02 / n, elements=(n, n))
         greens = greens_mod.compute_greens(tread, grid, GreensConfig())
         springs = _springs(tread, grid, "A")
@@ -120,13 +134,12 @@ def test_discretisation_spread_at_100_newton():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("formulation", ["springs", "rigid"])
-def test_paper_protocol_reaches_the_static_curve(paper_case, formulation):
+def test_paper_protocol_reaches_the_static_curve(paper_inputs, formulation):
     # Sec. 3: the approach is stepped and each step held for more time steps than g has samples
     # (Ng + 1 = 257 at 51.2 kHz); with the tread model's g (decayed to ~4e-8 of g[0] by the last
     # sample, dt sum g = g_static to 1e-8) the force must reach the static method's to 1e-6.
-    tread, grid = TreadConfig(), GridConfig()
-    greens = greens_mod.compute_greens(tread, grid, GreensConfig())
-    springs = _springs(tread, grid, "A")
+    greens, by_position = paper_inputs
+    springs = by_position["A"]
     base = dict(formulation=formulation, max_approach=4e-4, approach_steps=8)
     still = compute_contact(greens, springs, ContactConfig(**base))
     timed = compute_contact(greens, springs, ContactConfig(method="time", **base))
