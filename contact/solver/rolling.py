@@ -652,6 +652,25 @@ def roll(
 
     first0 = first_column(0)
     check_inside(0, first0)
+    if engine and not whole_strip:
+        from tyreroad.contact.solver import rolling_footprint as footprint
+
+        if footprint.footprint_supports(law, formulation, history_kind, ny * window, g[0]):
+            columns = np.array([first_column(n) for n in range(steps + 1)])
+            for n in range(1, steps + 1):
+                check_inside(n, int(columns[n]))
+            fields = footprint.roll_footprint(
+                g, crop_kernel(static_kernel, ny, window), dt, z1, a, steps, law, window,
+                frame_every, columns, np.array([position(n) for n in range(steps + 1)]),
+                centre_y, wheel.radius, wheel.crown_radius, wheel.load, wheel.approach,
+                wheel.wheel_mass, lambda force, t: _check_edges(force, wheel, False, t),
+                tolerance, load_tolerance, progress,
+            )  # fmt: skip
+            return RollingResult(
+                **fields, window_x=(np.arange(window) - window // 2) * a, y=ye - centre_y,
+                dt=dt, speed=v, radius=wheel.radius, crown_radius=wheel.crown_radius,
+                formulation=formulation,
+            )  # fmt: skip
     rest, delta0 = static_state(first0, window, wheel.approach)
     _check_edges(rest.force.reshape(ny, window), wheel, whole_strip, 0.0)
 

@@ -1,0 +1,797 @@
+"""The compiled rolling loop for footprint-scale windows (beyond
+:data:`~tyreroad.contact.solver.rolling_engine.WINDOW_LIMIT` elements): the time loop of
+:func:`tyreroad.contact.solver.rolling.roll` in native code, springs formulation.
+
+It runs the same equations as the readable reference (the per-step loop of
+:func:`~tyreroad.contact.solver.rolling.roll`, engine=False, with
+:func:`~tyreroad.contact.solver.newton.solve_springs_step` and the scalar Newton on the approach;
+road-frame formulation and idealisation as stated there): per step N the springs system of the
+Andersson & Kropp model (2008, doi:10.1016/j.jsv.2008.04.013, eqs. 29-33)
+
+    r(zeta, delta) = zeta - (base + delta) + G1 F(zeta) = 0,    G1 = dt g[0],
+
+on the candidate window at the wheel position X_N, with the loading: a prescribed approach
+delta, or the constant load ``s = sum F - load = 0``, or with a wheel mass the Newmark residual
+``s = m a(delta) - load + sum F = 0`` of the reference. The solution is unique (G1 symmetric
+positive definite, monotone springs), so the two paths meet at it to their tolerances; the
+convergence tests are the reference's (``|r|_inf <= tol |b|_inf``, ``|k r|_inf <= tol |F|_inf``
+floored at the rounding level, ``|s| <= load_tolerance load``).
+
+Why another loop. The block-scale loop (:mod:`~tyreroad.contact.solver.rolling_engine`) keeps a
+dense inverse of the contacting set and its correction matrix over the window: at footprint
+scale (~1,700 of 9,600 elements in contact under 3.5 kN) every element entering or leaving
+costs O(M n) and the first contact set O(M n^2) (3 steps took 384 s). Here nothing of size
+n^2 or M n is kept:
+
+Products
+    ``G1 x`` on the window is a linear convolution with the kernel's reach ``(Ly, Lx)``
+    (offsets beyond it are zero, as for the whole strip), computed exactly by one FFT pair on a
+    grid of ``fast(window + Lx) x fast(ny + Ly)`` points (circular wrap-around never reaches a
+    receiver of the window): 144 x 100 at 120 x 80 elements, against the 240 x 160 of the
+    engine's ``2 n - 1`` padding. Every residual of every iteration is the full-window product:
+    elements outside the contact are checked exactly.
+
+Working set and the Newton step
+    The Newton (semismooth: loaded elements, k > 0, enter the linear solve; the others follow
+    explicitly) is solved jointly in (zeta, delta): with the loaded set a, ``A = diag(1/k_a) +
+    G1_aa`` and ``u = K dzeta``, the linearisation gives ``A u_a = -r_a + d delta 1_a`` and
+    ``1^T u + c d delta = -s`` (c = 0 under a load, ``4 m / dt^2`` with a wheel mass), hence
+    ``y1 = A^-1 r_a``, ``y2 = A^-1 1_a``, ``d delta = (1^T y1 - s) / (1^T y2 + c)``,
+    ``dzeta = -r + d delta - G1 u``. The two solves run only on the loaded set (the working
+    set of the step) by conjugate gradients with the FFT product and a Jacobi preconditioner,
+    inexactly (relative residual 1e-2 for y1, tightened as the Newton converges, 1e-3 for the
+    tangent y2, warm started from the last solve): the Newton's own convergence test is on the
+    exact nonlinear residual, so the inexact linear solves change the iteration count, not the
+    answer. One joint Newton replaces the reference's nested loops (a springs Newton per trial
+    approach); a backtracking line search (Armijo on ``|r|^2 + (s / K)^2``, K the tangent
+    stiffness) guards it.
+
+Moving window, history
+    As :mod:`~tyreroad.contact.solver.rolling_engine`: the window stored column by column (a
+    move of s columns shifts every per-element array by ``s ny``; the spring laws of the window
+    are a slice of the strip's, stored in that order); one exact spectral history on a grid
+    periodic in x (:func:`~tyreroad.contact.solver.rolling_engine.periodic_history`, the
+    engine's partitioned convolution, :func:`~tyreroad.contact.solver.engine._history_w` /
+    ``_history_push``): a 300 mm strip costs what the moving window costs, not the strip.
+
+Predictor
+    The step starts from the linear extrapolation ``2 zeta_{N-1} - zeta_{N-2}`` of the
+    compressions in road coordinates (the reference starts from ``zeta_{N-1}``) and
+    ``2 delta_{N-1} - delta_{N-2}``; the start changes the iterations, not the answer.
+
+The rest state at X(0) is solved by the same step with the static compliance (no history), from
+the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
+load. The rigid formulation of footprint windows stays on the reference loop.
+
+Module layout: public API (:func:`footprint_supports`, :func:`roll_footprint`), the Python-side
+builders, then the compiled kernels (section ``compiled kernels``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numba
+import numpy as np
+import pyfftw
+import scipy.fft
+
+from tyreroad.contact.interface.laws import SpringLaw, SpringLaws, evaluate_all
+from tyreroad.contact.solver import rolling_engine
+from tyreroad.contact.solver._kernels import _converged
+from tyreroad.contact.solver.engine import (
+    _EXECUTE,
+    _history_push,
+    _history_w,
+    _Plans,
+    fill_history,
+)
+from tyreroad.contact.solver.rolling_engine import (
+    _law_view,
+    _shift_array,
+    _to_rows,
+    _transposed_law,
+    _travel,
+    periodic_history,
+)
+from tyreroad.errors import SolverError
+from tyreroad.threads import pinned
+
+# status codes of the compiled loop
+_DONE, _FAILED, _EDGE = 0, 1, 3
+# loading modes
+_APPROACH, _LOAD, _NEWMARK = 0, 1, 2
+# columns of the per-step output table (those of rolling_engine), then Newton iterations and
+# conjugate-gradient products per step (diagnostics, not part of the result)
+_OUT = ("approach", "total_force", "resistance_force", "input_power", "active_elements",
+        "spring_work", "newton_iterations", "products")  # fmt: skip
+_NEWTON_LIMIT = 60  # joint Newton iterations per step
+_CG_LIMIT = 400  # conjugate-gradient iterations per linear solve
+# per-step diagnostics of the last run (for the bench's operation count): Newton iterations
+# and FFT products of each step
+last_diagnostics: dict[str, np.ndarray] = {}
+
+
+# --- public API ---------------------------------------------------------------------------------
+def footprint_supports(
+    law: SpringLaw | None,
+    formulation: str,
+    history_kind: str,
+    window_elements: int,
+    instantaneous: np.ndarray,
+) -> bool:
+    """Whether :func:`roll_footprint` runs this case: springs with
+    :class:`~tyreroad.contact.interface.laws.SpringLaws` (table or polynomial), the spectral
+    history (the reference's ``'dense'`` history stays in Python), a window of more than
+    :data:`~tyreroad.contact.solver.rolling_engine.WINDOW_LIMIT` elements (smaller ones run the
+    block-scale loop) and a symmetric instantaneous kernel (the conjugate gradients need a
+    symmetric ``A``; a measured kernel with ripple stays on the reference).
+
+    Parameters
+    ----------
+    law : SpringLaw or None
+        The interfacial laws.
+    formulation : str
+        'springs' or 'rigid'.
+    history_kind : str
+        The reference's history kind ('spectral' or 'dense').
+    window_elements : int
+        Elements of the candidate window (rows times columns).
+    instantaneous : ndarray (2 my - 1, 2 mx - 1)
+        ``g[0]`` [m N-1 s-1] on centred offsets.
+    """
+    if not (
+        formulation == "springs"
+        and isinstance(law, SpringLaws)
+        and history_kind == "spectral"
+        and window_elements > rolling_engine.WINDOW_LIMIT
+    ):
+        return False
+    kernel = np.asarray(instantaneous, float)
+    return bool(np.max(np.abs(kernel - kernel[::-1, ::-1])) <= 1e-13 * np.max(np.abs(kernel)))
+
+
+def roll_footprint(
+    g: np.ndarray,
+    static_kernel: np.ndarray,
+    dt: float,
+    road: np.ndarray,
+    element_size: float,
+    steps: int,
+    law: SpringLaws,
+    window: int,
+    frame_every: int,
+    columns: np.ndarray,
+    positions: np.ndarray,
+    centre_y: float,
+    radius: float,
+    crown_radius: float,
+    load: float | None,
+    approach: float | None,
+    wheel_mass: float,
+    on_edge: Callable[[np.ndarray, float], None],
+    tolerance: float = 1e-10,
+    load_tolerance: float = 1e-9,
+    progress: Callable[[int, int, str], None] | None = None,
+    chunk: int = 256,
+) -> dict[str, np.ndarray | int]:
+    """The rolling run of :func:`~tyreroad.contact.solver.rolling.roll`, rest state included,
+    in compiled code (see the module docstring); ``roll`` builds its result from the fields.
+
+    Parameters
+    ----------
+    g : ndarray (Ng, 2 my - 1, 2 mx - 1)
+        Green's functions of the tread [m N-1 s-1] on centred element offsets.
+    static_kernel : ndarray (2 my' - 1, 2 mx' - 1)
+        Compliance of the rest state [m N-1] on centred offsets (``roll``'s ``g_static``).
+    dt : float
+        Time step [s].
+    road : ndarray (ny, nx)
+        Element heights z1 of the strip [m].
+    element_size : float
+        Element side a [m].
+    steps : int
+        Time steps to run.
+    law : SpringLaws
+        Interfacial springs on the strip (flat index ``iy * nx + ix``).
+    window : int
+        Columns of the candidate window.
+    frame_every : int
+        Record a force map every this many steps (0: none).
+    columns : ndarray (steps + 1,) of int
+        Strip column of the window's first column at each step (checked inside the strip).
+    positions : ndarray (steps + 1,)
+        Wheel centre X at each step [m].
+    centre_y : float
+        Wheel centre Y [m].
+    radius : float
+        Wheel radius R [m].
+    crown_radius : float
+        Crown radius R_y [m] (inf: a cylinder).
+    load : float or None
+        Constant axle load [N] (None: the approach is prescribed).
+    approach : float or None
+        Prescribed approach [m] (None: under ``load``).
+    wheel_mass : float
+        Wheel mass [kg] (0: none; > 0 with a load: Newmark).
+    on_edge : callable
+        Called as ``on_edge(force, t)`` with the (ny, window) forces [N] of a step whose contact
+        reached the window's (or, crowned, the strip's side) edge at time t [s]; must raise.
+    tolerance : float
+        Relative tolerance of the springs Newton [1].
+    load_tolerance : float
+        Relative tolerance of the total force (or Newmark residual) against the load [1].
+    progress : callable, optional
+        Called as ``progress(step, steps, 'rolling')`` every ``chunk`` steps and at the end.
+    chunk : int
+        Steps per compiled call.
+
+    Returns
+    -------
+    dict
+        The per-step series of :class:`~tyreroad.contact.solver.rolling.RollingResult`
+        (``time`` .. ``spring_work``), the frames, ``last_force`` (ny, window),
+        ``last_first_column``. The per-step Newton iterations and FFT products go to
+        :data:`last_diagnostics`.
+    """
+    g = np.asarray(g, float)
+    ny, nx = road.shape
+    m = ny * window
+    a = float(element_size)
+    xe = (np.arange(nx) + 0.5) * a
+    ye = (np.arange(ny) + 0.5) * a
+    z1 = np.asarray(road, float)
+    top = float(np.max(z1))
+    columns = np.ascontiguousarray(columns, np.int64)
+    positions = np.ascontiguousarray(positions, float)
+
+    conv, keep = window_products(
+        [dt * g[0], np.asarray(static_kernel, float)], ny, window
+    )
+    hist, hist_keep = periodic_history(g, dt, ny, window, _travel(positions, a, g.shape[0]))
+    px = hist[10]  # the periodic columns P
+    law_t = _transposed_law(law.arrays(), ny, nx)
+    z1_t = np.ascontiguousarray((z1 - top).T).ravel()
+
+    if approach is not None:
+        mode, target = _APPROACH, float(approach)
+    else:
+        mode = _NEWMARK if wheel_mass > 0 else _LOAD
+        target = float(load)
+    force_tol = float(load_tolerance) * (target if mode != _APPROACH else 1.0)
+    wheel_t = np.array(
+        [float(radius), float(crown_radius), float(centre_y), float(wheel_mass), dt, target,
+         force_tol, float(tolerance)]
+    )  # fmt: skip
+    # per-element state of the window (column order): force, compression, stiffness, table
+    # interval, the last two steps' compressions, the last displacement, the tangent A^-1 1
+    state = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m, np.int64), np.zeros(m),
+             np.zeros(m), np.zeros(m), np.zeros(m))  # fmt: skip
+    # delta_{N-1}, delta_{N-2}, wheel velocity, acceleration
+    control = np.zeros(4)
+    where = np.array([int(columns[0])], np.int64)
+    table = np.zeros((steps, len(_OUT)))
+    n_frames = steps // frame_every if frame_every else 0
+    frames = np.zeros((n_frames, m))
+
+    with pinned():
+        status = _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law_t, conv, state,
+                       control)  # fmt: skip
+        if status == _EDGE:
+            on_edge(_to_rows(state[0], ny, window), 0.0)
+        if status != _DONE:
+            raise SolverError(
+                "the rest state of the footprint rolling loop did not converge",
+                "check the load (can the window carry it?) or run the reference path "
+                "(roll(..., engine=False))",
+            )
+        # the rest state, taken as having acted forever, on the periodic history grid
+        first0 = int(columns[0])
+        grid = np.zeros((px, ny))
+        grid[(first0 + np.arange(window)) % px] = state[0].reshape(window, ny)
+        fill_history(hist, grid.ravel())
+        n = 1
+        while n <= steps:
+            stop = min(steps, n + chunk - 1)
+            status, n_at = _roll(n, stop + 1, mode, columns, positions, xe, ye, z1_t, wheel_t,
+                                 law_t, conv, state, control, where, hist, table, frames,
+                                 frame_every)  # fmt: skip
+            if status == _DONE:
+                n = stop + 1
+                if progress is not None:
+                    progress(n - 1, steps, "rolling")
+                continue
+            t = n_at * dt
+            if status == _EDGE:
+                on_edge(_to_rows(state[0], ny, window), t)
+            raise SolverError(
+                f"the footprint rolling step at t = {t:.6g} s did not converge (joint Newton "
+                "on the compressions and the approach)",
+                "use a finer time step (greens.sampling_frequency), loosen contact.tolerance, or "
+                "run the reference path (roll(..., engine=False))",
+            )
+    del keep, hist_keep
+
+    frame_steps = frame_every * np.arange(1, n_frames + 1)
+    out = {
+        "time": dt * np.arange(1, steps + 1),
+        "wheel_position": positions[1:].copy(),
+        **{k: table[:, i].copy() for i, k in enumerate(_OUT[:6])},
+        "frame_time": frame_steps * dt,
+        "frame_force": np.array([_to_rows(f, ny, window) for f in frames]).reshape(
+            n_frames, ny, window
+        ),
+        "frame_offset": np.array(
+            [xe[columns[s] + window // 2] - positions[s] for s in frame_steps], dtype=float
+        ),
+        "last_force": _to_rows(state[0], ny, window),
+        "last_first_column": int(columns[steps]),
+    }
+    last_diagnostics.clear()
+    last_diagnostics.update({k: table[:, i].copy() for i, k in enumerate(_OUT) if i >= 6})
+    return out
+
+
+# --- Python-side builders -----------------------------------------------------------------------
+def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tuple, list]:
+    """The FFT products ``G x`` of centred-offset kernels on the window (column order).
+
+    The grid is ``fast(window + Lx) x fast(ny + Ly)`` (L the kernels' largest reach held
+    within the window's offsets): the circular convolution of a kernel of reach L on a grid of
+    n + L points equals the linear one on the first n, so the product is exact (rounding
+    ~1e-16 of ``|G| |x|``). Kernel offsets (oy, ox) sit at ``(ox mod px, oy mod py)`` of the
+    transposed grid (element ``ix * ny + iy`` at ``real[ix, iy]``), scaled by the FFTW
+    normalisation.
+
+    Parameters
+    ----------
+    kernels : list of ndarray (2 my - 1, 2 mx - 1)
+        Kernels [m N-1] on centred offsets (receiver minus source).
+    ny : int
+        Rows of the window.
+    window : int
+        Columns of the window.
+
+    Returns
+    -------
+    (tuple, list)
+        ``(real, spec, spectra (K, px, py // 2 + 1), plans, execute, ny, window, self terms
+        (K,))`` for the compiled kernels, and the objects that must outlive it.
+    """
+    reach_y = max(min((k.shape[0] + 1) // 2, ny) - 1 for k in kernels)
+    reach_x = max(min((k.shape[1] + 1) // 2, window) - 1 for k in kernels)
+    px = scipy.fft.next_fast_len(window + reach_x, real=True)
+    py = scipy.fft.next_fast_len(ny + reach_y, real=True)
+    real = pyfftw.empty_aligned((px, py), dtype="float64")
+    spec = pyfftw.empty_aligned((px, py // 2 + 1), dtype="complex128")
+    plans = _Plans()
+    handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)], dtype=np.uint64)
+    spectra = np.empty((len(kernels), px, py // 2 + 1), dtype=complex)
+    selfs = np.empty(len(kernels))
+    for i, kernel in enumerate(kernels):
+        my, mx = (kernel.shape[0] + 1) // 2, (kernel.shape[1] + 1) // 2
+        cy, cx = min(my, ny), min(mx, window)
+        part = kernel[my - cy : my + cy - 1, mx - cx : mx + cx - 1]
+        grid = np.zeros((px, py))
+        oy = np.arange(-(cy - 1), cy) % py
+        ox = np.arange(-(cx - 1), cx) % px
+        grid[ox[:, None], oy[None, :]] = part.T
+        spectra[i] = scipy.fft.rfft2(grid) / (px * py)
+        selfs[i] = kernel[my - 1, mx - 1]
+    conv = (real, spec, spectra, handles, _EXECUTE, int(ny), int(window), selfs)
+    return conv, [plans, real, spec]
+
+
+# --- compiled kernels ---------------------------------------------------------------------------
+@numba.njit(cache=True)
+def _product(conv, which, x, out):  # pragma: no cover - compiled
+    """out = G x [m] on the window (column order) for forces x [N]: one FFT pair with kernel
+    ``which`` (0: G1, 1: static)."""
+    real, spec, spectra, plans, execute, ny, window, selfs = conv
+    real[:, :] = 0.0
+    for ix in range(window):
+        for iy in range(ny):
+            real[ix, iy] = x[ix * ny + iy]
+    execute(plans[0])
+    kh = spectra[which]
+    rows, cols = spec.shape
+    for p in range(rows):
+        for q in range(cols):
+            spec[p, q] *= kh[p, q]
+    execute(plans[1])
+    for ix in range(window):
+        for iy in range(ny):
+            out[ix * ny + iy] = real[ix, iy]
+
+
+@numba.njit(cache=True)
+def _cg(conv, which, members, invk, rhs, x, tol, full, gfull, work):  # pragma: no cover
+    """x with ``(diag(invk) + G[members, members]) x = rhs`` by conjugate gradients with a
+    Jacobi preconditioner, from the start in x, until ``|residual|_2 <= tol |rhs|_2``.
+    Returns the FFT products made (negative if the iteration limit was reached)."""
+    n = members.size
+    r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
+    diag = work[4, :n]
+    g0 = conv[7][which]
+    products = 0
+    norm_rhs = 0.0
+    for i in range(n):
+        diag[i] = invk[i] + g0
+        norm_rhs += rhs[i] * rhs[i]
+    norm_rhs = math.sqrt(norm_rhs)
+    if norm_rhs == 0.0:
+        x[:n] = 0.0
+        return 0
+    start = False
+    for i in range(n):
+        start = start or x[i] != 0.0
+    if start:
+        full[:] = 0.0
+        for i in range(n):
+            full[members[i]] = x[i]
+        _product(conv, which, full, gfull)
+        products += 1
+        for i in range(n):
+            r[i] = rhs[i] - invk[i] * x[i] - gfull[members[i]]
+    else:
+        for i in range(n):
+            r[i] = rhs[i]
+    rz = 0.0
+    norm = 0.0
+    for i in range(n):
+        z[i] = r[i] / diag[i]
+        p[i] = z[i]
+        rz += r[i] * z[i]
+        norm += r[i] * r[i]
+    for _ in range(_CG_LIMIT):
+        if math.sqrt(norm) <= tol * norm_rhs:
+            return products
+        full[:] = 0.0
+        for i in range(n):
+            full[members[i]] = p[i]
+        _product(conv, which, full, gfull)
+        products += 1
+        pq = 0.0
+        for i in range(n):
+            q[i] = invk[i] * p[i] + gfull[members[i]]
+            pq += p[i] * q[i]
+        if not pq > 0.0:
+            return -products
+        alpha = rz / pq
+        rz_new = 0.0
+        norm = 0.0
+        for i in range(n):
+            x[i] += alpha * p[i]
+            r[i] -= alpha * q[i]
+            z[i] = r[i] / diag[i]
+            rz_new += r[i] * z[i]
+            norm += r[i] * r[i]
+        beta = rz_new / rz
+        rz = rz_new
+        for i in range(n):
+            p[i] = z[i] + beta * p[i]
+    return -products
+
+
+@numba.njit(cache=True)
+def _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r):
+    # pragma: no cover - compiled
+    """Laws at zeta, ``r = zeta - (base + delta) + G F``; returns (|r|_2^2, sum F)."""
+    evaluate_all(law, zeta, force, stiff, interval)
+    _product(conv, which, force, gf)
+    norm = 0.0
+    total = 0.0
+    for e in range(zeta.size):
+        r[e] = zeta[e] - base[e] - delta + gf[e]
+        norm += r[e] * r[e]
+        total += force[e]
+    return norm, total
+
+
+@numba.njit(cache=True)
+def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolerance, state,
+           stats):  # fmt: skip  # pragma: no cover - compiled
+    """The joint Newton in (zeta, delta) of the module docstring from the start in
+    ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
+    offset`` (load: extra 0, offset the load; Newmark: ``extra = 4 m / dt^2``). Returns
+    (converged, delta); ``stats`` gains the iterations and FFT products."""
+    force, zeta, stiff, interval = state[0], state[1], state[2], state[3]
+    tangent = state[7]
+    m = zeta.size
+    r = np.empty(m)
+    gf = np.empty(m)
+    dz = np.empty(m)
+    z_t = np.empty(m)
+    f_t = np.empty(m)
+    k_t = np.empty(m)
+    r_t = np.empty(m)
+    full = np.empty(m)
+    gfull = np.empty(m)
+    members = np.empty(m, np.int64)
+    invk = np.empty(m)
+    rhs = np.empty(m)
+    y1 = np.empty(m)
+    y2 = np.empty(m)
+    work = np.empty((5, m))
+    b = np.empty(m)
+    norm, total = _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r)
+    stats[1] += 1
+    first_norm = norm
+    for it in range(_NEWTON_LIMIT + 1):
+        bscale = 0.0
+        bmax = -np.inf
+        for e in range(m):
+            b[e] = base[e] + delta
+            bscale = max(bscale, abs(b[e]))
+            bmax = max(bmax, b[e])
+        bscale = max(bscale, 1e-300)
+        s = 0.0 if mode == 0 else total + extra * delta - offset
+        if _converged(r, force, stiff, tolerance, bscale) and abs(s) <= force_tol:
+            stats[0] += it
+            return True, delta
+        if it == _NEWTON_LIMIT:
+            break
+        n = 0
+        for e in range(m):
+            if stiff[e] > 0.0:
+                members[n] = e
+                invk[n] = 1.0 / stiff[e]
+                n += 1
+        mem = members[:n]
+        # y1 = A^-1 r_a, to a relative residual tightened as the Newton converges
+        eta = min(1e-2, max(1e-10, math.sqrt(norm / max(first_norm, 1e-300))))
+        for i in range(n):
+            rhs[i] = r[mem[i]]
+            y1[i] = 0.0
+        done = _cg(conv, which, mem, invk[:n], rhs[:n], y1[:n], eta, full, gfull, work)
+        if done < 0:
+            return False, delta
+        stats[1] += done
+        d_delta = 0.0
+        stiffness = extra
+        if mode != 0:
+            # the tangent y2 = A^-1 1 (dF/d delta), warm started from the last one
+            for i in range(n):
+                rhs[i] = 1.0
+                y2[i] = tangent[mem[i]]
+            done = _cg(conv, which, mem, invk[:n], rhs[:n], y2[:n], 1e-3, full, gfull, work)
+            if done < 0:
+                return False, delta
+            stats[1] += done
+            tangent[:] = 0.0
+            sum_y1 = 0.0
+            for i in range(n):
+                tangent[mem[i]] = y2[i]
+                stiffness += y2[i]
+                sum_y1 += y1[i]
+            if stiffness > 0.0:
+                d_delta = (sum_y1 - s) / stiffness
+            elif bmax < 0.0:
+                d_delta = 1e-6 - bmax  # no element can touch yet: lift the road into contact
+        # dzeta = -r + d delta - G1 u, u_a = -y1 + d delta y2
+        full[:] = 0.0
+        for i in range(n):
+            full[mem[i]] = -y1[i] + (d_delta * y2[i] if mode != 0 else 0.0)
+        if n > 0:
+            _product(conv, which, full, gfull)
+            stats[1] += 1
+        else:
+            gfull[:] = 0.0
+        for e in range(m):
+            dz[e] = -r[e] + d_delta - gfull[e]
+        weight = 1.0 / max(stiffness, 1.0 / conv[7][which]) ** 2
+        merit = norm + weight * s * s
+        alpha = 1.0
+        accepted = False
+        for _ in range(40):
+            for e in range(m):
+                z_t[e] = zeta[e] + alpha * dz[e]
+            delta_t = delta + alpha * d_delta
+            norm_t, total_t = _residual(law, conv, which, z_t, base, delta_t, f_t, k_t,
+                                        interval, gf, r_t)  # fmt: skip
+            stats[1] += 1
+            s_t = 0.0 if mode == 0 else total_t + extra * delta_t - offset
+            merit_t = norm_t + weight * s_t * s_t
+            if merit_t <= (1.0 - 1e-4 * alpha) * merit:
+                accepted = True
+                break
+            if abs(s_t) <= force_tol and _converged(r_t, f_t, k_t, tolerance, bscale):
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            return False, delta
+        zeta[:] = z_t
+        force[:] = f_t
+        stiff[:] = k_t
+        r[:] = r_t
+        norm, total, delta = norm_t, total_t, delta_t
+    return False, delta
+
+
+@numba.njit(cache=True)
+def _gap(first, x_wheel, xe, ye, z1_t, wheel_t, base):  # pragma: no cover - compiled
+    """base_e = z1_e - z2_ref - (x_e - X)^2 / (2 R) - (y_e - Y)^2 / (2 R_y) on the window at
+    ``first`` (without the history term)."""
+    ny = ye.size
+    window = base.size // ny
+    radius, crown, centre_y = wheel_t[0], wheel_t[1], wheel_t[2]
+    for ix in range(window):
+        c = first + ix
+        along = (xe[c] - x_wheel) ** 2 / (2.0 * radius)
+        for iy in range(ny):
+            across = (ye[iy] - centre_y) ** 2 / (2.0 * crown) if np.isfinite(crown) else 0.0
+            base[ix * ny + iy] = z1_t[c * ny + iy] - along - across
+
+
+@numba.njit(cache=True)
+def _on_edge(force, ny, crowned):  # pragma: no cover - compiled
+    """Whether the contact reaches the window's first or last column (or, crowned, a side)."""
+    m = force.size
+    for iy in range(ny):
+        if force[iy] > 0.0 or force[m - ny + iy] > 0.0:
+            return True
+    if crowned:
+        for ix in range(m // ny):
+            if force[ix * ny] > 0.0 or force[ix * ny + ny - 1] > 0.0:
+                return True
+    return False
+
+
+@numba.njit(cache=True)
+def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, state, control):
+    # pragma: no cover - compiled
+    """The rest state at X(0) with the static compliance (its forces, compressions and
+    displacement; the caller fills the history with it), the control set. Returns a
+    status."""
+    force, zeta, stiff, interval, zeta_prev, zeta_prev2, w_prev, tangent = state
+    ny = ye.size
+    m = zeta.size
+    first = columns[0]
+    law_w = _law_view(law, first * ny, first * ny + m)
+    base = np.empty(m)
+    _gap(first, positions[0], xe, ye, z1_t, wheel_t, base)
+    target, force_tol, tolerance = wheel_t[5], wheel_t[6], wheel_t[7]
+    if mode == 0:
+        delta = target
+    else:
+        # the approach at which the uncoupled springs (G = 0: zeta = b, an upper bound of the
+        # force) carry the load: the rest approach lies above it
+        lo = -np.max(base)
+        hi = lo + 1e-6
+        trial = np.empty(m)
+        for _ in range(200):
+            for e in range(m):
+                trial[e] = max(base[e] + hi, 0.0)
+            evaluate_all(law_w, trial, force, stiff, interval)
+            if force.sum() >= target:
+                break
+            lo = hi
+            hi = lo + 2.0 * (hi - lo + 1e-6)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            for e in range(m):
+                trial[e] = max(base[e] + mid, 0.0)
+            evaluate_all(law_w, trial, force, stiff, interval)
+            if force.sum() >= target:
+                hi = mid
+            else:
+                lo = mid
+        delta = lo
+    for e in range(m):
+        zeta[e] = base[e] + delta
+    stats = np.zeros(2, np.int64)
+    # the rest state carries the load itself (no wheel dynamics at rest)
+    ok, delta = _solve(law_w, conv, 1, min(mode, 1), base, delta, 0.0, target, force_tol,
+                       tolerance, state, stats)  # fmt: skip
+    if not ok:
+        return _FAILED
+    if _on_edge(force, ny, np.isfinite(wheel_t[1])):
+        return _EDGE
+    _product(conv, 1, force, w_prev)
+    zeta_prev[:] = zeta
+    zeta_prev2[:] = zeta
+    control[0] = delta
+    control[1] = delta
+    return _DONE
+
+
+@numba.njit(cache=True)
+def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, state,
+          control, where, hist, table, frames, frame_every):  # fmt: skip  # pragma: no cover
+    """The rolling time loop over steps start..stop-1 (1-based): move the window, history,
+    gap, joint Newton, edge check, outputs, push. Returns (status, step)."""
+    force, zeta, stiff, interval, zeta_prev, zeta_prev2, w_prev, tangent = state
+    ny = ye.size
+    m = zeta.size
+    window = m // ny
+    px = hist[10]
+    radius, crown, mass, dt = wheel_t[0], wheel_t[1], wheel_t[3], wheel_t[4]
+    load, force_tol, tolerance = wheel_t[5], wheel_t[6], wheel_t[7]
+    crowned = np.isfinite(crown)
+    hist_out = np.empty(px * ny)
+    grid = np.empty(px * ny)
+    w_old = np.empty(m)
+    base = np.empty(m)
+    w_now = np.empty(m)
+    stats = np.zeros(2, np.int64)
+    for n in range(start, stop):
+        first = columns[n]
+        if first != where[0]:
+            s = (first - where[0]) * ny
+            for x in (force, zeta, stiff, zeta_prev, zeta_prev2, w_prev, tangent):
+                _shift_array(x, s)
+            _shift_array(interval, s)
+            where[0] = first
+        law_w = _law_view(law, first * ny, first * ny + m)
+        _history_w(hist, hist_out)
+        _gap(first, positions[n], xe, ye, z1_t, wheel_t, base)
+        for ix in range(window):
+            slot = ((first + ix) % px) * ny
+            for iy in range(ny):
+                e = ix * ny + iy
+                w_old[e] = hist_out[slot + iy]
+                base[e] -= w_old[e]
+        # predictor: linear extrapolation of the compressions and of the approach
+        for e in range(m):
+            zeta[e] = 2.0 * zeta_prev[e] - zeta_prev2[e]
+        delta = 2.0 * control[0] - control[1]
+        extra, offset = 0.0, load
+        if mode == 0:
+            delta = load
+        elif mode == 2:
+            extra = 4.0 * mass / dt**2
+            offset = load + mass * (4.0 / dt**2 * (control[0] + dt * control[2]) + control[3])
+        stats[:] = 0
+        ok, delta = _solve(law_w, conv, 0, mode, base, delta, extra, offset, force_tol,
+                           tolerance, state, stats)  # fmt: skip
+        if not ok:
+            return _FAILED, n
+        if _on_edge(force, ny, crowned):
+            return _EDGE, n
+        _product(conv, 0, force, w_now)
+        total = 0.0
+        moment = 0.0
+        power = 0.0
+        spring = 0.0
+        active = 0
+        for ix in range(window):
+            arm = xe[first + ix] - positions[n]
+            for iy in range(ny):
+                e = ix * ny + iy
+                f = force[e]
+                w_now[e] += w_old[e]
+                total += f
+                moment += f * arm
+                power += f * (w_now[e] - w_prev[e])
+                spring += f * (zeta[e] - zeta_prev[e])
+                if f > 0.0:
+                    active += 1
+        row = table[n - 1]
+        row[0] = delta
+        row[1] = total
+        row[2] = moment / radius
+        row[3] = power / dt
+        row[4] = active
+        row[5] = spring
+        row[6] = stats[0]
+        row[7] = stats[1]
+        if frame_every > 0 and n % frame_every == 0:
+            frames[n // frame_every - 1] = force
+        grid[:] = 0.0
+        for ix in range(window):
+            slot = ((first + ix) % px) * ny
+            for iy in range(ny):
+                grid[slot + iy] = force[ix * ny + iy]
+        _history_push(hist, grid)
+        if mode == 2:
+            a_new = (load - total) / mass
+            control[2] += 0.5 * dt * (control[3] + a_new)
+            control[3] = a_new
+        control[1] = control[0]
+        control[0] = delta
+        w_prev[:] = w_now
+        zeta_prev2[:] = zeta_prev
+        zeta_prev[:] = zeta
+    return _DONE, stop
