@@ -39,8 +39,9 @@ Working set and the Newton step
     ``y1 = A^-1 r_a``, ``y2 = A^-1 1_a``, ``d delta = (1^T y1 - s) / (1^T y2 + c)``,
     ``dzeta = -r + d delta - G1 u``. The two solves run only on the loaded set (the working
     set of the step) by conjugate gradients with the FFT product and a Jacobi preconditioner,
-    inexactly (relative residual 1e-2 for y1, tightened as the Newton converges, 1e-3 for the
-    tangent y2, warm started from the last solve): the Newton's own convergence test is on the
+    inexactly (relative residual 1e-3 for y1, tightened as the Newton converges down to what
+    the convergence test asks of r; 1e-3 for the tangent y2, warm started from the last
+    solve): the Newton's own convergence test is on the
     exact nonlinear residual, so the inexact linear solves change the iteration count, not the
     answer. One joint Newton replaces the reference's nested loops (a springs Newton per trial
     approach); a backtracking line search (Armijo on ``|r|^2 + (s / K)^2``, K the tangent
@@ -55,9 +56,13 @@ Moving window, history
     ``_history_push``): a 300 mm strip costs what the moving window costs, not the strip.
 
 Predictor
-    The step starts from the linear extrapolation ``2 zeta_{N-1} - zeta_{N-2}`` of the
-    compressions in road coordinates (the reference starts from ``zeta_{N-1}``) and
-    ``2 delta_{N-1} - delta_{N-2}``; the start changes the iterations, not the answer.
+    Elements in contact start from their last compression (the reference's start: a linear
+    extrapolation of a stiff spring's compression overshoots its force where it enters the
+    contact and measured a ten times larger first residual there); the others from the linear
+    extrapolation ``2 zeta_{N-1} - zeta_{N-2}`` in road coordinates (it carries the wheel's
+    parabola); the columns entering the window from ``zeta = b`` (they lie beyond the kernel's
+    reach of the contact); the approach from ``2 delta_{N-1} - delta_{N-2}``. The start changes
+    the iterations, not the answer.
 
 The rest state at X(0) is solved by the same step with the static compliance (no history), from
 the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
@@ -106,7 +111,12 @@ _APPROACH, _LOAD, _NEWMARK = 0, 1, 2
 # conjugate-gradient products per step (diagnostics, not part of the result)
 _OUT = ("approach", "total_force", "resistance_force", "input_power", "active_elements",
         "spring_work", "newton_iterations", "products")  # fmt: skip
+_ETA = 1e-3  # relative residual of the first linear solves of a step's Newton
+_EPS = float(np.finfo(float).eps)
 _NEWTON_LIMIT = 60  # joint Newton iterations per step
+# joint Newton iterations of the rest state: it starts far from the solution (the uncoupled
+# springs' approach), ~60 damped iterations at footprint scale
+_REST_LIMIT = 400
 _CG_LIMIT = 400  # conjugate-gradient iterations per linear solve
 # per-step diagnostics of the last run (for the bench's operation count): Newton iterations
 # and FFT products of each step
@@ -246,9 +256,7 @@ def roll_footprint(
     columns = np.ascontiguousarray(columns, np.int64)
     positions = np.ascontiguousarray(positions, float)
 
-    conv, keep = window_products(
-        [dt * g[0], np.asarray(static_kernel, float)], ny, window
-    )
+    conv, keep = window_products([dt * g[0], np.asarray(static_kernel, float)], ny, window)
     hist, hist_keep = periodic_history(g, dt, ny, window, _travel(positions, a, g.shape[0]))
     px = hist[10]  # the periodic columns P
     law_t = _transposed_law(law.arrays(), ny, nx)
@@ -491,11 +499,12 @@ def _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r
 
 @numba.njit(cache=True)
 def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolerance, state,
-           stats):  # fmt: skip  # pragma: no cover - compiled
+           stats, limit, refresh):  # fmt: skip  # pragma: no cover - compiled
     """The joint Newton in (zeta, delta) of the module docstring from the start in
     ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
     offset`` (load: extra 0, offset the load; Newmark: ``extra = 4 m / dt^2``). Returns
-    (converged, delta); ``stats`` gains the iterations and FFT products."""
+    (converged, delta); ``stats`` gains the iterations and FFT products. ``limit``: Newton
+    iterations; ``refresh``: relative residual of the tangent's solves."""
     force, zeta, stiff, interval = state[0], state[1], state[2], state[3]
     tangent = state[7]
     m = zeta.size
@@ -518,7 +527,7 @@ def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolera
     norm, total = _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r)
     stats[1] += 1
     first_norm = norm
-    for it in range(_NEWTON_LIMIT + 1):
+    for it in range(limit + 1):
         bscale = 0.0
         bmax = -np.inf
         for e in range(m):
@@ -530,7 +539,7 @@ def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolera
         if _converged(r, force, stiff, tolerance, bscale) and abs(s) <= force_tol:
             stats[0] += it
             return True, delta
-        if it == _NEWTON_LIMIT:
+        if it == limit:
             break
         n = 0
         for e in range(m):
@@ -539,11 +548,23 @@ def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolera
                 invk[n] = 1.0 / stiff[e]
                 n += 1
         mem = members[:n]
-        # y1 = A^-1 r_a, to a relative residual tightened as the Newton converges
-        eta = min(1e-2, max(1e-10, math.sqrt(norm / max(first_norm, 1e-300))))
+        # y1 = A^-1 r_a, to a relative residual tightened as the Newton converges, but no
+        # further than a third of what the convergence test asks of r (compression, and force
+        # through the stiffest spring): a tighter linear solve cannot make the step better
+        kmax = 0.0
+        fmax = 0.0
+        rhs_norm = 0.0
         for i in range(n):
             rhs[i] = r[mem[i]]
             y1[i] = 0.0
+            rhs_norm += rhs[i] * rhs[i]
+            kmax = max(kmax, stiff[mem[i]])
+            fmax = max(fmax, force[mem[i]])
+        needed = tolerance * bscale
+        if kmax > 0.0:
+            needed = min(needed, (tolerance * fmax + 64 * _EPS * bscale * kmax) / kmax)
+        eta = min(_ETA, math.sqrt(norm / max(first_norm, 1e-300)))
+        eta = min(_ETA, max(eta, 0.3 * needed / max(math.sqrt(rhs_norm), 1e-300)))
         done = _cg(conv, which, mem, invk[:n], rhs[:n], y1[:n], eta, full, gfull, work)
         if done < 0:
             return False, delta
@@ -551,11 +572,14 @@ def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolera
         d_delta = 0.0
         stiffness = extra
         if mode != 0:
-            # the tangent y2 = A^-1 1 (dF/d delta), warm started from the last one
+            # the tangent y2 = A^-1 1 (dF/d delta), warm started from the last one, loosely: it
+            # steers d delta, whose error the next iteration corrects (the convergence test is
+            # on the exact residuals); looser than 1e-3 measured more iterations, not fewer
             for i in range(n):
                 rhs[i] = 1.0
                 y2[i] = tangent[mem[i]]
-            done = _cg(conv, which, mem, invk[:n], rhs[:n], y2[:n], 1e-3, full, gfull, work)
+            done = _cg(conv, which, mem, invk[:n], rhs[:n], y2[:n], refresh,
+                       full, gfull, work)  # fmt: skip
             if done < 0:
                 return False, delta
             stats[1] += done
@@ -684,7 +708,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, state, con
     stats = np.zeros(2, np.int64)
     # the rest state carries the load itself (no wheel dynamics at rest)
     ok, delta = _solve(law_w, conv, 1, min(mode, 1), base, delta, 0.0, target, force_tol,
-                       tolerance, state, stats)  # fmt: skip
+                       tolerance, state, stats, _REST_LIMIT, 1e-3)  # fmt: skip
     if not ok:
         return _FAILED
     if _on_edge(force, ny, np.isfinite(wheel_t[1])):
@@ -718,8 +742,10 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
     stats = np.zeros(2, np.int64)
     for n in range(start, stop):
         first = columns[n]
+        entering = 0
         if first != where[0]:
             s = (first - where[0]) * ny
+            entering = min(s, m)
             for x in (force, zeta, stiff, zeta_prev, zeta_prev2, w_prev, tangent):
                 _shift_array(x, s)
             _shift_array(interval, s)
@@ -733,9 +759,11 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
                 e = ix * ny + iy
                 w_old[e] = hist_out[slot + iy]
                 base[e] -= w_old[e]
-        # predictor: linear extrapolation of the compressions and of the approach
+        # predictor (module docstring): last compression in contact, linear extrapolation outside
         for e in range(m):
-            zeta[e] = 2.0 * zeta_prev[e] - zeta_prev2[e]
+            zeta[e] = zeta_prev[e]
+            if zeta_prev[e] <= 0.0:
+                zeta[e] += zeta_prev[e] - zeta_prev2[e]
         delta = 2.0 * control[0] - control[1]
         extra, offset = 0.0, load
         if mode == 0:
@@ -743,9 +771,12 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
         elif mode == 2:
             extra = 4.0 * mass / dt**2
             offset = load + mass * (4.0 / dt**2 * (control[0] + dt * control[2]) + control[3])
+        # the entering columns lie beyond the kernel's reach of the contact: zeta = b there
+        for e in range(m - entering, m):
+            zeta[e] = base[e] + delta
         stats[:] = 0
         ok, delta = _solve(law_w, conv, 0, mode, base, delta, extra, offset, force_tol,
-                           tolerance, state, stats)  # fmt: skip
+                           tolerance, state, stats, _NEWTON_LIMIT, 1e-3)  # fmt: skip
         if not ok:
             return _FAILED, n
         if _on_edge(force, ny, crowned):
@@ -794,4 +825,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
         w_prev[:] = w_now
         zeta_prev2[:] = zeta_prev
         zeta_prev[:] = zeta
+        # the columns that entered this step extrapolate from their first value next step
+        for e in range(m - entering, m):
+            zeta_prev2[e] = zeta[e]
     return _DONE, stop
