@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import math
 import os
 import random
 import signal
@@ -1742,13 +1743,17 @@ def test_run_into_a_sweep_folder_removes_the_sweep(tmp_path, capsys):
 
 # --- the rolling and reference estimates against the runs they were calibrated on ---------------
 # Measured on the 2 shared cores (tyreroad/limits.py states how): (strip ny, nx, greens n, Ng,
-# load [N], window given or None, formulation) -> seconds per step, peak bytes (None: not taken).
+# load [N], crown radius [m], window given or None, formulation) -> seconds per step, peak
+# bytes (None: not taken).
 ROLL_MEASURED = [
-    ((10, 70, 10, 64, 20.0, 0.1, None), 17.3e-3, 15.3e6),
-    ((10, 70, 20, 64, 20.0, 0.1, None), 22.4e-3, 18.9e6),
-    ((10, 70, 10, 256, 20.0, 0.1, None), 47.8e-3, 43.4e6),
-    ((20, 120, 10, 64, 50.0, 0.1, None), 50.3e-3, None),  # model 50 MB against 55 MB: under
-    ((80, 400, 20, 256, 3000.0, 0.5, 125), 4.2, 1e9),  # bench rolling.footprint_window
+    ((10, 70, 10, 64, 20.0, 0.1, None, "rigid"), 17.3e-3, 15.3e6),
+    ((10, 70, 20, 64, 20.0, 0.1, None, "rigid"), 22.4e-3, 18.9e6),
+    ((10, 70, 10, 256, 20.0, 0.1, None, "rigid"), 47.8e-3, 43.4e6),
+    ((20, 120, 10, 64, 50.0, 0.1, None, "rigid"), 50.3e-3, None),  # model 50 against 55 MB
+    ((80, 400, 20, 256, 3000.0, 0.5, 125, "rigid"), 4.2, 1e9),  # the reference loop, rigid
+    # bench rolling.footprint_window: the footprint loop, whole runs of 456 steps (rest state
+    # included) 24-45 s under load, the slowest kept; tracemalloc peak 356 MiB
+    ((80, 300, 20, 256, 3500.0, math.inf, 120, "springs"), 98e-3, 373e6),
 ]
 
 
@@ -1759,13 +1764,14 @@ def test_rolling_estimate_covers_the_measured_runs(row):
     from tyreroad.contact.config import RollingConfig
     from tyreroad.limits import rolling_estimate
 
-    (ny, nx, gn, ng, load, crown, window), seconds, peak = row
+    (ny, nx, gn, ng, load, crown, window, formulation), seconds, peak = row
     distance = 0.03 if window is None else 10 * 20 / 51200
     speed = 10.0 if window is None else 20.0
     cfg = RollingConfig(speed=speed, radius=0.3, crown_radius=crown, load=load, start=0.02,
                         distance=distance, frame_rate=10000.0 if window is None else 0.0,
                         window=window)  # fmt: skip
-    est = rolling_estimate(cfg, (ny, nx), (ng, 2 * gn - 1, 2 * gn - 1), 51200.0, 1e-3, 25e6, 0.48)
+    est = rolling_estimate(cfg, (ny, nx), (ng, 2 * gn - 1, 2 * gn - 1), 51200.0, 1e-3, 25e6, 0.48,
+                           formulation)  # fmt: skip
     steps = round(distance / speed * 51200)
     per_step = est.seconds / steps
     assert seconds <= per_step <= 3 * seconds, per_step

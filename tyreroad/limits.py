@@ -245,6 +245,20 @@ ROLL_DENSE_LIMIT = 2000  # [1] window elements solved densely (Compliance's dens
 ROLL_SOLVES_PER_STEP = 2  # dense inverses per step (the step's solve, the load's tangent)
 ROLL_CG_SOLVES_PER_STEP = 10  # CG solves per step beyond it (the load's Newton on delta)
 ROLL_WINDOW_PROBE = 48  # columns of the probe that sizes the default window (rolling.roll)
+# The footprint loop (contact.solver.rolling_footprint: springs, windows beyond the compiled
+# block loop's ROLL_COMPILED_LIMIT elements): one exact history on a grid periodic along the
+# strip (window + reach + the window's travel in Ng steps, by 2 ny - 1 rows), and per step
+# ROLL_FOOTPRINT_PRODUCTS FFT products on the window's fast(window + reach) x fast(ny + reach)
+# grid (the joint Newton's conjugate gradients; measured 150 at ~1,700 elements in contact).
+# Calibration: `tyreroad bench`'s rolling.footprint_window (120 x 80 window on a 300 x 80 mm
+# chippings strip, springs, 3.5 kN, ~1,700 elements in contact, Ng = 256; whole runs of 456
+# steps with their rest state, load average 5-7): 53-98 ms/step (the model 128), tracemalloc
+# peak 356 MiB (the model 487). Memory: the partitioned history's delay line and kernel
+# spectra on the periodic grid, the kernel spectra while they are built, the strip's laws.
+ROLL_COMPILED_LIMIT = 2048  # [1] window elements of the block loop (rolling_engine.WINDOW_LIMIT)
+ROLL_FOOTPRINT_PRODUCTS = 250  # [1] FFT products per step (measured ~150; margin)
+ROLL_FOOTPRINT_RATE = 2e9  # [flop/s] effective rate of those products on 2 shared cores
+ROLL_FOOTPRINT_STEP_SECONDS = 4e-3  # [s] per step: history, laws, vector updates
 
 
 def contact_half_length(rolling, ny: int, element_size: float, youngs_modulus: float,
@@ -314,9 +328,12 @@ def rolling_estimate(
     element_size: float,
     youngs_modulus: float,
     poisson_ratio: float,
+    formulation: str = "rigid",
 ) -> Estimate:
     """The rolling stage: per time step the window's solve and the exact history over the live
-    segments (module docstring of ``contact.solver.rolling``), the series and the force maps.
+    segments (module docstring of ``contact.solver.rolling``), the series and the force maps;
+    springs windows beyond ROLL_COMPILED_LIMIT elements on the footprint loop
+    (``contact.solver.rolling_footprint``: its periodic history and FFT products).
 
     Parameters
     ----------
@@ -335,6 +352,8 @@ def rolling_estimate(
         The tread's relaxed Young's modulus [Pa] (sizes the default window).
     poisson_ratio : float
         Its Poisson ratio [1].
+    formulation : str
+        ``[contact] formulation``: 'springs' or 'rigid'.
     """
     ny, nx = strip
     ng, gy, gx = greens_shape
@@ -373,12 +392,34 @@ def rolling_estimate(
         product = 5.0 * grid * math.log2(max(grid, 2))
         solve = ROLL_CG_SOLVES_PER_STEP * 2.0 * math.sqrt(window_elements) * product
     seconds = steps * (ROLL_STEP_SECONDS + history / ROLL_FLOP_RATE + solve / FLOP_RATE)
+    if formulation == "springs" and window_elements > ROLL_COMPILED_LIMIT:
+        memory, seconds = _footprint_estimate(
+            rolling, ny, nx, window, reach, gy, ng, steps, frames, sampling_frequency, element_size
+        )
     drivers = (
         f"{steps:.3g} steps = rolling.distance / rolling.speed x sampling frequency, "
         f"{frames:.3g} force maps (rolling.frame_rate), a window of {window} columns x {ny} rows "
         "(rolling.window, strip), greens.samples"
     )
     return Estimate("rolling", memory, seconds, drivers)
+
+
+def _footprint_estimate(rolling, ny, nx, window, reach, gy, ng, steps, frames, fs, a):
+    """(memory [B], seconds) of the footprint loop (see ROLL_FOOTPRINT_*)."""
+    travel = math.ceil(ng * rolling.speed / fs / a) + 2
+    period = _fast_length(max(window + reach + travel, 2 * reach + 1))
+    cells = period * (_fast_length(2 * ny - 1) // 2 + 1)
+    block = 2 ** round(math.log2(math.sqrt(4.0 * ng)))  # ~ history.default_partition (32 at 256)
+    parts = -(-ng // block)
+    memory = 8.0 * ng * gy * (2 * reach + 1)  # g as read
+    memory += 16.0 * cells * ng  # the kernel spectra per lag while the history is built
+    memory += 16.0 * cells * 2 * block * (2 * parts + 1) + 16.0 * cells * block  # delay line
+    memory += 8.0 * ny * nx * 3 * 128  # the strip's laws (tables of ~128 samples)
+    memory += 2 * 8.0 * frames * ny * window + 2 * 8 * 8.0 * steps  # maps and series
+    grid = _fast_length(window + reach) * _fast_length(ny + reach)
+    fft = 5.0 * grid * math.log2(max(grid, 2))
+    per_step = ROLL_FOOTPRINT_STEP_SECONDS + ROLL_FOOTPRINT_PRODUCTS * fft / ROLL_FOOTPRINT_RATE
+    return memory, steps * per_step
 
 
 # --- reference ----------------------------------------------------------------------------------
@@ -541,7 +582,8 @@ def stage_estimates(cfg, stages) -> list[Estimate]:
         youngs = Tread.from_config(cfg.tread).static_modulus
         estimates.append(
             rolling_estimate(cfg.rolling, (grid.ny, grid.nx), shape, g.sampling_frequency,
-                             grid.element_size, youngs, cfg.tread.poisson_ratio)
+                             grid.element_size, youngs, cfg.tread.poisson_ratio,
+                             cfg.contact.formulation)
         )  # fmt: skip
     if "reference" in stages:
         spacing = road_spacing(cfg.road)
@@ -603,7 +645,9 @@ def dataset_estimate(stage: str, cfg, upstream) -> Estimate | None:
 
         youngs = Tread.from_config(cfg.tread).static_modulus
     nu = float(greens.attrs.get("poisson_ratio", cfg.tread.poisson_ratio))
-    return rolling_estimate(cfg.rolling, strip, shape, fs, a, float(youngs), nu)
+    return rolling_estimate(
+        cfg.rolling, strip, shape, fs, a, float(youngs), nu, cfg.contact.formulation
+    )
 
 
 def check_stage(stage: str, cfg, upstream=None, memory=None, time=None) -> Estimate | None:

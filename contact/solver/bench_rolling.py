@@ -222,40 +222,207 @@ def block_20x20() -> dict:
     return out
 
 
-def footprint_window() -> dict:
-    """Bench case ``rolling.footprint_window``: 10 steps, 125 x 80-element window, rigid contact
-    (the reference path: the window is beyond the compiled loop's dense limit,
-    :data:`~tyreroad.contact.solver.rolling_engine.WINDOW_LIMIT`).
+def chippings_strip(length: float = 0.3, width: float = 0.08, seed: int = 2008) -> np.ndarray:
+    """Element heights z1 = z_max [m] of 1 mm elements on a seeded synthetic chippings road.
+
+    The ``dense_asphalt_0_8_chippings`` recipe of :mod:`tyreroad.contact.road.synthetic`
+    (MPD 0.5 mm) sampled at 0.2 mm (5 x 5 samples per element; the stones are 2-8 mm), the
+    largest sample of each element.
+
+    Parameters
+    ----------
+    length : float
+        Strip length along x [m].
+    width : float
+        Strip width [m].
+    seed : int
+        Seed of the recipe.
+
+    Returns
+    -------
+    ndarray (ny, nx)
+        Element heights [m] (ny = width / 1 mm, nx = length / 1 mm).
+    """
+    from tyreroad.contact.road.synthetic import ChippingRecipe, chipping_heights
+
+    per = 5  # samples per element side
+    recipe = ChippingRecipe(
+        "dense_asphalt_0_8_chippings", size=(length, width), resolution=A / per, seed=seed
+    )
+    z = chipping_heights(recipe)
+    ny, nx = int(round(width / A)), int(round(length / A))
+    return z[: ny * per, : nx * per].reshape(ny, per, nx, per).max(axis=(1, 3))
+
+
+def footprint_floor(
+    ny: int, window: int, reach: int, ng: int, travel: int, products: float, grid: tuple
+) -> dict:
+    """Floor of a step of the footprint loop (:mod:`~.rolling_footprint`) as it runs.
+
+    The history on the periodic grid (as :func:`rolling_floor`) plus ``products`` FFT products
+    on the window's ``grid`` (px x py real points N): two real 2-D FFTs (2 x 2.5 N log2 N
+    flops), the spectral product (3 N flops), and ~10 passes of 8 N bytes (zeroing, scatter,
+    the transforms' reads and writes, gather); each part the larger of its flop and byte time
+    at the machine's rates (:func:`~tyreroad.contact.solver.bench.machine_rates`).
+
+    Parameters
+    ----------
+    ny : int
+        Rows of the window.
+    window : int
+        Columns of the window.
+    reach : int
+        Column reach L of the Green's functions.
+    ng : int
+        Time samples Ng.
+    travel : int
+        Columns the window moves in Ng steps.
+    products : float
+        FFT products per step (measured: conjugate-gradient and Newton products).
+    grid : (int, int)
+        The product grid (px, py).
 
     Returns
     -------
     dict
-        Seconds, steps/s against the target 200 and the floor, window and mean contact elements,
-        peak traced memory [MiB], the load average.
+        ``floor_seconds_per_step``, ``history_floor``, ``product_floor`` (one product) [s],
+        ``flops_per_step`` and ``bytes_per_step``.
     """
-    ny, nx, window, steps = 80, 400, 125, 10
-    g, road, wheel = _case(ny, nx, crown=0.5, load=3000.0)
-    roll(g, DT, road, A, wheel, 2, None, "rigid", window)
-    tracemalloc.start()
-    t = time.perf_counter()
-    r = roll(g, DT, road, A, wheel, steps, None, "rigid", window)
-    seconds = time.perf_counter() - t
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    rate = steps / seconds
-    travel = int(np.ceil(g.shape[0] * wheel.speed * DT / A)) + 2
-    floor = rolling_floor(ny, window, 19, g.shape[0], 10.0, travel)
+    rates = machine_rates()
+    flops_rate, bandwidth = rates["flops"], rates["daxpy"]
+    period = window + reach + travel
+    cost = partitioned_cost(ng, (ny, (period + 2) // 2), default_partition(ng))
+    history = max(cost["flops"] / flops_rate, cost["bytes"] / bandwidth)
+    n = grid[0] * grid[1]
+    flops = 2 * 2.5 * n * np.log2(n) + 3.0 * n
+    nbytes = 10 * 8.0 * n
+    product = max(flops / flops_rate, nbytes / bandwidth)
     return {
-        "seconds": seconds,
-        "steps_per_second": rate,
-        "target_steps_per_second": 200.0,
-        "floor_steps_per_second": float(1.0 / floor["floor_seconds_per_step"]),
-        "fraction_of_floor": float(rate * floor["floor_seconds_per_step"]),
-        "window_elements": ny * window,
-        "active_elements_mean": float(np.mean(r.active_elements)),
-        "peak_memory_mib": peak / 2**20,
-        "load_average_1min": os.getloadavg()[0],
+        "floor_seconds_per_step": history + products * product,
+        "history_floor": history,
+        "product_floor": product,
+        "flops_per_step": cost["flops"] + products * flops,
+        "bytes_per_step": cost["bytes"] + products * nbytes,
     }
+
+
+# the footprint case: a 120 x 80 mm window of 1 mm elements on a 300 x 80 mm chippings strip
+FOOTPRINT = dict(length=0.3, width=0.08, window=120, load=3500.0, radius=0.3, start=0.061)
+
+
+def _footprint_run(g, road, law, wheel, steps, window, engine, memory=False) -> dict:
+    """One run: steps/s (wall, CPU) of the time loop after its first 256 steps (progress
+    marks; the reference loop, run for a few steps: after its rest state, marked where it
+    fills its history), seconds, peak traced memory."""
+    from tyreroad.contact.solver import rolling
+
+    marks = []
+
+    def progress(n, total, stage):
+        marks.append((n, time.perf_counter(), time.process_time()))
+
+    fill = rolling.WindowedHistory.fill
+    if not engine:
+
+        def marked_fill(self, *args):
+            fill(self, *args)
+            progress(0, steps, "rolling")
+
+        rolling.WindowedHistory.fill = marked_fill
+
+    if memory:
+        tracemalloc.start()
+    t, c = time.perf_counter(), time.process_time()
+    try:
+        r = roll(g, DT, road, A, wheel, steps, law, "springs", window, progress=progress,
+                 engine=engine)  # fmt: skip
+    finally:
+        rolling.WindowedHistory.fill = fill
+    out = {"seconds": time.perf_counter() - t, "cpu_seconds": time.process_time() - c}
+    if memory:
+        out["peak_memory_mib"] = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+    if len(marks) >= 2:
+        (n0, t0, c0), (n1, t1, c1) = marks[0], marks[-1]
+        out["steps_per_second"] = (n1 - n0) / (t1 - t0)
+        out["cpu_steps_per_second"] = (n1 - n0) / (c1 - c0)
+    out["result"] = r
+    return out
+
+
+def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
+    """Bench case ``rolling.footprint_window``: a rough-road rolling case at footprint scale.
+
+    A cylinder R = 0.3 m at 20 m/s under 3.5 kN (a car tyre's share of its axle load) rolls the
+    whole of a 300 x 80 mm seeded chippings strip (:func:`chippings_strip`) with a 120 x 80 mm
+    window of 1 mm elements (9,600 elements, ~1,700 in contact), nonlinear springs
+    (F = c zeta^1.5), the bench's 256-sample Zener tread at 51.2 kHz: 456 steps, the wheel
+    centre from 61 to 239 mm, the footprint loop (:mod:`~.rolling_footprint`). ``runs`` whole
+    runs (median of the steps/s after the first 256 steps) alternated with runs of the
+    reference loop (the code before: the Python loop with conjugate gradients) for
+    ``reference_steps`` steps after its rest state, in the same process, on one BLAS thread.
+
+    Returns
+    -------
+    dict
+        Steps/s (wall and CPU) against the target 200, the floor and the fraction of it,
+        flops and bytes per step, FFT products and Newton iterations per step, the whole
+        run's seconds, the reference's steps/s, mean contact elements, peak memory, load.
+    """
+    from tyreroad.contact.solver import rolling_footprint
+
+    f = FOOTPRINT
+    road = chippings_strip(f["length"], f["width"])
+    ny, nx = road.shape
+    window = f["window"]
+    g = _zener(_static(20, 20))
+    law = SpringLaws.from_law(PowerLawSprings(2e8), ny * nx, 1e-4, 128)
+    wheel = Wheel(speed=20.0, radius=f["radius"], start=f["start"], load=f["load"])
+    steps = int(((nx - window / 2 - 0.5) * A - wheel.start) / (wheel.speed * DT))
+    out = {"load_average_1min": os.getloadavg()[0], "steps": steps, "window_elements": ny * window}
+    with pinned():
+        roll(g, DT, road, A, wheel, 2, law, "springs", window)  # compilation, plans
+        fast = [
+            _footprint_run(g, road, law, wheel, steps, window, True, i == 0) for i in range(runs)
+        ]
+        diagnostics = dict(rolling_footprint.last_diagnostics)
+        ref = [
+            _footprint_run(g, road, law, wheel, n, window, False) for n in (1, 1 + reference_steps)
+        ]
+    r = fast[0]["result"]
+    rate = float(np.median([x["steps_per_second"] for x in fast]))
+    cpu_rate = float(np.median([x["cpu_steps_per_second"] for x in fast]))
+    products = float(np.mean(diagnostics["products"][256:]))
+    travel = int(np.ceil(g.shape[0] * wheel.speed * DT / A)) + 2
+    conv, _ = rolling_footprint.window_products([DT * g[0]], ny, window)
+    floor = footprint_floor(ny, window, 19, g.shape[0], travel, products, conv[0].shape)
+    ref_rate = float(np.median([x["steps_per_second"] for x in ref]))
+    ref_cpu = float(np.median([x["cpu_steps_per_second"] for x in ref]))
+    out.update(
+        seconds=fast[0]["seconds"],
+        whole_run_seconds=[x["seconds"] for x in fast],
+        steps_per_second=rate,
+        steps_per_second_runs=[x["steps_per_second"] for x in fast],
+        cpu_steps_per_second=cpu_rate,
+        target_steps_per_second=200.0,
+        floor_steps_per_second=float(1.0 / floor["floor_seconds_per_step"]),
+        history_floor_steps_per_second=float(1.0 / floor["history_floor"]),
+        fraction_of_floor=float(cpu_rate * floor["floor_seconds_per_step"]),
+        flops_per_step=floor["flops_per_step"],
+        bytes_per_step=floor["bytes_per_step"],
+        products_per_step=products,
+        newton_iterations_per_step=float(np.mean(diagnostics["newton_iterations"][256:])),
+        active_elements_mean=float(np.mean(r.active_elements)),
+        mean_total_force=float(np.mean(r.total_force)),
+        peak_memory_mib=fast[0]["peak_memory_mib"],
+        reference_steps_per_second=ref_rate,
+        reference_cpu_steps_per_second=ref_cpu,
+        reference_steps_per_second_runs=[x["steps_per_second"] for x in ref],
+        speedup=rate / ref_rate,
+        speedup_cpu=cpu_rate / ref_cpu,
+        load_average_1min_end=os.getloadavg()[0],
+    )
+    return out
 
 
 def moving_frame_curve() -> dict:
@@ -292,7 +459,8 @@ CASES: list[BenchCase] = [
     ),
     BenchCase(
         "rolling.footprint_window",
-        "rolling, 125x80 = 10,000-element window, rigid: steps/s (target 200) and memory",
+        "rolling, 120x80 mm footprint window on a 300 mm chippings strip, springs, 3.5 kN: "
+        "steps/s (target 200), floor, memory",
         footprint_window,
         slow=True,
     ),

@@ -548,8 +548,10 @@ def roll(
         Run the time loop in compiled code
         (:func:`tyreroad.contact.solver.rolling_engine.roll_compiled`) when it supports the case
         (rigid, or springs with :class:`~tyreroad.contact.interface.laws.SpringLaws`; windowed
-        spectral history; windows up to ``rolling_engine.WINDOW_LIMIT`` elements); False: this
-        readable reference loop.
+        spectral history; windows up to ``rolling_engine.WINDOW_LIMIT`` elements), and springs
+        windows beyond that limit on the footprint loop
+        (:func:`tyreroad.contact.solver.rolling_footprint.roll_footprint`, rest state
+        included); False: this readable reference loop.
     relief : ndarray (ny, nx), optional
         Tread-pattern relief over each road cell [m] (:func:`tread_relief`; > 0: the tread
         surface recessed), NaN where the tread has no rubber (those elements never carry

@@ -165,8 +165,9 @@ def compiled_rolling_supports(
     leaving the contact costs O(M n) for the correction matrix C (M window elements, n in
     contact), ~100 of them per step at footprint scale, and the first contact set is bordered
     element by element (measured: a 125 x 80 window with ~2,500 elements in contact ran 3 steps
-    in 384 s, against the reference's conjugate gradients at ~4 s a step); the reference runs
-    those windows.
+    in 384 s, against the reference's conjugate gradients at ~4 s a step); springs windows
+    beyond it run on :mod:`~tyreroad.contact.solver.rolling_footprint`, rigid ones on the
+    reference.
 
     Parameters
     ----------
