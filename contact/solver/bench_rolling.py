@@ -6,9 +6,11 @@
   (:mod:`tyreroad.contact.solver.rolling_engine`) and the reference loop side by side in one
   run (steps/s of the time loop after its first 256 steps, medians of 3; both on one BLAS
   thread), target 5,000 steps/s.
-- ``rolling.footprint_window`` (slow): ~10,000 elements in the moving window (125 x 80 columns x
-  rows), rigid contact, steps/s (target 200) and peak memory: the reference loop (the window is
-  beyond the compiled loop's :data:`~tyreroad.contact.solver.rolling_engine.WINDOW_LIMIT`).
+- ``rolling.footprint_window`` (slow): the rough-road footprint case of the issue: a 120 x 80 mm
+  window of 1 mm elements (9,600) rolling a whole 300 x 80 mm seeded chippings strip under
+  3.5 kN, springs, on the footprint loop (:mod:`~tyreroad.contact.solver.rolling_footprint`),
+  alternated with the reference loop (the code before) for a few steps: steps/s (target 200),
+  the counted floor (:func:`footprint_floor`), memory.
 - ``rolling.moving_frame_20_speeds``: the moving-frame (Doppler) resistance-speed curve, 20
   speeds (target < 10 s).
 
@@ -18,9 +20,17 @@ before (nested load Newton, full 144 x 40 history), alternated in one process, m
 5,659 against 1,242 steps/s CPU time (2,813 against 620 wall) at load 8.5; 3,040 against 788 (1,170
 against 307 wall) in an earlier run at load 8. Floor (coupled count) 11,500 steps/s, the history
 alone 13,900 (J = 100 lags on an 80 x 40 grid). Earlier (the loop before): 1,130 steps/s wall at
-load ~3, the reference 167-284. Footprint window (reference loop, earlier measurement, load ~10):
-0.24 steps/s with ~2,500 elements in contact (the rigid per-step solve by conjugate gradients,
-repeated by the load's Newton; floor ~57 steps/s; peak memory 1 GB).
+load ~3, the reference 167-284. Footprint window (load
+average 8-9, alternated, 3 whole runs of 456 steps against 2 reference runs of 3 steps):
+18.2 steps/s wall (17.3-19.7), 45.6 CPU, against the reference loop's 0.23 / 0.46 (79x wall,
+99x CPU; its rest state alone ~30 s); the whole strip 28-30 s with the rest state; ~1,700
+elements in contact, 6.4 joint Newton iterations and ~111 FFT products a step; floor as run
+181 steps/s (84 MFlop and 110 MB a step; the history alone 838): 0.25 of it in CPU time; peak
+traced memory 356 MiB (the periodic history's delay line). Steps of the code: Jacobi CG on
+the window's grid 11.4 / 28.5 steps/s (150 products; load ~7), products on the contact's box
+15.7 / 39.3 (alternated with the former, 1.36x; load ~9), the Gauss-Seidel preconditioner
+18.2 / 45.6 (111 products). (Before: the reference loop, rigid, ~2,500 elements in contact,
+0.24 steps/s, 1 GB peak.)
 Moving-frame curve of 20 speeds: 5.1 s against 52.5 s for the code before (alternated in one
 process, medians of 5, load average 5.5-8; coefficients equal to 7e-15): the LU solves on one
 BLAS thread (two threads spinning on a loaded machine made each ~30x slower), the load and the

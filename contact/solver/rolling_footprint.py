@@ -64,6 +64,15 @@ Predictor
     reach of the contact); the approach from ``2 delta_{N-1} - delta_{N-2}``. The start changes
     the iterations, not the answer.
 
+Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~1,700 of
+9,600 elements in contact under 3.5 kN on a chippings road)
+    11.4 steps/s wall, 28.5 CPU at load average ~7, against 0.19 / 0.48 for the reference loop:
+    6.4 joint Newton iterations and ~150 FFT products a step (each ~0.09 ms alone, ~0.2 ms in
+    the loop), the history ~2 ms. The products dominate: the convergence test asks the
+    residual at the rounding level through the stiffest springs (|k r| <= tol |F|), ~14
+    decades from the predictor's, ~4.5 Jacobi-preconditioned CG products a decade. A better
+    preconditioner or products on the contact's columns only are the ways on (not done).
+
 The rest state at X(0) is solved by the same step with the static compliance (no history), from
 the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
 load. The rigid formulation of footprint windows stays on the reference loop.
