@@ -30,8 +30,11 @@ AGREE = 1e-9
 
 @pytest.fixture
 def small_limit(monkeypatch):
-    """Windows of more than 30 elements go to the footprint path; a spy records its runs."""
+    """Windows of more than 30 elements go to the footprint path; a spy records its runs. The
+    linear solves' box grid has 5 columns: contacts of 4-6 columns use it or, when wider, the
+    window's grid (both are exact: the runs must agree either way)."""
     runs = []
+    monkeypatch.setattr(rolling_footprint, "box_columns", lambda window: 5)
     original = rolling_footprint.roll_footprint
 
     def spy(*args, **kwargs):
@@ -114,8 +117,10 @@ def test_footprint_rolling_with_a_wheel_mass_agrees(small_limit):
     assert np.ptp(reference.total_force) > 1e-3 * 15.0  # the mass makes the force vary
 
 
-def test_footprint_rolling_across_shifts_of_several_columns_agrees(small_limit):
-    # faster than one column per step: the window moves by 2 columns in some steps
+def test_footprint_rolling_across_shifts_of_several_columns_agrees(small_limit, monkeypatch):
+    # faster than one column per step: the window moves by 2 columns in some steps; the linear
+    # solves on the window's own grid (no box)
+    monkeypatch.setattr(rolling_footprint, "box_columns", lambda window: window)
     g, road, law = case()
     wheel = Wheel(speed=40.0, radius=0.08, start=0.008, load=15.0)
     fast, reference = both(g, road, wheel, 24, law, window=10)

@@ -265,15 +265,24 @@ def chippings_strip(length: float = 0.3, width: float = 0.08, seed: int = 2008) 
 
 
 def footprint_floor(
-    ny: int, window: int, reach: int, ng: int, travel: int, products: float, grid: tuple
+    ny: int,
+    window: int,
+    reach: int,
+    ng: int,
+    travel: int,
+    products: float,
+    grid: tuple,
+    box_products: float = 0.0,
+    box_grid: tuple = (1, 1),
 ) -> dict:
     """Floor of a step of the footprint loop (:mod:`~.rolling_footprint`) as it runs.
 
     The history on the periodic grid (as :func:`rolling_floor`) plus ``products`` FFT products
-    on the window's ``grid`` (px x py real points N): two real 2-D FFTs (2 x 2.5 N log2 N
-    flops), the spectral product (3 N flops), and ~10 passes of 8 N bytes (zeroing, scatter,
-    the transforms' reads and writes, gather); each part the larger of its flop and byte time
-    at the machine's rates (:func:`~tyreroad.contact.solver.bench.machine_rates`).
+    on the window's ``grid`` and ``box_products`` on the linear solves' ``box_grid`` (px x py
+    real points N each): two real 2-D FFTs (2 x 2.5 N log2 N flops), the spectral product
+    (3 N flops), and ~10 passes of 8 N bytes (zeroing, scatter, the transforms' reads and
+    writes, gather); each part the larger of its flop and byte time at the machine's rates
+    (:func:`~tyreroad.contact.solver.bench.machine_rates`).
 
     Parameters
     ----------
@@ -288,9 +297,13 @@ def footprint_floor(
     travel : int
         Columns the window moves in Ng steps.
     products : float
-        FFT products per step (measured: conjugate-gradient and Newton products).
+        FFT products per step on the window's grid (the Newton's residuals and directions).
     grid : (int, int)
-        The product grid (px, py).
+        The window's product grid (px, py).
+    box_products : float
+        FFT products per step on the box grid (the conjugate gradients).
+    box_grid : (int, int)
+        The box grid (px, py).
 
     Returns
     -------
@@ -303,16 +316,19 @@ def footprint_floor(
     period = window + reach + travel
     cost = partitioned_cost(ng, (ny, (period + 2) // 2), default_partition(ng))
     history = max(cost["flops"] / flops_rate, cost["bytes"] / bandwidth)
-    n = grid[0] * grid[1]
-    flops = 2 * 2.5 * n * np.log2(n) + 3.0 * n
-    nbytes = 10 * 8.0 * n
-    product = max(flops / flops_rate, nbytes / bandwidth)
+
+    def product(points):
+        flops = 2 * 2.5 * points * np.log2(points) + 3.0 * points
+        return flops, 10 * 8.0 * points, max(flops / flops_rate, 10 * 8.0 * points / bandwidth)
+
+    full, box = product(grid[0] * grid[1]), product(box_grid[0] * box_grid[1])
     return {
-        "floor_seconds_per_step": history + products * product,
+        "floor_seconds_per_step": history + products * full[2] + box_products * box[2],
         "history_floor": history,
-        "product_floor": product,
-        "flops_per_step": cost["flops"] + products * flops,
-        "bytes_per_step": cost["bytes"] + products * nbytes,
+        "product_floor": full[2],
+        "box_product_floor": box[2],
+        "flops_per_step": cost["flops"] + products * full[0] + box_products * box[0],
+        "bytes_per_step": cost["bytes"] + products * full[1] + box_products * box[1],
     }
 
 
@@ -405,7 +421,14 @@ def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
     products = float(np.mean(diagnostics["products"][256:]))
     travel = int(np.ceil(g.shape[0] * wheel.speed * DT / A)) + 2
     conv, _ = rolling_footprint.window_products([DT * g[0]], ny, window)
-    floor = footprint_floor(ny, window, 19, g.shape[0], travel, products, conv[0].shape)
+    box, _ = rolling_footprint.window_products(
+        [DT * g[0]], ny, min(window, rolling_footprint.box_columns(window))
+    )
+    # per Newton iteration a residual and a direction on the window (and the line search's
+    # extra residuals, rare), the rest the conjugate gradients' products on the box
+    newton = float(np.mean(diagnostics["newton_iterations"][256:]))
+    floor = footprint_floor(ny, window, 19, g.shape[0], travel, 2 * newton + 1, conv[0].shape,
+                            products - 2 * newton - 1, box[0].shape)  # fmt: skip
     ref_rate = float(np.median([x["steps_per_second"] for x in ref]))
     ref_cpu = float(np.median([x["cpu_steps_per_second"] for x in ref]))
     out.update(
@@ -421,7 +444,7 @@ def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
         flops_per_step=floor["flops_per_step"],
         bytes_per_step=floor["bytes_per_step"],
         products_per_step=products,
-        newton_iterations_per_step=float(np.mean(diagnostics["newton_iterations"][256:])),
+        newton_iterations_per_step=newton,
         active_elements_mean=float(np.mean(r.active_elements)),
         mean_total_force=float(np.mean(r.total_force)),
         peak_memory_mib=fast[0]["peak_memory_mib"],

@@ -265,7 +265,10 @@ def roll_footprint(
     columns = np.ascontiguousarray(columns, np.int64)
     positions = np.ascontiguousarray(positions, float)
 
-    conv, keep = window_products([dt * g[0], np.asarray(static_kernel, float)], ny, window)
+    kernels = [dt * g[0], np.asarray(static_kernel, float)]
+    conv, keep = window_products(kernels, ny, window)
+    columns_box = box_columns(window)
+    box, box_keep = window_products(kernels, ny, min(columns_box, window))
     hist, hist_keep = periodic_history(g, dt, ny, window, _travel(positions, a, g.shape[0]))
     px = hist[10]  # the periodic columns P
     law_t = _transposed_law(law.arrays(), ny, nx)
@@ -293,8 +296,8 @@ def roll_footprint(
     frames = np.zeros((n_frames, m))
 
     with pinned():
-        status = _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law_t, conv, state,
-                       control)  # fmt: skip
+        status = _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law_t, conv, box,
+                       state, control)  # fmt: skip
         if status == _EDGE:
             on_edge(_to_rows(state[0], ny, window), 0.0)
         if status != _DONE:
@@ -312,8 +315,8 @@ def roll_footprint(
         while n <= steps:
             stop = min(steps, n + chunk - 1)
             status, n_at = _roll(n, stop + 1, mode, columns, positions, xe, ye, z1_t, wheel_t,
-                                 law_t, conv, state, control, where, hist, table, frames,
-                                 frame_every)  # fmt: skip
+                                 law_t, conv, box, state, control, where, hist, table,
+                                 frames, frame_every)  # fmt: skip
             if status == _DONE:
                 n = stop + 1
                 if progress is not None:
@@ -328,7 +331,7 @@ def roll_footprint(
                 "use a finer time step (greens.sampling_frequency), loosen contact.tolerance, or "
                 "run the reference path (roll(..., engine=False))",
             )
-    del keep, hist_keep
+    del keep, box_keep, hist_keep
 
     frame_steps = frame_every * np.arange(1, n_frames + 1)
     out = {
@@ -351,6 +354,15 @@ def roll_footprint(
 
 
 # --- Python-side builders -----------------------------------------------------------------------
+def box_columns(window: int) -> int:
+    """Columns of the conjugate gradients' product grid: the elements in contact lie within
+    about half the window (its default is twice the rest contact length plus 4), so the
+    products of the linear solves run on a grid of ``window // 2 + 8`` columns placed on the
+    contact's columns (exact: sources and receivers are the elements in contact), and on the
+    whole window when the contact spans more (or the box would not be smaller)."""
+    return window // 2 + 8
+
+
 def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tuple, list]:
     """The FFT products ``G x`` of centred-offset kernels on the window (column order).
 
@@ -423,11 +435,29 @@ def _product(conv, which, x, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _cg(conv, which, members, invk, rhs, x, tol, full, gfull, work):  # pragma: no cover
+def _member_product(conv, box, which, members, offset, v, full, gfull):
+    # pragma: no cover - compiled
+    """gfull[members - offset] = (G v)[members] for v on the members: on the ``box`` grid
+    (element e at e - offset; offset = first box column times ny) when offset >= 0, else on
+    the window's."""
+    grid = box if offset >= 0 else conv
+    shift = max(offset, 0)
+    size = grid[5] * grid[6]
+    full[:size] = 0.0
+    for i in range(members.size):
+        full[members[i] - shift] = v[i]
+    _product(grid, which, full[:size], gfull[:size])
+
+
+@numba.njit(cache=True)
+def _cg(conv, box, offset, which, members, invk, rhs, x, tol, full, gfull, work):
+    # pragma: no cover - compiled
     """x with ``(diag(invk) + G[members, members]) x = rhs`` by conjugate gradients with a
-    Jacobi preconditioner, from the start in x, until ``|residual|_2 <= tol |rhs|_2``.
+    Jacobi preconditioner, from the start in x, until ``|residual|_2 <= tol |rhs|_2``;
+    products on the box grid at ``offset`` (>= 0) or the window's (:func:`_member_product`).
     Returns the FFT products made (negative if the iteration limit was reached)."""
     n = members.size
+    shift = max(offset, 0)
     r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
     diag = work[4, :n]
     g0 = conv[7][which]
@@ -444,13 +474,10 @@ def _cg(conv, which, members, invk, rhs, x, tol, full, gfull, work):  # pragma: 
     for i in range(n):
         start = start or x[i] != 0.0
     if start:
-        full[:] = 0.0
-        for i in range(n):
-            full[members[i]] = x[i]
-        _product(conv, which, full, gfull)
+        _member_product(conv, box, which, members, offset, x, full, gfull)
         products += 1
         for i in range(n):
-            r[i] = rhs[i] - invk[i] * x[i] - gfull[members[i]]
+            r[i] = rhs[i] - invk[i] * x[i] - gfull[members[i] - shift]
     else:
         for i in range(n):
             r[i] = rhs[i]
@@ -464,14 +491,11 @@ def _cg(conv, which, members, invk, rhs, x, tol, full, gfull, work):  # pragma: 
     for _ in range(_CG_LIMIT):
         if math.sqrt(norm) <= tol * norm_rhs:
             return products
-        full[:] = 0.0
-        for i in range(n):
-            full[members[i]] = p[i]
-        _product(conv, which, full, gfull)
+        _member_product(conv, box, which, members, offset, p, full, gfull)
         products += 1
         pq = 0.0
         for i in range(n):
-            q[i] = invk[i] * p[i] + gfull[members[i]]
+            q[i] = invk[i] * p[i] + gfull[members[i] - shift]
             pq += p[i] * q[i]
         if not pq > 0.0:
             return -products
@@ -507,8 +531,8 @@ def _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r
 
 
 @numba.njit(cache=True)
-def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolerance, state,
-           stats, limit, refresh):  # fmt: skip  # pragma: no cover - compiled
+def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, tolerance,
+           state, stats, limit, refresh):  # fmt: skip  # pragma: no cover - compiled
     """The joint Newton in (zeta, delta) of the module docstring from the start in
     ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
     offset`` (load: extra 0, offset the load; Newmark: ``extra = 4 m / dt^2``). Returns
@@ -557,6 +581,13 @@ def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolera
                 invk[n] = 1.0 / stiff[e]
                 n += 1
         mem = members[:n]
+        # the box grid on the contact's columns when it holds them
+        at = -1
+        if n > 0 and box[6] < m // box[5]:
+            lo_col = mem[0] // box[5]
+            hi_col = mem[n - 1] // box[5]
+            if hi_col - lo_col < box[6]:
+                at = min(lo_col, m // box[5] - box[6]) * box[5]
         # y1 = A^-1 r_a, to a relative residual tightened as the Newton converges, but no
         # further than a third of what the convergence test asks of r (compression, and force
         # through the stiffest spring): a tighter linear solve cannot make the step better
@@ -574,7 +605,8 @@ def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolera
             needed = min(needed, (tolerance * fmax + 64 * _EPS * bscale * kmax) / kmax)
         eta = min(_ETA, math.sqrt(norm / max(first_norm, 1e-300)))
         eta = min(_ETA, max(eta, 0.3 * needed / max(math.sqrt(rhs_norm), 1e-300)))
-        done = _cg(conv, which, mem, invk[:n], rhs[:n], y1[:n], eta, full, gfull, work)
+        done = _cg(conv, box, at, which, mem, invk[:n], rhs[:n], y1[:n], eta, full, gfull,
+                   work)  # fmt: skip
         if done < 0:
             return False, delta
         stats[1] += done
@@ -587,7 +619,7 @@ def _solve(law, conv, which, mode, base, delta, extra, offset, force_tol, tolera
             for i in range(n):
                 rhs[i] = 1.0
                 y2[i] = tangent[mem[i]]
-            done = _cg(conv, which, mem, invk[:n], rhs[:n], y2[:n], refresh,
+            done = _cg(conv, box, at, which, mem, invk[:n], rhs[:n], y2[:n], refresh,
                        full, gfull, work)  # fmt: skip
             if done < 0:
                 return False, delta
@@ -673,7 +705,7 @@ def _on_edge(force, ny, crowned):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, state, control):
+def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state, control):
     # pragma: no cover - compiled
     """The rest state at X(0) with the static compliance (its forces, compressions and
     displacement; the caller fills the history with it), the control set. Returns a
@@ -716,7 +748,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, state, con
         zeta[e] = base[e] + delta
     stats = np.zeros(2, np.int64)
     # the rest state carries the load itself (no wheel dynamics at rest)
-    ok, delta = _solve(law_w, conv, 1, min(mode, 1), base, delta, 0.0, target, force_tol,
+    ok, delta = _solve(law_w, conv, box, 1, min(mode, 1), base, delta, 0.0, target, force_tol,
                        tolerance, state, stats, _REST_LIMIT, 1e-3)  # fmt: skip
     if not ok:
         return _FAILED
@@ -731,7 +763,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, state, con
 
 
 @numba.njit(cache=True)
-def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, state,
+def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state,
           control, where, hist, table, frames, frame_every):  # fmt: skip  # pragma: no cover
     """The rolling time loop over steps start..stop-1 (1-based): move the window, history,
     gap, joint Newton, edge check, outputs, push. Returns (status, step)."""
@@ -784,7 +816,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
         for e in range(m - entering, m):
             zeta[e] = base[e] + delta
         stats[:] = 0
-        ok, delta = _solve(law_w, conv, 0, mode, base, delta, extra, offset, force_tol,
+        ok, delta = _solve(law_w, conv, box, 0, mode, base, delta, extra, offset, force_tol,
                            tolerance, state, stats, _NEWTON_LIMIT, 1e-3)  # fmt: skip
         if not ok:
             return _FAILED, n
