@@ -1752,8 +1752,8 @@ ROLL_MEASURED = [
     ((20, 120, 10, 64, 50.0, 0.1, None, "rigid"), 50.3e-3, None),  # model 50 against 55 MB
     ((80, 400, 20, 256, 3000.0, 0.5, 125, "rigid"), 4.2, 1e9),  # the reference loop, rigid
     # bench rolling.footprint_window: the footprint loop, whole runs of 456 steps (rest state
-    # included) 24-45 s under load, the slowest kept; tracemalloc peak 356 MiB
-    ((80, 300, 20, 256, 3500.0, math.inf, 120, "springs"), 98e-3, 373e6),
+    # included) 27.8-29.8 s at load ~9, the slowest kept; tracemalloc peak 356 MiB
+    ((80, 300, 20, 256, 3500.0, math.inf, 120, "springs"), 65e-3, 373e6),
 ]
 
 

@@ -249,14 +249,14 @@ ROLL_WINDOW_PROBE = 48  # columns of the probe that sizes the default window (ro
 # block loop's ROLL_COMPILED_LIMIT elements): one exact history on a grid periodic along the
 # strip (window + reach + the window's travel in Ng steps, by 2 ny - 1 rows), and per step
 # ROLL_FOOTPRINT_PRODUCTS FFT products on the window's fast(window + reach) x fast(ny + reach)
-# grid (the joint Newton's conjugate gradients; measured 150 at ~1,700 elements in contact).
+# grid (the joint Newton's conjugate gradients; measured 111 at ~1,700 elements in contact).
 # Calibration: `tyreroad bench`'s rolling.footprint_window (120 x 80 window on a 300 x 80 mm
 # chippings strip, springs, 3.5 kN, ~1,700 elements in contact, Ng = 256; whole runs of 456
-# steps with their rest state, load average 5-7): 53-98 ms/step (the model 128), tracemalloc
+# steps with their rest state, load average 8-9): 61-65 ms/step (the model 103), tracemalloc
 # peak 356 MiB (the model 487). Memory: the partitioned history's delay line and kernel
 # spectra on the periodic grid, the kernel spectra while they are built, the strip's laws.
 ROLL_COMPILED_LIMIT = 2048  # [1] window elements of the block loop (rolling_engine.WINDOW_LIMIT)
-ROLL_FOOTPRINT_PRODUCTS = 250  # [1] FFT products per step (measured ~150; margin)
+ROLL_FOOTPRINT_PRODUCTS = 200  # [1] FFT products per step (measured ~111; margin)
 ROLL_FOOTPRINT_RATE = 2e9  # [flop/s] effective rate of those products on 2 shared cores
 ROLL_FOOTPRINT_STEP_SECONDS = 4e-3  # [s] per step: history, laws, vector updates
 

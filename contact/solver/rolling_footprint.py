@@ -38,7 +38,8 @@ Working set and the Newton step
     ``1^T u + c d delta = -s`` (c = 0 under a load, ``4 m / dt^2`` with a wheel mass), hence
     ``y1 = A^-1 r_a``, ``y2 = A^-1 1_a``, ``d delta = (1^T y1 - s) / (1^T y2 + c)``,
     ``dzeta = -r + d delta - G1 u``. The two solves run only on the loaded set (the working
-    set of the step) by conjugate gradients with the FFT product and a Jacobi preconditioner,
+    set of the step) by conjugate gradients with the FFT product and a symmetric
+    Gauss-Seidel preconditioner on the near field (the diagonal and the 8 nearest couplings),
     inexactly (relative residual 1e-3 for y1, tightened as the Newton converges down to what
     the convergence test asks of r; 1e-3 for the tangent y2, warm started from the last
     solve): the Newton's own convergence test is on the
@@ -66,12 +67,12 @@ Predictor
 
 Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~1,700 of
 9,600 elements in contact under 3.5 kN on a chippings road)
-    11.4 steps/s wall, 28.5 CPU at load average ~7, against 0.19 / 0.48 for the reference loop:
-    6.4 joint Newton iterations and ~150 FFT products a step (each ~0.09 ms alone, ~0.2 ms in
-    the loop), the history ~2 ms. The products dominate: the convergence test asks the
-    residual at the rounding level through the stiffest springs (|k r| <= tol |F|), ~14
-    decades from the predictor's, ~4.5 Jacobi-preconditioned CG products a decade. A better
-    preconditioner or products on the contact's columns only are the ways on (not done).
+    18.2 steps/s wall, 45.6 CPU at load average ~9, against 0.23 / 0.46 for the reference loop:
+    6.4 joint Newton iterations and ~111 FFT products a step (most on the 90 x 100 box grid),
+    the history ~2 ms. The products dominate: the convergence test asks the residual at the
+    rounding level through the stiffest springs (|k r| <= tol |F|), ~14 decades from the
+    predictor's, ~3 preconditioned CG products a decade. A preconditioner reaching further
+    than the nearest neighbours is the way on (not done).
 
 The rest state at X(0) is solved by the same step with the static compliance (no history), from
 the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
@@ -386,7 +387,8 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
     -------
     (tuple, list)
         ``(real, spec, spectra (K, px, py // 2 + 1), plans, execute, ny, window, self terms
-        (K,))`` for the compiled kernels, and the objects that must outlive it.
+        (K,), near field (K, 3, 3))`` for the compiled kernels, and the objects that must
+        outlive it.
     """
     reach_y = max(min((k.shape[0] + 1) // 2, ny) - 1 for k in kernels)
     reach_x = max(min((k.shape[1] + 1) // 2, window) - 1 for k in kernels)
@@ -398,6 +400,7 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
     handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)], dtype=np.uint64)
     spectra = np.empty((len(kernels), px, py // 2 + 1), dtype=complex)
     selfs = np.empty(len(kernels))
+    near = np.zeros((len(kernels), 3, 3))  # offsets -1..1 (receiver minus source), row, column
     for i, kernel in enumerate(kernels):
         my, mx = (kernel.shape[0] + 1) // 2, (kernel.shape[1] + 1) // 2
         cy, cx = min(my, ny), min(mx, window)
@@ -408,7 +411,11 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
         grid[ox[:, None], oy[None, :]] = part.T
         spectra[i] = scipy.fft.rfft2(grid) / (px * py)
         selfs[i] = kernel[my - 1, mx - 1]
-    conv = (real, spec, spectra, handles, _EXECUTE, int(ny), int(window), selfs)
+        ry, rx = min(1, cy - 1), min(1, cx - 1)
+        near[i, 1 - ry : 2 + ry, 1 - rx : 2 + rx] = kernel[
+            my - 1 - ry : my + ry, mx - 1 - rx : mx + rx
+        ]
+    conv = (real, spec, spectra, handles, _EXECUTE, int(ny), int(window), selfs, near)
     return conv, [plans, real, spec]
 
 
@@ -417,7 +424,7 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
 def _product(conv, which, x, out):  # pragma: no cover - compiled
     """out = G x [m] on the window (column order) for forces x [N]: one FFT pair with kernel
     ``which`` (0: G1, 1: static)."""
-    real, spec, spectra, plans, execute, ny, window, selfs = conv
+    real, spec, spectra, plans, execute, ny, window, selfs, near = conv
     real[:, :] = 0.0
     for ix in range(window):
         for iy in range(ny):
@@ -450,16 +457,72 @@ def _member_product(conv, box, which, members, offset, v, full, gfull):
 
 
 @numba.njit(cache=True)
+def _neighbours(conv, which, members, size, nb, nbv):  # pragma: no cover - compiled
+    """The members among each member's 8 nearest elements (``nb``: member index or -1) and
+    their couplings G[i, j] (``nbv``) on a window of ``size`` elements (column order)."""
+    ny = conv[5]
+    near = conv[8][which]
+    cols = size // ny
+    pos = np.full(size, -1, np.int64)
+    for i in range(members.size):
+        pos[members[i]] = i
+    for i in range(members.size):
+        e = members[i]
+        ix, iy = e // ny, e % ny
+        k = 0
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                if dx == 0 and dy == 0:
+                    continue
+                nb[i, k] = -1
+                jx, jy = ix + dx, iy + dy
+                if 0 <= jx < cols and 0 <= jy < ny:
+                    j = pos[jx * ny + jy]
+                    if j >= 0:
+                        nb[i, k] = j
+                        nbv[i, k] = near[1 - dy, 1 - dx]  # receiver i minus source j
+                k += 1
+
+
+@numba.njit(cache=True)
+def _sgs(diag, nb, nbv, r, z, y):  # pragma: no cover - compiled
+    """z = M^-1 r, M = (D + L) D^-1 (D + L^T): symmetric Gauss-Seidel on the near-field part
+    of A (the diagonal D and the couplings to the 8 nearest members; symmetric positive
+    definite for D > 0, so a preconditioner for conjugate gradients). At footprint scale it
+    needs ~35 iterations where Jacobi needs ~54 (1e-12, ~1,700 elements in contact)."""
+    n = diag.size
+    for i in range(n):
+        t = r[i]
+        for k in range(8):
+            j = nb[i, k]
+            if 0 <= j < i:
+                t -= nbv[i, k] * y[j]
+        y[i] = t / diag[i]
+    for i in range(n - 1, -1, -1):
+        t = diag[i] * y[i]
+        for k in range(8):
+            j = nb[i, k]
+            if j > i:
+                t -= nbv[i, k] * z[j]
+        z[i] = t / diag[i]
+
+
+@numba.njit(cache=True)
 def _cg(conv, box, offset, which, members, invk, rhs, x, tol, full, gfull, work):
     # pragma: no cover - compiled
-    """x with ``(diag(invk) + G[members, members]) x = rhs`` by conjugate gradients with a
-    Jacobi preconditioner, from the start in x, until ``|residual|_2 <= tol |rhs|_2``;
+    """x with ``(diag(invk) + G[members, members]) x = rhs`` by conjugate gradients with the
+    symmetric Gauss-Seidel preconditioner of the near field (:func:`_sgs`), from the start in
+    x, until ``|residual|_2 <= tol |rhs|_2``;
     products on the box grid at ``offset`` (>= 0) or the window's (:func:`_member_product`).
     Returns the FFT products made (negative if the iteration limit was reached)."""
     n = members.size
     shift = max(offset, 0)
     r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
     diag = work[4, :n]
+    sweep = work[5, :n]
+    nb = np.empty((n, 8), np.int64)
+    nbv = np.empty((n, 8))
+    _neighbours(conv, which, members, full.size, nb, nbv)
     g0 = conv[7][which]
     products = 0
     norm_rhs = 0.0
@@ -483,8 +546,8 @@ def _cg(conv, box, offset, which, members, invk, rhs, x, tol, full, gfull, work)
             r[i] = rhs[i]
     rz = 0.0
     norm = 0.0
+    _sgs(diag, nb, nbv, r, z, sweep)
     for i in range(n):
-        z[i] = r[i] / diag[i]
         p[i] = z[i]
         rz += r[i] * z[i]
         norm += r[i] * r[i]
@@ -505,9 +568,10 @@ def _cg(conv, box, offset, which, members, invk, rhs, x, tol, full, gfull, work)
         for i in range(n):
             x[i] += alpha * p[i]
             r[i] -= alpha * q[i]
-            z[i] = r[i] / diag[i]
-            rz_new += r[i] * z[i]
             norm += r[i] * r[i]
+        _sgs(diag, nb, nbv, r, z, sweep)
+        for i in range(n):
+            rz_new += r[i] * z[i]
         beta = rz_new / rz
         rz = rz_new
         for i in range(n):
@@ -555,7 +619,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
     rhs = np.empty(m)
     y1 = np.empty(m)
     y2 = np.empty(m)
-    work = np.empty((5, m))
+    work = np.empty((6, m))
     b = np.empty(m)
     norm, total = _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r)
     stats[1] += 1
