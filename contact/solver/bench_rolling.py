@@ -388,6 +388,13 @@ def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
     reference loop (the code before: the Python loop with conjugate gradients) for
     ``reference_steps`` steps after its rest state, in the same process, on one BLAS thread.
 
+    Parameters
+    ----------
+    runs : int
+        Whole runs of the footprint loop.
+    reference_steps : int
+        Steps of each of the two reference runs (after its rest state, ~30 s).
+
     Returns
     -------
     dict

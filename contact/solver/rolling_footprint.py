@@ -107,7 +107,6 @@ from tyreroad.contact.solver.rolling_engine import (
     _shift_array,
     _to_rows,
     _transposed_law,
-    _travel,
     periodic_history,
 )
 from tyreroad.errors import SolverError
@@ -355,6 +354,17 @@ def roll_footprint(
 
 
 # --- Python-side builders -----------------------------------------------------------------------
+def _travel(positions: np.ndarray, a: float, ng: int) -> int:
+    """Columns D the window's first column moves in Ng steps (the largest over the run), from
+    the wheel positions: at most ceil(Ng v dt / a) + 1, plus 1 for the rounding of the first
+    column. The periodic history keeps all Ng lags (the rest state fills it), so its period
+    needs ``window + L + D`` columns."""
+    if positions.size < 2:
+        return 1
+    per_step = float(np.max(np.diff(positions)))
+    return int(math.ceil(ng * per_step / a)) + 2
+
+
 def box_columns(window: int) -> int:
     """Columns of the conjugate gradients' product grid: the elements in contact lie within
     about half the window (its default is twice the rest contact length plus 4), so the
