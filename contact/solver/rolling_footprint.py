@@ -370,7 +370,13 @@ def box_columns(window: int) -> int:
     about half the window (its default is twice the rest contact length plus 4), so the
     products of the linear solves run on a grid of ``window // 2 + 8`` columns placed on the
     contact's columns (exact: sources and receivers are the elements in contact), and on the
-    whole window when the contact spans more (or the box would not be smaller)."""
+    whole window when the contact spans more (or the box would not be smaller).
+
+    Parameters
+    ----------
+    window : int
+        Columns of the candidate window.
+    """
     return window // 2 + 8
 
 
