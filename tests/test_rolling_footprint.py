@@ -171,3 +171,21 @@ def test_footprint_rolling_refuses_a_load_the_window_cannot_carry(small_limit):
     with pytest.raises(SolverError, match="edge of the moving contact window"):
         roll(g, DT, road, A, wheel, 10, law, "springs", window=6, **TIGHT)
     assert small_limit == [6]
+
+
+def test_footprint_rolling_with_a_grooved_relief_agrees(small_limit):
+    # a finite relief and grooves (no rubber: NaN) every third column and along row 2, under
+    # a load: the grooved elements carry nothing and the paths agree to 1e-9
+    g, road, law = case()
+    rng = np.random.default_rng(7)
+    relief = 2e-6 * rng.random(road.shape)
+    relief[:, ::3] = np.nan
+    relief[2] = np.nan
+    wheel = Wheel(speed=8.0, radius=0.05, start=0.008, load=15.0)
+    fast, reference = both(g, road, wheel, 20, law, window=12, frame_every=10, relief=relief)
+    assert small_limit == [12]
+    assert_agree(fast, reference)
+    cols = slice(fast.last_first_column, fast.last_first_column + 12)
+    groove = np.isnan(relief[:, cols])
+    assert np.all(fast.last_force[groove] == 0.0)
+    assert np.count_nonzero(fast.last_force[~groove] > 0) >= 5

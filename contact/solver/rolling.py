@@ -657,16 +657,16 @@ def roll(
     if engine and not whole_strip:
         from tyreroad.contact.solver import rolling_footprint as footprint
 
-        if footprint.footprint_supports(law, formulation, history_kind, ny * window, g[0]):
+        if footprint.footprint_supports(law_all, formulation, history_kind, ny * window, g[0]):
             columns = np.array([first_column(n) for n in range(steps + 1)])
             for n in range(1, steps + 1):
                 check_inside(n, int(columns[n]))
             fields = footprint.roll_footprint(
-                g, crop_kernel(static_kernel, ny, window), dt, z1, a, steps, law, window,
+                g, crop_kernel(static_kernel, ny, window), dt, z1, a, steps, law_all, window,
                 frame_every, columns, np.array([position(n) for n in range(steps + 1)]),
                 centre_y, wheel.radius, wheel.crown_radius, wheel.load, wheel.approach,
                 wheel.wheel_mass, lambda force, t: _check_edges(force, wheel, False, t),
-                tolerance, load_tolerance, progress,
+                tolerance, load_tolerance, progress, relief=relief, no_rubber=no_rubber,
             )  # fmt: skip
             return RollingResult(
                 **fields, window_x=(np.arange(window) - window // 2) * a, y=ye - centre_y,

@@ -107,6 +107,7 @@ from tyreroad.contact.solver.rolling_engine import (
     _shift_array,
     _to_rows,
     _transposed_law,
+    _without_rubber,
     periodic_history,
 )
 from tyreroad.errors import SolverError
@@ -194,6 +195,8 @@ def roll_footprint(
     load_tolerance: float = 1e-9,
     progress: Callable[[int, int, str], None] | None = None,
     chunk: int = 256,
+    relief: np.ndarray | None = None,
+    no_rubber: np.ndarray | None = None,
 ) -> dict[str, np.ndarray | int]:
     """The rolling run of :func:`~tyreroad.contact.solver.rolling.roll`, rest state included,
     in compiled code (see the module docstring); ``roll`` builds its result from the fields.
@@ -245,6 +248,11 @@ def roll_footprint(
         Called as ``progress(step, steps, 'rolling')`` every ``chunk`` steps and at the end.
     chunk : int
         Steps per compiled call.
+    relief : ndarray (ny, nx), optional
+        Tread-pattern relief over each road cell [m] (finite; the reference's, its NaN
+        replaced by 0): constant in time over a cell, it joins the road's heights.
+    no_rubber : ndarray (ny, nx) of bool, optional
+        Elements without rubber (grooves: their law is zero, they never carry force).
 
     Returns
     -------
@@ -272,7 +280,10 @@ def roll_footprint(
     hist, hist_keep = periodic_history(g, dt, ny, window, _travel(positions, a, g.shape[0]))
     px = hist[10]  # the periodic columns P
     law_t = _transposed_law(law.arrays(), ny, nx)
-    z1_t = np.ascontiguousarray((z1 - top).T).ravel()
+    if no_rubber is not None and np.any(no_rubber):
+        law_t = _without_rubber(law_t, np.ascontiguousarray(np.asarray(no_rubber, bool).T).ravel())
+    lowered = z1 - top - (0.0 if relief is None else np.asarray(relief, float))
+    z1_t = np.ascontiguousarray(lowered.T).ravel()
 
     if approach is not None:
         mode, target = _APPROACH, float(approach)
