@@ -13,18 +13,20 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from tyreroad.contact.reference.validation import (
+    EDGE_MARK,
     METRICS,
     Study,
     error_table,
     run_study,
     variant_table,
+    with_edge_note,
 )
 from tyreroad.ncio import write_text
 from tyreroad.pipeline.cache import stage_key
 from tyreroad.pipeline.config import Config
 
 # Bumped whenever the study computes something new, so that older cached results are not reused.
-STUDY_VERSION = 2
+STUDY_VERSION = 3  # 3: the reference records whether its contact reaches the edge
 LOADS = (30.0, 60.0, 120.0)  # [N] compared loads: sec. 4.2's 120 N on a 2 cm block, and below
 
 
@@ -175,12 +177,16 @@ def plot_validation(study: Study, out_dir: Path, name: str = "fig13_validation")
                 ns = [n for n in sorted(by_n) if by_n[n][load] is not None]
                 size = [20.0 / n for n in ns]  # [mm]: the 2 cm window over n elements
                 vals = [100 * by_n[n][load][metric] for n in ns]
+                edge = study.at_edge(pos, load)  # open markers: contact at the window's edge
                 ax.plot(
                     size,
                     vals,
                     marker=markers[j % len(markers)],
                     color=f"C{c}",
-                    label=f"{pos}, {load:.0f} N" if metric == "approach" else None,
+                    markerfacecolor="none" if edge else f"C{c}",
+                    label=(f"{pos}, {load:.0f} N" + (" (edge)" if edge else ""))
+                    if metric == "approach"
+                    else None,
                     lw=1,
                     ms=4,
                 )
@@ -190,7 +196,10 @@ def plot_validation(study: Study, out_dir: Path, name: str = "fig13_validation")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("springs model - reference [% of reference]")
     fig.legend(loc="center right", fontsize=7, ncol=1)
-    fig.suptitle("Interfacial springs vs full-resolution rigid contact (scan resolution)")
+    title = "Interfacial springs vs full-resolution rigid contact (scan resolution)"
+    if study.edges():
+        title += "\nopen markers: the reference's contact reaches the window's edge"
+    fig.suptitle(title, fontsize=10 if study.edges() else None)
     fig.tight_layout(rect=(0, 0, 0.9, 0.95))
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -320,11 +329,14 @@ def write_validation(study: Study, out: Path) -> Path:
         "| position | load [N] | approach [um] | stiffness [MN/m] | area [mm2] |",
         "|---|---|---|---|---|",
     ]
+    rows = []
     for pos, by_load in study.reference.items():
         for load, v in by_load.items():
-            lines.append(
-                f"| {pos} | {load:.0f} | {v['approach'] * 1e6:.2f} | {v['stiffness'] / 1e6:.4f}"
-                f" | {v['area'] * 1e6:.3f} |"
+            mark = f" {EDGE_MARK}" if study.at_edge(pos, load) else ""
+            rows.append(
+                f"| {pos} | {load:.0f}{mark} | {v['approach'] * 1e6:.2f} | "
+                f"{v['stiffness'] / 1e6:.4f} | {v['area'] * 1e6:.3f} |"
             )
+    lines += with_edge_note(study, rows)
     lines.append("")
     return write_text(out / "validation.md", "\n".join(lines))

@@ -33,12 +33,13 @@ def test_equals_dense_active_set(n, base):
     op = fr.FFTOperator(k, (n, n))
     d = 0.3 * np.ptp(z)
     ref = fr.solve_rigid_dense(k, z, d)
-    sol = fr.constrained_cg(op, z, approach=d, tolerance=1e-13)
-    assert np.max(np.abs(sol.force - ref)) < 1e-10 * ref.max()
-    assert np.array_equal(sol.contact, ref > 0)
-    held = fr.constrained_cg(op, z, load=float(ref.sum()), tolerance=1e-13)
-    assert np.max(np.abs(held.force - ref)) < 1e-10 * ref.max()
-    assert held.approach == pytest.approx(d, rel=1e-10)
+    for rule in fr.RESTARTS:  # the default rule and Polonsky & Keer's own
+        sol = fr.constrained_cg(op, z, approach=d, tolerance=1e-13, restart=rule)
+        assert np.max(np.abs(sol.force - ref)) < 1e-10 * ref.max()
+        assert np.array_equal(sol.contact, ref > 0)
+        held = fr.constrained_cg(op, z, load=float(ref.sum()), tolerance=1e-13, restart=rule)
+        assert np.max(np.abs(held.force - ref)) < 1e-10 * ref.max()
+        assert held.approach == pytest.approx(d, rel=1e-10)
     stiffness, _ = fr.closed_set_stiffness(op, sol.contact, 1e-13)
     from tyreroad.contact.solver.operator import Compliance
 
@@ -155,6 +156,55 @@ def test_periodic_cell_converges_to_tiled_windows():
         errors.append(np.max(np.abs(centre - per.force)) / per.force.max())
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 1e-6
+
+
+def test_safeguarded_restarts_reach_the_same_solution_sooner():
+    """The restart rule changes the path, not the solution: a 128 x 128 window of the bundled
+    road (stones: under force control the contact set overshoots and a few points enter in
+    most steps) held at the load of 20 % of its height range. Both rules meet the same
+    convergence test at a gap of 1e-12, so the forces agree to 1e-9 of the largest (each is
+    within ~1e-12 of the unique solution times the conditioning of G on the set; measured
+    3e-12), the contact sets are equal and the approaches agree to 1e-10 (measured 4e-14);
+    the safeguarded rule needs fewer iterations (measured 95 against Polonsky & Keer's 137),
+    which is what it is for."""
+    from tyreroad.contact.reference.bench import _road_window
+    from tyreroad.threads import pinned
+
+    n = 128
+    z, pixel = _road_window(n)
+    k = st.static_element_greens(pixel, n, n, E, NU, 0.01, "bonded")
+    op = fr.FFTOperator(k, (n, n))
+    with pinned(1):  # np.vdot through a multi-threaded BLAS on shared cores: ~10x slower
+        load = fr.constrained_cg(op, z, approach=0.2 * np.ptp(z), tolerance=1e-8).total_force
+        plain = fr.constrained_cg(op, z, load=load, tolerance=1e-12, restart="entering")
+        fast = fr.constrained_cg(op, z, load=load, tolerance=1e-12)
+    assert np.max(np.abs(fast.force - plain.force)) < 1e-9 * plain.force.max()
+    assert np.array_equal(fast.contact, plain.contact)
+    assert fast.approach == pytest.approx(plain.approach, rel=1e-10)
+    assert fast.total_force == pytest.approx(load, rel=1e-12)
+    assert fast.iterations < plain.iterations
+    with pytest.raises(ValueError, match="restart must be one of"):
+        fr.constrained_cg(op, z, load=load, restart="never")
+
+
+def test_plan_cache_stays_bounded():
+    """FFTW plans are kept for at most PLAN_CACHE shapes (least recently used evicted): a
+    process meeting many window shapes does not keep every shape's buffers. An operator whose
+    plans left the cache still computes its product (it holds them itself): equal to the
+    direct sum of kernel columns to rounding (1e-12 of the largest displacement)."""
+    k = st.static_element_greens(1e-3, 20, 20, E, NU, 0.01, "halfspace")
+    first = fr.FFTOperator(k, (3, 3))
+    for m in range(4, 4 + fr.PLAN_CACHE + 3):
+        fr.FFTOperator(k, (m, m))
+        fr.FFTOperator(k, (m, m), pruned=False)
+        assert len(fr._PLANS) <= fr.PLAN_CACHE
+    assert ("pruned", (3, 3)) not in {key[:2] for key in fr._PLANS}  # evicted
+    force = np.arange(9.0).reshape(3, 3)
+    direct = first.columns(np.arange(9), force.ravel())
+    assert np.max(np.abs(first.matvec(force) - direct)) < 1e-12 * np.abs(direct).max()
+    again = fr.FFTOperator(k, (m, m))  # the most recent shape is still there: no new entry
+    size = len(fr._PLANS)
+    assert again.matvec(np.ones((m, m))).shape == (m, m) and len(fr._PLANS) == size
 
 
 def test_non_convergence_is_a_clear_error():

@@ -114,8 +114,36 @@ def test_contact_at_the_window_edge_warns():
             ContactConfig(max_approach=2e-5, approach_steps=2),
             ReferenceConfig(map_loads=()),
         )
-    assert "enlarge the window" in str(record[0].message)
+    assert len(record) == 1 and "enlarge the window" in str(record[0].message)
     assert ds.attrs["edge_contact"] == 1
+    # per step: the first (approach 0) carries nothing, the loaded ones touch the edge
+    assert ds["at_edge"].values.tolist() == [0, 1, 1]
+    assert f"{float(ds['total_force'].values[-1]):.4g} N" in str(record[0].message)
+
+
+def test_contact_inside_the_window_is_not_flagged(recwarn):
+    """A bump in the middle of the window: contact stays inside, no step is flagged and
+    nothing is warned."""
+    x = (np.arange(30) + 0.5) * 1e-4
+    r2 = (x[None, :] - 1.5e-3) ** 2 + (x[:, None] - 1.5e-3) ** 2
+    bump = xr.DataArray(
+        -r2 / (2 * 0.02),  # a sphere of 20 mm radius, its top at the centre
+        dims=("y", "x"),
+        coords={"x": x, "y": x},
+        attrs={"resolution_x": 1e-4, "resolution_y": 1e-4},
+    )
+    ds = compute_reference(
+        bump,
+        RoadConfig(origin=(0.0, 0.0)),
+        GridConfig(element_size=1e-3, elements=(3, 3)),
+        TreadConfig(),
+        ContactConfig(max_approach=5e-6, approach_steps=2),
+        ReferenceConfig(map_loads=(0.01,)),
+    )
+    assert ds["total_force"].values[-1] > 0 and ds["active_elements"].values[-1] > 1
+    assert ds["at_edge"].values.tolist() == [0, 0, 0] and ds["map_at_edge"].values.tolist() == [0]
+    assert ds.attrs["edge_contact"] == 0
+    assert not [w for w in recwarn if issubclass(w.category, ReferenceWarning)]
 
 
 def test_bad_input(road):
@@ -233,6 +261,59 @@ def test_study_on_a_small_window(road):
         assert err[m] == pytest.approx(model[m] / ref[m] - 1.0)
     assert 0 < ref["approach"] < 1.5e-4 and ref["stiffness"] > 0
     assert "| P | 2x2 | 1 |" in "\n".join(val.error_table(study))
+
+
+def test_study_names_and_flags_the_loads_at_the_window_edge(road):
+    """At this 4 mm window the reference's contact stays inside at 1 N and reaches the edge at
+    3 N: the study warns once, naming the position and that load, records it, and its tables
+    flag that row only (with the note saying what the flag means)."""
+    with pytest.warns(ReferenceWarning) as record:
+        study = val.run_study(
+            road,
+            {"Q": (0.004, 0.002)},
+            (2,),
+            (1.0, 3.0),
+            window=0.004,
+            max_approach=3e-4,
+            approach_steps=30,
+            variants=False,
+            workers=1,
+        )
+    messages = [str(w.message) for w in record if issubclass(w.category, ReferenceWarning)]
+    assert len(messages) == 1 and "Q at 3 N" in messages[0]
+    assert study.edges() == {"Q": [3.0]}
+    assert study.at_edge("Q", 3.0) and not study.at_edge("Q", 1.0)
+    table = val.error_table(study)
+    assert any(row.startswith(f"| Q | 2x2 | 3 {val.EDGE_MARK} |") for row in table)
+    assert any(row.startswith("| Q | 2x2 | 1 |") for row in table)
+    assert table[-1] == val.EDGE_NOTE
+    unflagged = val.Study(study.loads, reference={"Q": {1.0: study.reference["Q"][1.0]}})
+    unflagged.model = {"Q": {2: {1.0: study.model["Q"][2][1.0]}}}
+    assert val.EDGE_NOTE not in val.error_table(unflagged)
+
+
+def test_truncated_ramp_gives_the_full_ramps_values(road):
+    """``until_force``: the springs ramp stops after the first step reaching the largest load
+    compared; the steps before are the same solves, so the curve's values at every load up
+    to it are the full ramp's exactly (1e-12 relative), with fewer steps solved."""
+    from tyreroad.contact.config import SpringsConfig
+    from tyreroad.contact.solver.loading import ramp_approaches
+
+    args = (
+        road,
+        RoadConfig(synthetic=SYNTH, origin=(0.002, 0.002)),
+        GridConfig(element_size=1e-3, elements=(4, 4)),
+        TreadConfig(),
+        SpringsConfig(),
+        ramp_approaches(3e-4, 40),
+    )
+    full = val.springs_curve(*args)
+    top = float(full.force[len(full.force) // 2])
+    short = val.springs_curve(*args, until_force=top)
+    assert len(short.force) < len(full.force) and short.force[-1] >= top
+    for load in (0.3 * top, 0.8 * top, top):
+        for m, v in full.at(load).items():
+            assert short.at(load)[m] == pytest.approx(v, rel=1e-12)
 
 
 def test_study_in_worker_processes_equals_one_process(road):

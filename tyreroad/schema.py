@@ -617,6 +617,7 @@ REFERENCE = Schema(
         ),
         Variable("contact_area", ("step",), "m2", "real contact area", required=True),
         Variable("iterations", ("step",), "1", "constrained conjugate-gradient iterations"),
+        Variable("at_edge", ("step",), "1", "1 where the contact set reaches the window's edge"),
         Variable(
             "element_force",
             STEP_MAP,
@@ -627,6 +628,12 @@ REFERENCE = Schema(
         Variable("pressure", ("map_load", "y", "x"), "Pa", "contact pressure at the map load"),
         Variable("map_approach", ("map_load",), "m", "approach at the map load"),
         Variable("map_area", ("map_load",), "m2", "real contact area at the map load"),
+        Variable(
+            "map_at_edge",
+            ("map_load",),
+            "1",
+            "1 where the contact set at the map load reaches the window's edge",
+        ),
         Variable("step", ("step",), "1", "solved step", coordinate=True),
         Variable("y", ("y",), "m", "road sample centre y", coordinate=True),
         Variable("x", ("x",), "m", "road sample centre x", coordinate=True),

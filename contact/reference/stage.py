@@ -109,6 +109,26 @@ def _edge_contact(contact: np.ndarray) -> bool:
     )
 
 
+def edge_message(forces: list[float], where: str = "") -> str:
+    """The warning for contact at the window's edge, naming the total forces [N] (and
+    ``where``, e.g. the positions) at which it happens.
+
+    Parameters
+    ----------
+    forces : list[float]
+        Total forces [N] whose contact set reaches the edge.
+    where : str
+        What else names the cases (prefixed to the forces).
+    """
+    at = where or "at " + ", ".join(f"{f:.4g}" for f in forces) + " N"
+    return (
+        f"the full-resolution contact reaches the edge of the window {at}: beyond it the road "
+        "is absent, so the window carries this load only as an island would (the model's "
+        "limit); fix: enlarge the window ([grid] elements) or lower [contact] max_approach / "
+        "the loads"
+    )
+
+
 @with_pinned_threads
 def compute_reference(
     road: xr.DataArray,
@@ -167,10 +187,11 @@ def compute_reference(
         approaches = ramp_approaches(contact_cfg.max_approach, contact_cfg.approach_steps)
         controls = [("approach", float(d)) for d in approaches]
     total = len(controls) + len(reference_cfg.map_loads)
-    rows: dict[str, list] = {k: [] for k in ("approach", "force", "stiffness", "active", "its")}
+    rows: dict[str, list] = {
+        k: [] for k in ("approach", "force", "stiffness", "active", "its", "edge")
+    }
     fields = []
     previous = None
-    slope = None
     start = time.perf_counter()
     for i, (kind, value) in enumerate(controls):
         sol = fullres.constrained_cg(
@@ -178,42 +199,41 @@ def compute_reference(
         )
         stiffness = np.nan
         if reference_cfg.stiffness:
-            stiffness, slope = fullres.closed_set_stiffness(
-                operator, sol.contact, tol, maxit, start=slope
-            )
+            # from zero: the previous step's increments, on another set, start no better
+            # (measured: 29-38 products from zero, 29-42 from them, at a tolerance of 1e-6)
+            stiffness, _ = fullres.closed_set_stiffness(operator, sol.contact, tol, maxit)
         previous = sol.force if sol.total_force > 0 else previous
         rows["approach"].append(sol.approach)
         rows["force"].append(sol.total_force)
         rows["stiffness"].append(stiffness)
         rows["active"].append(int(sol.contact.sum()))
         rows["its"].append(sol.iterations)
+        rows["edge"].append(_edge_contact(sol.contact))
         fields.append(sol.force.astype(np.float32))
         if progress:
             progress(i + 1, total, "reference")
     timings["curve"] = time.perf_counter() - start
-    edge = bool(fields) and _edge_contact(fields[-1] > 0)
-    maps, map_approach, map_area = [], [], []
+    maps, map_approach, map_area, map_edge = [], [], [], []
     start = time.perf_counter()
     for j, load in enumerate(reference_cfg.map_loads):
         sol = fullres.constrained_cg(
             operator, z, load=float(load), start=previous, tolerance=tol, max_iterations=maxit
         )
-        edge = edge or _edge_contact(sol.contact)
+        map_edge.append(_edge_contact(sol.contact))
         maps.append((sol.force / pixel**2).astype(np.float32))
         map_approach.append(sol.approach)
         map_area.append(sol.contact.sum() * pixel**2)
         if progress:
             progress(len(controls) + j + 1, total, "reference")
     timings["maps"] = time.perf_counter() - start
-    if edge and not reference_cfg.periodic:
-        warnings.warn(
-            "the full-resolution contact reaches the edge of the window: beyond it the road is "
-            "absent, so the window carries this load only as an island would (the model's limit); "
-            "fix: enlarge the window ([grid] elements) or lower [contact] max_approach / the "
-            "loads",
-            ReferenceWarning,
-            stacklevel=2,
-        )
+    if reference_cfg.periodic:  # a periodic cell has no edge
+        rows["edge"] = [False] * len(rows["edge"])
+        map_edge = [False] * len(map_edge)
+    edge = any(rows["edge"]) or any(map_edge)
+    if edge:
+        at = [f for f, e in zip(rows["force"], rows["edge"], strict=True) if e]
+        at += [float(f) for f, e in zip(reference_cfg.map_loads, map_edge, strict=True) if e]
+        warnings.warn(edge_message(sorted(set(at))), ReferenceWarning, stacklevel=2)
     area = np.asarray(rows["active"], float) * pixel**2
     step_dims = ("step",)
     data = {
@@ -234,6 +254,11 @@ def compute_reference(
             step_dims,
             np.asarray(rows["its"], np.int32),
             var_attrs("1", "constrained conjugate-gradient iterations"),
+        ),
+        "at_edge": (
+            step_dims,
+            np.asarray(rows["edge"], np.int8),
+            var_attrs("1", "1 where the contact set reaches the window's edge"),
         ),
         "element_force": (
             ("step", "y", "x"),
@@ -256,6 +281,11 @@ def compute_reference(
             ("map_load",),
             np.asarray(map_area),
             var_attrs("m2", "real contact area at the map load"),
+        )
+        data["map_at_edge"] = (
+            ("map_load",),
+            np.asarray(map_edge, np.int8),
+            var_attrs("1", "1 where the contact set at the map load reaches the window's edge"),
         )
     coords = {
         "step": ("step", np.arange(len(fields)), var_attrs("1", "solved step")),

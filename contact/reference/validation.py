@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -37,7 +38,12 @@ from tyreroad.contact.config import ContactConfig, RoadConfig, SpringsConfig
 from tyreroad.contact.interface.laws import SpringLaws, table_force
 from tyreroad.contact.interface.springs import compute_springs, contact_area, discretise
 from tyreroad.contact.reference.config import ReferenceConfig
-from tyreroad.contact.reference.stage import compute_reference, window_heights
+from tyreroad.contact.reference.stage import (
+    ReferenceWarning,
+    compute_reference,
+    edge_message,
+    window_heights,
+)
 from tyreroad.contact.solver import fullres
 from tyreroad.contact.solver.dataset import central_kernel
 from tyreroad.contact.solver.drivers import SolverSettings, run_static
@@ -89,6 +95,7 @@ def springs_curve(
     springs: xr.Dataset | None = None,
     law=None,
     area_law: tuple[np.ndarray, np.ndarray] | None = None,
+    until_force: float | None = None,
 ) -> Curve:
     """The springs model's quasi-static curve (static method) on ``grid`` at ``road_cfg.origin``.
 
@@ -116,6 +123,10 @@ def springs_curve(
         Laws replacing the dataset's own.
     area_law : tuple[ndarray, ndarray], optional
         (compression, area) tables (n_el, samples) [m], [m2] the replacing laws predict.
+    until_force : float, optional
+        Stop the ramp after the first step whose total force reaches this [N]: the curve
+        below it, and so :meth:`Curve.at` at every load up to it, is the full ramp's (a
+        prefix of the same solves).
     """
     if springs is None:
         springs = compute_springs(road, road_cfg, grid, tread, springs_cfg)
@@ -127,7 +138,9 @@ def springs_curve(
     compliance = Compliance(central_kernel(kernel, n_y, n_x), (n_y, n_x))
     laws = law if law is not None else SpringLaws.from_dataset(springs)
     z1 = np.asarray(springs["z_max"].transpose("y", "x").values, float).ravel()
-    trace = run_static(compliance, z1, approaches, laws, SolverSettings("springs"))
+    trace = run_static(
+        compliance, z1, approaches, laws, SolverSettings("springs"), stop_force=until_force
+    )
     a = trace.arrays()
     compression = np.maximum(a["compression"], 0.0)  # (steps, elements)
     touching = a["compression"].T > 0  # an element out of contact has no area (eq. 34 at zeta<0)
@@ -155,8 +168,10 @@ def reference_points(
     loads: Sequence[float],
     tolerance: float = 1e-6,
 ) -> tuple[dict[float, dict[str, float]], xr.Dataset]:
-    """The reference at each load [N] (force control): approach, stiffness, area; and its
-    reference.nc dataset (the pressure maps are its ``element_force`` steps).
+    """The reference at each load [N] (force control): approach, stiffness, area and ``edge``
+    (whether its contact set reaches the window's edge: recorded, not warned about here, so
+    that the study names every such case once, :func:`run_study`); and its reference.nc
+    dataset (the pressure maps are its ``element_force`` steps).
 
     Parameters
     ----------
@@ -174,13 +189,16 @@ def reference_points(
         Relative gap tolerance of the solves [1].
     """
     cfg = ReferenceConfig(loads=tuple(float(v) for v in loads), map_loads=(), tolerance=tolerance)
-    ds = compute_reference(road, road_cfg, window, tread, ContactConfig(), cfg)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ReferenceWarning)  # reported per load in ``edge``
+        ds = compute_reference(road, road_cfg, window, tread, ContactConfig(), cfg)
     out = {}
     for i, load in enumerate(loads):
         out[float(load)] = {
             "approach": float(ds["approach"].values[i]),
             "stiffness": float(ds["contact_stiffness"].values[i]),
             "area": float(ds["contact_area"].values[i]),
+            "edge": bool(ds["at_edge"].values[i]),
         }
     return out, ds
 
@@ -282,7 +300,14 @@ VARIANTS = ("calibrated", "average", "drawn 5 (seed 1)", "drawn 5 (seed 2)", "dr
 
 
 def variant_curves(
-    road, road_cfg, grid, tread, springs_cfg, approaches, punch: xr.Dataset | None = None
+    road,
+    road_cfg,
+    grid,
+    tread,
+    springs_cfg,
+    approaches,
+    punch: xr.Dataset | None = None,
+    until_force: float | None = None,
 ) -> dict[str, Curve]:
     """The model with refined or simplified laws on one window: the calibrated per-element
     laws, one average law, and three random draws of 5 representative laws (of the punch
@@ -304,6 +329,8 @@ def variant_curves(
         Approaches [m] of the ramp.
     punch : xr.Dataset, optional
         The springs.nc of the paper's punch laws on this window and grid (computed if None).
+    until_force : float, optional
+        Each ramp stops once it reaches this total force [N] (:func:`springs_curve`).
     """
     import dataclasses
 
@@ -315,7 +342,14 @@ def variant_curves(
     )
     out = {
         "calibrated": springs_curve(
-            road, road_cfg, grid, tread, springs_cfg, approaches, calibrated
+            road,
+            road_cfg,
+            grid,
+            tread,
+            springs_cfg,
+            approaches,
+            calibrated,
+            until_force=until_force,
         )
     }
     tables = area_tables(punch)
@@ -332,6 +366,7 @@ def variant_curves(
         punch,
         mean,
         (mean.compression, mean_area),
+        until_force,
     )
     for seed in (1, 2, 3):
         drawn, pick = drawn_laws(laws, 5, seed)
@@ -345,6 +380,7 @@ def variant_curves(
             punch,
             drawn,
             (tables[0][pick], tables[1][pick]),
+            until_force,
         )
     return out
 
@@ -372,6 +408,29 @@ class Study:
                         None if values is None else {m: values[m] / ref[m] - 1.0 for m in METRICS}
                     )
         return out
+
+    def edges(self) -> dict[str, list[float]]:
+        """Position -> the loads [N] at which the reference's contact reaches the window's edge
+        (only positions with any)."""
+        out: dict[str, list[float]] = {}
+        for pos, by_load in self.reference.items():
+            loads = [load for load, v in by_load.items() if v.get("edge")]
+            if loads:
+                out[pos] = loads
+        return out
+
+    def at_edge(self, position: str, load: float) -> bool:
+        """Whether the reference's contact at ``position`` and ``load`` [N] reaches the
+        window's edge.
+
+        Parameters
+        ----------
+        position : str
+            The position's name.
+        load : float
+            Total force [N].
+        """
+        return bool(self.reference.get(position, {}).get(load, {}).get("edge"))
 
     def variant_errors(self) -> dict:
         """Relative errors of the refined and representative laws (as :meth:`errors`)."""
@@ -453,18 +512,23 @@ def study_position(
     seconds[f"reference {name}"] = time.perf_counter() - start
     start = time.perf_counter()
     model: dict = {}
+    top = max(loads)  # the ramps stop there: the curves below it are all the study reads
     punch = {}  # n -> springs.nc, the 20 x 20 one reused by the variants
     for n in discretisations:
         grid = GridConfig(element_size=window / n, elements=(n, n))
         punch[n] = compute_springs(road, road_cfg, grid, tread, springs_cfg)
-        curve = springs_curve(road, road_cfg, grid, tread, springs_cfg, approaches, punch[n])
+        curve = springs_curve(
+            road, road_cfg, grid, tread, springs_cfg, approaches, punch[n], until_force=top
+        )
         model[n] = {load: curve.at(load) for load in loads}
     seconds[f"springs {name}"] = time.perf_counter() - start
     laws: dict = {}
     if variants:  # refined and representative laws on the standard 20 x 20 grid
         start = time.perf_counter()
         grid = GridConfig(element_size=window / 20, elements=(20, 20))
-        curves = variant_curves(road, road_cfg, grid, tread, springs_cfg, approaches, punch.get(20))
+        curves = variant_curves(
+            road, road_cfg, grid, tread, springs_cfg, approaches, punch.get(20), top
+        )
         laws = {v: {load: c.at(load) for load in loads} for v, c in curves.items()}
         seconds[f"variants {name}"] = time.perf_counter() - start
     return reference, model, laws, seconds
@@ -541,7 +605,24 @@ def run_study(
     if workers == 1:
         for name, job in jobs.items():
             keep(name, study_position(*job))
-        return study
+    else:
+        _in_processes(jobs, workers, keep, road, positions, window)
+    at_edge = study.edges()
+    if at_edge:  # once for the study, naming every case (the workers' own warnings are off)
+        cases = "; ".join(
+            f"{pos} at {', '.join(f'{f:.0f}' for f in fs)} N" for pos, fs in at_edge.items()
+        )
+        warnings.warn(
+            edge_message([], where=f"({cases}; flagged in the study's tables)"),
+            ReferenceWarning,
+            stacklevel=2,
+        )
+    return study
+
+
+def _in_processes(jobs: dict, workers: int, keep: Callable, road, positions, window) -> None:
+    """Run the positions' ``jobs`` in ``workers`` processes, handing each result to ``keep``
+    in the positions' order (:func:`run_study`)."""
     import multiprocessing
     import threading
     from concurrent.futures import ProcessPoolExecutor
@@ -561,12 +642,38 @@ def run_study(
         futures = {name: pool.submit(study_position, *job) for name, job in jobs.items()}
         for name, future in futures.items():  # in the positions' order
             keep(name, future.result())
-    return study
+
+
+EDGE_MARK = "*"
+EDGE_NOTE = (
+    f"{EDGE_MARK} the reference's contact reaches the window's edge at this load. Beyond the "
+    "2 cm window there is no road in either model (the springs model's block is the same "
+    "window), so both still solve the same problem; the load is carried as by an island of road."
+)
+
+
+def _load_cell(study: Study, pos: str, load: float) -> str:
+    return f"{load:.0f} {EDGE_MARK}" if study.at_edge(pos, load) else f"{load:.0f}"
+
+
+def with_edge_note(study: Study, lines: list[str]) -> list[str]:
+    """``lines`` and, when the study has a load whose reference reaches the window's edge, the
+    note saying what its flag means (``EDGE_NOTE``).
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    lines : list[str]
+        Markdown rows of a table.
+    """
+    return [*lines, "", EDGE_NOTE] if study.edges() else lines
 
 
 def variant_table(study: Study) -> list[str]:
     """Markdown rows: position, law, load, the three relative errors [%] (20 x 20 elements),
-    the paper's per-element punch laws first.
+    the paper's per-element punch laws first; loads whose reference reaches the window's edge
+    flagged (``EDGE_MARK``, explained below the table).
 
     Parameters
     ----------
@@ -586,12 +693,13 @@ def variant_table(study: Study) -> list[str]:
                     cells = "not reached | - | -"
                 else:
                     cells = " | ".join(f"{100 * err[m]:+.1f} %" for m in METRICS)
-                lines.append(f"| {pos} | {name} | {load:.0f} | {cells} |")
-    return lines
+                lines.append(f"| {pos} | {name} | {_load_cell(study, pos, load)} | {cells} |")
+    return with_edge_note(study, lines)
 
 
 def error_table(study: Study, discretisation: int | None = None) -> list[str]:
-    """Markdown rows: position, elements, load, the three relative errors [%].
+    """Markdown rows: position, elements, load, the three relative errors [%]; loads whose
+    reference reaches the window's edge flagged (``EDGE_MARK``, explained below the table).
 
     Parameters
     ----------
@@ -613,5 +721,5 @@ def error_table(study: Study, discretisation: int | None = None) -> list[str]:
                     cells = "not reached | - | -"
                 else:
                     cells = " | ".join(f"{100 * err[m]:+.1f} %" for m in METRICS)
-                lines.append(f"| {pos} | {n}x{n} | {load:.0f} | {cells} |")
-    return lines
+                lines.append(f"| {pos} | {n}x{n} | {_load_cell(study, pos, load)} | {cells} |")
+    return with_edge_note(study, lines)

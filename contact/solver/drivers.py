@@ -264,6 +264,7 @@ def run_static(
     settings: SolverSettings = SolverSettings(),
     progress: Callable[[int, int, str], None] | None = None,
     times: np.ndarray | None = None,
+    stop_force: float | None = None,
 ) -> Trace:
     """Quasi-static curve with the static compliance: one solve per approach [m] (method
     'static'). ``z1`` (M,) road heights at the matching points [m].
@@ -283,6 +284,9 @@ def run_static(
         progress(done, total, label).
     times : ndarray or None
         Time of each step [s], recorded if given.
+    stop_force : float or None
+        Stop after the first step whose total force reaches this [N] (the steps before are
+        solved exactly as without it; None: every approach).
     """
     index = np.arange(z1.size)
     top = float(np.max(z1))
@@ -314,6 +318,8 @@ def run_static(
         )
         if progress is not None:
             progress(i + 1, len(approaches), "contact (static)")
+        if stop_force is not None and trace.total_force[-1] >= stop_force:
+            break
     return trace
 
 

@@ -37,16 +37,39 @@ problems based on the multi-level multi-summation and conjugate gradient techniq
     Find ``F >= 0`` with gap ``d = G F - b >= 0`` and ``F d = 0`` (``b`` the free penetration,
     road height minus the undeformed tread surface). Conjugate gradients on the current contact
     set ``S = {F > 0}`` with the gap as the residual; forces that turn negative are clipped to
-    zero, penetrating points outside S enter with the step's force (and restart the conjugate
-    directions). Displacement control: ``b = z - z_top + delta``. Force control: the sum of F is
-    held at W (the gap's mean over S is removed from the residual and F is rescaled, as
-    Polonsky & Keer do); the approach is then the mean over S of ``G F - (z - z_top)``.
+    zero, penetrating points outside S enter with the step's force (Polonsky & Keer restart the
+    conjugate directions then; see "Restarts"). Displacement control: ``b = z - z_top +
+    delta``. Force control: the sum of F is held at W (the gap's mean over S is removed from
+    the residual and F is rescaled, as Polonsky & Keer do); the approach is then the mean
+    over S of ``G F - (z - z_top)``.
     Convergence (stated tolerance ``tol``): no penetrating point outside S and
     ``max |d| over S <= tol * scale``, with ``scale`` the largest free penetration (displacement
     control) or the approach (force control); every force is >= 0 by construction.
 
     A plain readable reference: :func:`solve_rigid_dense` (the dense active-set solver) on small
     grids; the tests require the two to agree to 1e-10.
+
+    Restarts (an open choice, stated here). Polonsky & Keer restart the conjugate directions
+    (``delta = 0``) whenever a point enters the contact set. Under force control on the
+    bundled road a few points enter in nearly every step until the set has settled (the load
+    is held, so the set overshoots and shrinks back), and that rule runs 80-117 of 100-150
+    iterations of a 527 x 527 window as steepest descent. The default ``"safeguarded"`` rule
+    keeps the conjugate directions while fewer than ``RESTART_FRACTION`` (1 %) of the set
+    enter in a step (points leaving, by clipping, never restart in either rule), and restarts
+    whenever the new direction is not a descent direction (``gap . direction <= 0``, the
+    usual safeguard of nonlinear conjugate gradients). Measured under force control: 2.0-2.4x
+    fewer iterations on the study's 527 x 527 windows (42-61 instead of 99-145 at a gap of
+    1e-6), 1.1-2.9x on 128 x 128 and 256 x 256 windows at 5-20 % of the height range (gaps
+    1e-6 and 1e-12); under displacement control, where the set grows without overshoot, the
+    two rules are within 10 % of each other either way. What is returned does not depend on the
+    rule beyond the tolerance: convergence is the same test of the solution itself (every
+    force >= 0, no penetration outside the set, the gap on it below ``tol``), the solution
+    of the complementarity problem is unique (G is positive definite), and a rule only
+    changes the path to it. ``restart="entering"`` keeps Polonsky & Keer's rule; the tests
+    run both. Tried and not kept: a preconditioner of the inverse kernel symbol (FFT;
+    Vollebregt, J. Comput. Phys. 2014) takes 20 instead of 33 iterations on the closed-set
+    stiffness but costs a second product per iteration; a nested start from the 2x coarser
+    Galerkin grid saves 0-9 % on top of the warm start across loads.
 
 Tangent stiffness ``K = 1^T G_SS^{-1} 1`` over the converged contact set: conjugate gradients on
 the closed set (:func:`closed_set_stiffness`), the rigid formulation's ``tangent_stiffness``.
@@ -56,6 +79,8 @@ from __future__ import annotations
 
 import math
 import os
+from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,11 +89,23 @@ import scipy.fft
 
 from tyreroad.errors import SolverError
 
-_PLANS: dict[tuple, tuple] = {}
+# FFTW plans and their aligned buffers per transform shape, least recently used first. Bounded:
+# a long-lived process that meets many shapes (a fuzz hunt, a sweep over window sizes) would
+# otherwise keep every shape's buffers (~27 MiB at 527 x 527) for good. An operator keeps its
+# own plans alive, so evicting them only costs a new plan for a shape met again.
+_PLANS: OrderedDict[tuple, tuple] = OrderedDict()
+PLAN_CACHE = 8
 # Incrementally updated displacements are replaced by a full product at least this often.
 REFRESH = 25
 # Seconds FFTW may spend measuring plans for one transform shape (once per process).
 PLAN_SECONDS = 2.0
+# Restart rules of the constrained conjugate gradients (module doc, "Restarts").
+RESTARTS = ("safeguarded", "entering")
+# Points entering the contact set in one step, as a fraction of it, above which the
+# safeguarded rule restarts the conjugate directions (measured on the bundled road's 527 x 527
+# windows: 0.01 and "never" take the same ~50 iterations, 0.001 up to 75, Polonsky & Keer's
+# "any" 100-150).
+RESTART_FRACTION = 0.01
 
 
 def fft_threads() -> int:
@@ -80,12 +117,25 @@ def fft_threads() -> int:
         return 1
 
 
+def _cached_plans(key: tuple, build: Callable[[], tuple]) -> tuple:
+    """The plans of ``key`` from the bounded cache (``PLAN_CACHE`` shapes, least recently used
+    evicted), built by ``build()`` when absent."""
+    if key in _PLANS:
+        _PLANS.move_to_end(key)
+        return _PLANS[key]
+    plans = build()
+    _PLANS[key] = plans
+    while len(_PLANS) > PLAN_CACHE:
+        _PLANS.popitem(last=False)
+    return plans
+
+
 def _pruned_plans(shape: tuple[int, int], pad: tuple[int, int], threads: int):
     """FFTW plans of the pruned product (module doc) for the window ``shape`` padded to ``pad``
-    (kept for the process): the real input (Py, nx), the spectrum (Py/2+1, Px), its product
-    buffer, the output (Py, nx) and the four 1-D plans."""
-    key = ("pruned", shape, pad, threads)
-    if key not in _PLANS:
+    (kept in the bounded cache): the real input (Py, nx), the spectrum (Py/2+1, Px), its
+    product buffer, the output (Py, nx) and the four 1-D plans."""
+
+    def build():
         (_, nx), (py, px) = shape, pad
         real = pyfftw.empty_aligned((py, nx), "float64")
         half = pyfftw.empty_aligned((py // 2 + 1, px), "complex128")
@@ -101,14 +151,15 @@ def _pruned_plans(shape: tuple[int, int], pad: tuple[int, int], threads: int):
             pyfftw.FFTW(half[:, :nx], result, axes=(0,), direction="FFTW_BACKWARD", **options),
         )
         real[...] = 0.0
-        _PLANS[key] = (real, half, product, result, plans)
-    return _PLANS[key]
+        return real, half, product, result, plans
+
+    return _cached_plans(("pruned", shape, pad, threads), build)
 
 
 def plan_window(shape: tuple[int, int], threads: int | None = None) -> None:
     """Measure the FFTW plans of the non-periodic product on an ``shape`` = (ny, nx) window now
-    (kept for the process). Worker processes forked afterwards inherit them and FFTW's wisdom,
-    so they do not measure again.
+    (kept in the bounded plan cache). Worker processes forked afterwards inherit them and
+    FFTW's wisdom, so they do not measure again.
 
     Parameters
     ----------
@@ -126,10 +177,10 @@ def plan_window(shape: tuple[int, int], threads: int | None = None) -> None:
 
 
 def _plans(shape: tuple[int, int], threads: int):
-    """FFTW plans of the real transforms of ``shape`` (kept for the process): the real input
-    and spectrum arrays, the forward plan, the spectrum input and the backward plan."""
-    key = (shape, threads)
-    if key not in _PLANS:
+    """FFTW plans of the real transforms of ``shape`` (kept in the bounded cache): the real
+    input and spectrum arrays, the forward plan, the spectrum input and the backward plan."""
+
+    def build():
         half = (shape[0], shape[1] // 2 + 1)
         real = pyfftw.empty_aligned(shape, "float64")
         spectrum_out = pyfftw.empty_aligned(half, "complex128")
@@ -140,8 +191,9 @@ def _plans(shape: tuple[int, int], threads: int):
         )
         forward = pyfftw.FFTW(real, spectrum_out, direction="FFTW_FORWARD", **options)
         backward = pyfftw.FFTW(spectrum_in, result, direction="FFTW_BACKWARD", **options)
-        _PLANS[key] = (real, forward, spectrum_in, backward)
-    return _PLANS[key]
+        return real, forward, spectrum_in, backward
+
+    return _cached_plans((shape, threads), build)
 
 
 class FFTOperator:
@@ -294,6 +346,7 @@ def constrained_cg(
     start: np.ndarray | None = None,
     tolerance: float = 1e-10,
     max_iterations: int = 5000,
+    restart: str = "safeguarded",
 ) -> RigidSolution:
     """Rigid contact of the road ``heights`` (ny, nx) [m] with the tread (Polonsky & Keer; module
     doc), under displacement (``approach`` [m] from first touch) or force control (``load`` [N]).
@@ -317,9 +370,17 @@ def constrained_cg(
         Largest gap on the contact set, relative to the penetration scale [1].
     max_iterations : int
         Iterations before :class:`SolverError`.
+    restart : {"safeguarded", "entering"}
+        When the conjugate directions restart (module doc, "Restarts"): only when many points
+        enter the contact set or the direction stops descending (``"safeguarded"``, default,
+        ~2x fewer iterations), or whenever any point enters (``"entering"``: Polonsky & Keer's
+        own rule, the plain reference).
     """
     if (approach is None) == (load is None):
         raise ValueError("give exactly one of approach (displacement control) or load")
+    if restart not in RESTARTS:
+        raise ValueError(f"restart must be one of {RESTARTS}, not {restart!r}")
+    rule = restart
     z = np.asarray(heights, dtype=float)
     if z.shape != operator.shape:
         raise ValueError(f"heights {z.shape} do not match the operator {operator.shape}")
@@ -379,6 +440,8 @@ def constrained_cg(
         else:
             direction = gap_contact + (g_now / g_old) * direction
             direction[~contact] = 0.0
+            if np.vdot(gap_contact, direction) <= 0.0:  # no longer a descent direction
+                direction = gap_contact
         r_raw = operator.matvec(direction)
         r = r_raw - float(r_raw[contact].mean()) if force_control else r_raw
         denominator = float(np.vdot(r[contact], direction[contact]))
@@ -386,14 +449,16 @@ def constrained_cg(
         trial = force - tau * direction
         new = np.maximum(trial, 0.0)
         overlap = (new == 0.0) & (gap < 0.0)
-        if overlap.any():
+        entering = int(np.count_nonzero(overlap))
+        if entering:
             # points entering take the step's force for their penetration; a degenerate step
             # (one point in contact, zero direction) takes the local stiffness 1/G_ee instead
             step = tau if tau > 0 else 1.0 / operator.diagonal
             new[overlap] -= step * gap[overlap]
-            restart = True
+        if rule == "entering":
+            restart = entering > 0
         else:
-            restart = False
+            restart = entering > RESTART_FRACTION * max(int(np.count_nonzero(contact)), 1)
         factor = load / new.sum() if force_control and new.any() else 1.0
         if not new.any():
             restart = True
