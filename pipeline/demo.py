@@ -460,7 +460,12 @@ def _validation(out: Path, base: Config, configs, cache: Path, figures: bool, lo
         if figures and (computed or not fig.exists())
         else []
     )
-    samples = int(round(WINDOW / float(road.attrs["resolution_x"])))
+    from tyreroad.contact.reference.stage import window_heights
+    from tyreroad.tread_model.config import GridConfig
+
+    # the reference's own window (every sample whose centre lies in it), not 2 cm / spacing
+    grid = GridConfig(element_size=WINDOW / 20, elements=(20, 20))
+    samples = window_heights(road, positions()["A"], grid)[0].shape[0]
     return {"validation": study, "validation_figures": paths, "window_samples": samples}
 
 

@@ -292,6 +292,33 @@ def test_study_names_and_flags_the_loads_at_the_window_edge(road):
     assert val.EDGE_NOTE not in val.error_table(unflagged)
 
 
+def test_report_table_figure_and_cache_keep_the_edge_flags(road, tmp_path, monkeypatch):
+    """The demo's outputs of a study with one load at the window's edge: the report section's
+    20 x 20 table, validation.md (errors and reference values) and the figure flag it, and a
+    cached study read back keeps the flag (the cache holds what the tables need)."""
+    from tyreroad.pipeline import validation as pval
+    from tyreroad.pipeline.config import Config
+
+    kwargs = dict(window=0.004, max_approach=3e-4, approach_steps=30, variants=False, workers=1)
+    with pytest.warns(ReferenceWarning):
+        study = val.run_study(road, {"Q": (0.004, 0.002)}, (20,), (1.0, 3.0), **kwargs)
+    section = "\n".join(pval.report_section(study, 40))
+    assert f"| Q | 20x20 | 3 {val.EDGE_MARK} |" in section and val.EDGE_NOTE in section
+    assert "| Q | 20x20 | 1 |" in section
+    text = pval.write_validation(study, tmp_path).read_text()
+    assert f"| Q | 3 {val.EDGE_MARK} |" in text and "| Q | 1 |" in text
+    assert text.count(val.EDGE_NOTE) == 2  # below the error table and the reference values
+    paths = pval.plot_validation(study, tmp_path / "figures")
+    assert all(p.stat().st_size > 0 for p in paths)
+    monkeypatch.setattr(pval, "run_study", lambda *a, **k: study)
+    logs: list[str] = []
+    args = (Config(), road, {"Q": (0.004, 0.002)}, (20,), tmp_path / "cache", 3e-4, 30)
+    first, computed = pval.cached_study(*args, loads=(1.0, 3.0), log=logs.append)
+    again, recomputed = pval.cached_study(*args, loads=(1.0, 3.0), log=logs.append)
+    assert computed and not recomputed and logs[-1] == "validation cached"
+    assert again.edges() == {"Q": [3.0]} and not again.at_edge("Q", 1.0)
+
+
 def test_truncated_ramp_gives_the_full_ramps_values(road):
     """``until_force``: the springs ramp stops after the first step reaching the largest load
     compared; the steps before are the same solves, so the curve's values at every load up
