@@ -326,16 +326,18 @@ def write_validation(study: Study, out: Path) -> Path:
         "",
         "## Reference values",
         "",
-        "| position | load [N] | approach [um] | stiffness [MN/m] | area [mm2] |",
-        "|---|---|---|---|---|",
+        "| position | load [N] | approach [um] | stiffness [MN/m] | area [mm2] | load on the "
+        "window's boundary pixels |",
+        "|---|---|---|---|---|---|",
     ]
     rows = []
     for pos, by_load in study.reference.items():
         for load, v in by_load.items():
             mark = f" {EDGE_MARK}" if study.at_edge(pos, load) else ""
+            share = f"{100 * v['edge_share']:.1f} %" if "edge_share" in v else "-"
             rows.append(
                 f"| {pos} | {load:.0f}{mark} | {v['approach'] * 1e6:.2f} | "
-                f"{v['stiffness'] / 1e6:.4f} | {v['area'] * 1e6:.3f} |"
+                f"{v['stiffness'] / 1e6:.4f} | {v['area'] * 1e6:.3f} | {share} |"
             )
     lines += with_edge_note(study, rows)
     lines.append("")

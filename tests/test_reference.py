@@ -286,10 +286,11 @@ def test_study_names_and_flags_the_loads_at_the_window_edge(road):
     table = val.error_table(study)
     assert any(row.startswith(f"| Q | 2x2 | 3 {val.EDGE_MARK} |") for row in table)
     assert any(row.startswith("| Q | 2x2 | 1 |") for row in table)
-    assert table[-1] == val.EDGE_NOTE
+    assert table[-1] == val.edge_note(study) and "% of the load" in table[-1]
     unflagged = val.Study(study.loads, reference={"Q": {1.0: study.reference["Q"][1.0]}})
     unflagged.model = {"Q": {2: {1.0: study.model["Q"][2][1.0]}}}
-    assert val.EDGE_NOTE not in val.error_table(unflagged)
+    assert not any(row.startswith(val.EDGE_MARK) for row in val.error_table(unflagged))
+    assert 0 < study.reference["Q"][3.0]["edge_share"] < 1
 
 
 def test_report_table_figure_and_cache_keep_the_edge_flags(road, tmp_path, monkeypatch):
@@ -303,11 +304,11 @@ def test_report_table_figure_and_cache_keep_the_edge_flags(road, tmp_path, monke
     with pytest.warns(ReferenceWarning):
         study = val.run_study(road, {"Q": (0.004, 0.002)}, (20,), (1.0, 3.0), **kwargs)
     section = "\n".join(pval.report_section(study, 40))
-    assert f"| Q | 20x20 | 3 {val.EDGE_MARK} |" in section and val.EDGE_NOTE in section
+    assert f"| Q | 20x20 | 3 {val.EDGE_MARK} |" in section and val.edge_note(study) in section
     assert "| Q | 20x20 | 1 |" in section
     text = pval.write_validation(study, tmp_path).read_text()
     assert f"| Q | 3 {val.EDGE_MARK} |" in text and "| Q | 1 |" in text
-    assert text.count(val.EDGE_NOTE) == 2  # below the error table and the reference values
+    assert text.count(val.edge_note(study)) == 2  # below the error table and the reference values
     paths = pval.plot_validation(study, tmp_path / "figures")
     assert all(p.stat().st_size > 0 for p in paths)
     monkeypatch.setattr(pval, "run_study", lambda *a, **k: study)

@@ -168,9 +168,10 @@ def reference_points(
     loads: Sequence[float],
     tolerance: float = 1e-6,
 ) -> tuple[dict[float, dict[str, float]], xr.Dataset]:
-    """The reference at each load [N] (force control): approach, stiffness, area and ``edge``
+    """The reference at each load [N] (force control): approach, stiffness, area, ``edge``
     (whether its contact set reaches the window's edge: recorded, not warned about here, so
-    that the study names every such case once, :func:`run_study`); and its reference.nc
+    that the study names every such case once, :func:`run_study`) and ``edge_share`` (the
+    share of the load on the window's boundary pixels); and its reference.nc
     dataset (the pressure maps are its ``element_force`` steps).
 
     Parameters
@@ -199,8 +200,17 @@ def reference_points(
             "stiffness": float(ds["contact_stiffness"].values[i]),
             "area": float(ds["contact_area"].values[i]),
             "edge": bool(ds["at_edge"].values[i]),
+            "edge_share": _edge_share(ds["element_force"].values[i]),
         }
     return out, ds
+
+
+def _edge_share(force: np.ndarray) -> float:
+    """The share of the total force [1] carried by the window's boundary pixels."""
+    f = np.asarray(force, float)
+    inner = f[1:-1, 1:-1].sum() if min(f.shape) > 2 else 0.0
+    total = f.sum()
+    return float((total - inner) / total) if total > 0 else 0.0
 
 
 def area_tables(springs: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
@@ -645,11 +655,34 @@ def _in_processes(jobs: dict, workers: int, keep: Callable, road, positions, win
 
 
 EDGE_MARK = "*"
-EDGE_NOTE = (
-    f"{EDGE_MARK} the reference's contact reaches the window's edge at this load. Beyond the "
-    "2 cm window there is no road in either model (the springs model's block is the same "
-    "window), so both still solve the same problem; the load is carried as by an island of road."
-)
+
+
+def edge_note(study: Study) -> str:
+    """What ``EDGE_MARK`` means, with the share of the load the window's boundary pixels carry
+    in the flagged cases.
+
+    Parameters
+    ----------
+    study : Study
+        The study.
+    """
+    shares = [
+        100 * v["edge_share"]
+        for pos, by_load in study.reference.items()
+        for load, v in by_load.items()
+        if study.at_edge(pos, load) and "edge_share" in v
+    ]
+    carried = (
+        f" (the window's boundary pixels carry {min(shares):.1f}-{max(shares):.1f} % of the load)"
+        if shares
+        else ""
+    )
+    return (
+        f"{EDGE_MARK} the reference's contact reaches the window's edge at this load{carried}. "
+        "The window is the tread block: beyond it neither model has road in contact (the "
+        "springs model's block is the same window), so both solve the same problem, and a road "
+        "of stones cut by the window carries load on its edge."
+    )
 
 
 def _load_cell(study: Study, pos: str, load: float) -> str:
@@ -658,7 +691,7 @@ def _load_cell(study: Study, pos: str, load: float) -> str:
 
 def with_edge_note(study: Study, lines: list[str]) -> list[str]:
     """``lines`` and, when the study has a load whose reference reaches the window's edge, the
-    note saying what its flag means (``EDGE_NOTE``).
+    note saying what its flag means (:func:`edge_note`).
 
     Parameters
     ----------
@@ -667,7 +700,7 @@ def with_edge_note(study: Study, lines: list[str]) -> list[str]:
     lines : list[str]
         Markdown rows of a table.
     """
-    return [*lines, "", EDGE_NOTE] if study.edges() else lines
+    return [*lines, "", edge_note(study)] if study.edges() else lines
 
 
 def variant_table(study: Study) -> list[str]:
