@@ -159,7 +159,7 @@ def test_wheel_installs_alone_and_runs_the_demo(tmp_path):
     assert float(lines[2]) == 1.0  # kappa -> 1 as a/h -> 0 (the half-space punch)
 
     # --no-validation: the validation study against the full-resolution reference takes
-    # minutes (four 526 x 526 references) and has its own tests (tests/test_reference.py); the
+    # minutes (four 527 x 527 references) and has its own tests (tests/test_reference.py); the
     # pinned numbers below are the paper's part of the report; --no-rolling: the rolling case
     # (~20 s) has its own test (tests/test_pipeline_demo.py)
     demo = subprocess.run(
