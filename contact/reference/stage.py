@@ -20,8 +20,10 @@ most pixels carry nothing) on the scan's own grid (``x``, ``y`` the sample centr
 ``formulation = "rigid"``.
 
 The window is the model's limit: a load that pushes contact to the window's edge is carried by a
-window too small for it (outside, the road is absent). That is warned about
-(:class:`ReferenceWarning`), not refused.
+window too small for it (outside, the road is absent). That is warned about once per solve,
+naming the total forces (:class:`ReferenceWarning`), not refused; ``at_edge(step)`` and
+``map_at_edge(map_load)`` record it per load (checked at every step: until issue 11's audit only
+the last step was looked at).
 """
 
 from __future__ import annotations
@@ -120,7 +122,12 @@ def edge_message(forces: list[float], where: str = "") -> str:
     where : str
         What else names the cases (prefixed to the forces).
     """
-    at = where or "at " + ", ".join(f"{f:.4g}" for f in forces) + " N"
+    if where:
+        at = where
+    elif len(forces) > 4:  # a ramp: the range, not every step
+        at = f"at {len(forces)} total forces from {min(forces):.4g} to {max(forces):.4g} N"
+    else:
+        at = "at " + ", ".join(f"{f:.4g}" for f in forces) + " N"
     return (
         f"the full-resolution contact reaches the edge of the window {at}: beyond it the road "
         "is absent, so the window carries this load only as an island would (the model's "
