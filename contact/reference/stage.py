@@ -22,8 +22,7 @@ most pixels carry nothing) on the scan's own grid (``x``, ``y`` the sample centr
 The window is the model's limit: a load that pushes contact to the window's edge is carried by a
 window too small for it (outside, the road is absent). That is warned about once per solve,
 naming the total forces (:class:`ReferenceWarning`), not refused; ``at_edge(step)`` and
-``map_at_edge(map_load)`` record it per load (checked at every step: until issue 11's audit only
-the last step was looked at).
+``map_at_edge(map_load)`` record it for every load.
 """
 
 from __future__ import annotations
