@@ -262,3 +262,53 @@ def test_working_set_equals_the_whole_grid():
         assert np.allclose(part, whole, rtol=0, atol=1e-9 * np.abs(whole).max())
     touching = fields[0][0] > 0
     assert np.any(touching[1:] & ~touching[:-1]) and np.any(~touching[1:] & touching[:-1])
+
+
+def test_anderson_mixing_equals_its_readable_twin_and_solves_a_linear_chord():
+    # the compiled mixing (_anderson: pairs in a ring, Cholesky with dropped pivots) against
+    # the readable least squares (newton.anderson_direction) to rounding (1e-12 relative: a
+    # 3 x 3 normal system of condition ~1e3); and on a linear chord iteration x <- x + P(b - Jx)
+    # with P = J0^-1 of a drifted J the mixed iteration converges in fewer steps than the plain
+    # one (the pairs span the few slow error modes of I - P J)
+    from tyreroad.contact.solver.newton import anderson_direction
+
+    rng = np.random.default_rng(4)
+    m = 30
+    accel = engine_mod.new_accel(m, 3)
+    xs, ds = [], []
+    for _ in range(5):
+        x, d = rng.standard_normal(m), rng.standard_normal(m)
+        xs.append(x)
+        ds.append(d.copy())
+        engine_mod._anderson(accel, x, d)
+        pairs = min(len(xs) - 1, 3)
+        dx = np.array([xs[-i] - xs[-i - 1] for i in range(1, pairs + 1)]).reshape(pairs, m)
+        df = np.array([ds[-i] - ds[-i - 1] for i in range(1, pairs + 1)]).reshape(pairs, m)
+        expected = anderson_direction(ds[-1], dx, df)
+        assert np.allclose(d, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    # a dependent pair (the same difference twice) is dropped, not divided by zero
+    engine_mod._anderson_reset(accel, False)
+    base = rng.standard_normal(m)
+    for x in (base, 2 * base, 3 * base):
+        d = x.copy()
+        engine_mod._anderson(accel, x, d)
+        assert np.all(np.isfinite(d))
+
+    a = rng.standard_normal((m, m))
+    j0 = np.eye(m) + 0.2 * a @ a.T / m
+    j = j0 + np.diag(rng.uniform(0.0, 0.1, m))  # the drift since P was made
+    p = np.linalg.inv(j0)
+    b = rng.standard_normal(m)
+    counts = []
+    for mixed in (False, True):
+        accel = engine_mod.new_accel(m, 3)
+        x = np.zeros(m)
+        count = 0
+        while np.abs(b - j @ x).max() > 1e-12 * np.abs(b).max() and count < 200:
+            d = p @ (b - j @ x)
+            if mixed:
+                engine_mod._anderson(accel, x, d)
+            x = x + d
+            count += 1
+        counts.append(count)
+    assert counts[1] < 0.8 * counts[0], counts  # measured 8 against 12 iterations

@@ -284,6 +284,7 @@ class Engine:
         self.ws_member = np.zeros(m, dtype=np.bool_)
         self.ws_size = 0 if self.working_set else m
         self._allocate_kept(min(m, self.dense_limit, 512) if not self.working_set else 1)
+        self.accel = new_accel(m)  # Anderson mixing of the chord (of the working set's problem)
 
         # the state of the last step
         self.force = np.zeros(m)
@@ -346,6 +347,7 @@ class Engine:
                           np.zeros(size, dtype=np.bool_), np.zeros(size, dtype=np.int64),
                           np.zeros(size))  # fmt: skip
         self._allocate_kept(min(size, self.dense_limit, max(64, self.capacity)))
+        self.accel = new_accel(size)
         self.ws_state[0] = 0
         self.ws_state[1] += 1
 
@@ -464,6 +466,7 @@ class Engine:
                 self._state(),
                 self._predictor(),
                 ws,
+                self.accel,
             )
         )
 
@@ -1248,7 +1251,7 @@ def _refresh_springs(op, kept_t, stiff, full):  # pragma: no cover - compiled
             c = 1.0 / stiff[kept[p]]
             if abs(c - diag[p]) > 0.125 * max(c, diag[p]):
                 drifted += 1
-        if 0 < drifted and 3 * drifted < n:
+        if 0 < drifted and 32 * drifted <= n:
             for p in range(n):
                 c = 1.0 / stiff[kept[p]]
                 if abs(c - diag[p]) > 0.125 * max(c, diag[p]):
@@ -1356,10 +1359,115 @@ def _newton_direction(op, stiff, r, out):  # pragma: no cover - compiled
     return True
 
 
+ANDERSON_DEPTH = 3  # secant pairs kept by the Anderson mixing of the chord iteration
+
+
+def new_accel(size: int, depth: int = ANDERSON_DEPTH) -> tuple:
+    """The state of :func:`_anderson` for ``size`` elements: the last ``depth`` differences of
+    iterates and of chord directions, the last iterate and direction, and (pairs kept, next
+    slot, last point usable)."""
+    depth = max(int(depth), 1)
+    return (np.zeros((depth, size)), np.zeros((depth, size)), np.zeros(size), np.zeros(size),
+            np.zeros(3, dtype=np.int64))  # fmt: skip
+
+
 @numba.njit(cache=True)
-def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # pragma: no cover
+def _anderson_reset(accel, keep_pairs):  # pragma: no cover - compiled
+    """Forget the last point (a new step: its free compression b differs, so no secant pair
+    spans two steps) and, unless ``keep_pairs``, the pairs (the kept inverse changed)."""
+    astate = accel[4]
+    astate[2] = 0
+    if not keep_pairs:
+        astate[0] = 0
+        astate[1] = 0
+
+
+@numba.njit(cache=True)
+def _anderson(accel, zeta, d):  # pragma: no cover - compiled
+    """Type-II Anderson mixing of the chord iteration ``zeta <- zeta + d(zeta)``, ``d = -P r``
+    (P the kept inverse): with the differences ``dX``, ``dF`` of the last k iterates and chord
+    directions, ``gamma = argmin |d - dF gamma|_2`` and ``d <- d - (dX + dF) gamma`` (Walker &
+    Ni 2011, doi:10.1137/10078356X; the readable twin is
+    :func:`tyreroad.contact.solver.newton.anderson_direction`). The pairs persist across time
+    steps while P stays the same (the Jacobian drifts slowly; a pair never spans two steps):
+    they capture how P misses the current Jacobian, which a chord alone corrects by one factor
+    of its contraction (~0.1) per iteration. The normal equations are solved by a Cholesky
+    factorisation that drops a pair whose pivot falls below 1e-10 of its diagonal (nearly
+    dependent differences)."""
+    dx, df, xp, fp, astate = accel
+    depth, m = dx.shape
+    count, slot = astate[0], astate[1]
+    if astate[2]:
+        for e in range(m):
+            dx[slot, e] = zeta[e] - xp[e]
+            df[slot, e] = d[e] - fp[e]
+        slot = (slot + 1) % depth
+        count = min(count + 1, depth)
+    for e in range(m):
+        xp[e] = zeta[e]
+        fp[e] = d[e]
+    astate[0], astate[1], astate[2] = count, slot, 1
+    if count == 0:
+        return
+    h = np.zeros((count, count))
+    g = np.zeros(count)
+    for i in range(count):
+        for j in range(i + 1):
+            acc = 0.0
+            for e in range(m):
+                acc += df[i, e] * df[j, e]
+            h[i, j] = acc
+        acc = 0.0
+        for e in range(m):
+            acc += df[i, e] * d[e]
+        g[i] = acc
+    # Cholesky in the lower triangle; a dependent pair gets gamma = 0
+    use = np.ones(count, dtype=np.bool_)
+    for j in range(count):
+        t = h[j, j]
+        for k in range(j):
+            if use[k]:
+                t -= h[j, k] * h[j, k]
+        if not t > 1e-10 * h[j, j]:
+            use[j] = False
+            continue
+        ljj = math.sqrt(t)
+        h[j, j] = ljj
+        for i in range(j + 1, count):
+            t = h[i, j]
+            for k in range(j):
+                if use[k]:
+                    t -= h[i, k] * h[j, k]
+            h[i, j] = t / ljj
+    gamma = np.zeros(count)
+    for i in range(count):
+        if use[i]:
+            t = g[i]
+            for k in range(i):
+                if use[k]:
+                    t -= h[i, k] * gamma[k]
+            gamma[i] = t / h[i, i]
+    for i in range(count - 1, -1, -1):
+        if use[i]:
+            t = gamma[i]
+            for k in range(i + 1, count):
+                if use[k]:
+                    t -= h[k, i] * gamma[k]
+            gamma[i] = t / h[i, i]
+    for i in range(count):
+        gi = gamma[i]
+        if gi != 0.0:
+            for e in range(m):
+                d[e] -= gi * (dx[i, e] + df[i, e])
+
+
+@numba.njit(cache=True)
+def _springs_step(
+    law, op, kept_t, state, b, tolerance, max_iterations, accel=None
+):  # pragma: no cover - compiled
     """One springs time step from the start in ``state`` compression (see the module docstring;
-    the reference is :func:`~tyreroad.contact.solver.newton.solve_springs_step`).
+    the reference is :func:`~tyreroad.contact.solver.newton.solve_springs_step`). With
+    ``accel`` (:func:`new_accel`) the chord directions are Anderson-mixed (:func:`_anderson`).
     Returns (status, iterations, |r|_inf)."""
     force, zeta, stiff, closed, interval, _ = state
     kstate = kept_t[6]
@@ -1381,6 +1489,9 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
     iterations = 0
     fresh = False
     escalated = 0  # 0: partial refresh next, 1: full refresh next
+    mix = True  # Anderson-mix the chord direction (off for one retry after a failed mix)
+    if accel is not None:
+        _anderson_reset(accel, True)
     while True:
         if _converged(r, force, stiff, tolerance, bscale):
             return STATUS_CONVERGED, iterations, np.max(np.abs(r))
@@ -1395,9 +1506,12 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
             # A = diag(1/k) + G1_aa (O(n^3 / 3), cheaper here than keeping A^-1 and C up to
             # date as the set and the stiffnesses change); the kept inverse is dropped
             _forget_kept(kept_t)
+            if accel is not None:
+                _anderson_reset(accel, False)
             if not _newton_direction(op, stiff, r, d):
                 return STATUS_FAILED, iterations, np.max(np.abs(r))
             fresh = True
+            mixed = False
         else:
             # the kept set follows the contact set, then (if due) its stiffnesses are refreshed
             full = kstate[1] == 2
@@ -1408,7 +1522,16 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
                     return STATUS_FAILED, iterations, np.max(np.abs(r))
                 fresh = full
             kstate[1] = 0
+            changed = kstate[2] == 1  # the kept inverse changed since the last direction
             _direction(kept_t, r, d)
+            mixed = False
+            if accel is not None:
+                if changed or not mix:
+                    _anderson_reset(accel, False)
+                if mix:
+                    _anderson(accel, zeta, d)
+                    mixed = accel[4][0] > 0
+            mix = True
         norm = _norm2(r)
         alpha = 1.0
         accepted = False
@@ -1429,6 +1552,9 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
         if not accepted:
             if fresh:
                 return STATUS_FAILED, iterations, np.max(np.abs(r))
+            if mixed:
+                mix = False  # the secant pairs misled: retry with the plain chord
+                continue
             kstate[1] = 2  # a stale inverse may point the wrong way: rebuild, retry
             continue
         zeta[:] = trial
@@ -1438,8 +1564,11 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
         iterations += 1
         fresh = False
         if norm_t > 0.25 * norm and not _converged(r, force, stiff, tolerance, bscale):
-            kstate[1] = 1 + escalated  # partial refresh first, then full
-            escalated = 1
+            # a poor contraction: refresh the kept stiffnesses (partial first, then full);
+            # a mixed step may contract unevenly, so there only once it is the fourth
+            if not mixed or iterations >= 8:
+                kstate[1] = 1 + escalated
+                escalated = 1
         else:
             escalated = 0
 
@@ -1680,6 +1809,7 @@ def _working_set_step(
     tolerance,
     max_iterations,
     gf,
+    accel,
 ):  # pragma: no cover - compiled
     """The springs step on the working set S (``index``): every element with b > 0 must be in
     S (an element outside it cannot be compressed when G1 >= 0; checked after the solve all
@@ -1697,7 +1827,7 @@ def _working_set_step(
     for q in range(index.size):
         b_s[q] = b[index[q]]
     status, its, res = _springs_step(law_s, op_s, kept_t, state_s, b_s, tolerance,
-                                     max_iterations)  # fmt: skip
+                                     max_iterations, accel)  # fmt: skip
     if status != STATUS_CONVERGED:
         return status, its, res
     force[:] = 0.0
@@ -1741,6 +1871,7 @@ def _run(
     state,
     pred,
     ws,
+    accel,
 ):  # pragma: no cover - compiled
     """The time loop: for each step history, free compression b, predictor, solve, record,
     push. Returns the index of the first failed step (or len(approach)); with a working set
@@ -1776,10 +1907,13 @@ def _run(
                 tolerance,
                 max_iterations,
                 gf,
+                accel,
             )
         else:
             _predict(recent, weights, pstate, adaptive, b, zeta)
-            status, its, res = _springs_step(law, op, kept_t, state, b, tolerance, max_iterations)
+            status, its, res = _springs_step(
+                law, op, kept_t, state, b, tolerance, max_iterations, accel
+            )
         if status != STATUS_CONVERGED:
             return n
         total = 0.0

@@ -297,3 +297,53 @@ def tangent_stiffness(compliance: Compliance, state: StepSolution, formulation: 
     idx = np.flatnonzero(state.stiffness > 0)
     s = np.sqrt(state.stiffness[idx])
     return float(np.sum(s * compliance.solve_shifted(idx, s, s)))
+
+
+# --- acceleration of the chord iteration --------------------------------------------------------
+def anderson_direction(
+    direction: np.ndarray, d_iterates: np.ndarray, d_directions: np.ndarray
+) -> np.ndarray:
+    """Type-II Anderson mixing of a chord direction (Walker & Ni 2011, doi:10.1137/10078356X),
+    the readable twin of the compiled engine's ``_anderson``.
+
+    The chord iteration ``zeta <- zeta + d``, ``d = -P r(zeta)`` with a kept (stale) inverse P
+    contracts the residual by one factor of ``I - P J`` per iteration (~0.1 when the kept
+    stiffnesses have drifted by up to 1/8). With the differences of the last k iterates
+    ``dX`` and of their chord directions ``dF``, the mixed direction
+    ``d - (dX + dF) gamma``, ``gamma = argmin |d - dF gamma|_2``, is the chord step of a
+    multisecant correction of P: it removes the error components the pairs have seen. A pair
+    whose difference is (nearly) a combination of the earlier ones (Cholesky pivot of
+    ``dF^T dF`` below 1e-10 of its diagonal) gets gamma = 0.
+
+    Parameters
+    ----------
+    direction : ndarray (M,)
+        Chord direction d at the current iterate [m].
+    d_iterates, d_directions : ndarray (k, M)
+        Differences of consecutive iterates [m] and of their chord directions [m], any order.
+
+    Returns
+    -------
+    ndarray (M,)
+        The mixed direction [m].
+    """
+    d = np.asarray(direction, dtype=float)
+    dx = np.atleast_2d(np.asarray(d_iterates, dtype=float))
+    df = np.atleast_2d(np.asarray(d_directions, dtype=float))
+    count = df.shape[0]
+    if count == 0:
+        return d.copy()
+    normal = df @ df.T
+    use = np.zeros(count, dtype=bool)
+    for j in range(count):
+        # the pivot of pair j against the pairs kept before it
+        kept = np.flatnonzero(use[:j])
+        sub = normal[np.ix_(kept, kept)]
+        cross = normal[kept, j]
+        pivot = normal[j, j] - (cross @ np.linalg.solve(sub, cross) if kept.size else 0.0)
+        use[j] = pivot > 1e-10 * normal[j, j]
+    gamma = np.zeros(count)
+    sel = np.flatnonzero(use)
+    if sel.size:
+        gamma[sel] = np.linalg.solve(normal[np.ix_(sel, sel)], df[sel] @ d)
+    return d - (dx + df).T @ gamma
