@@ -140,18 +140,29 @@ n = 16  # large enough that the grid and its FFTs would be split if anything wer
 loading = Loading(harmonic(6e-5, 3e-5, 300.0, 200, DT), np.ones(200, bool), None, 6e-5)
 out = run_time(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), loading,
                law_of("table", n * n), SolverSettings(stiffness=False)).arrays()
-print(hashlib.sha256(out["element_force"].tobytes() + out["compression"].tobytes()).hexdigest())
+digest = hashlib.sha256(out["element_force"].tobytes() + out["compression"].tobytes())
+# the history in chunks of 100 spectral points (the parallel prange path of large grids)
+from tyreroad.contact.solver.engine import Engine
+eng = Engine(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), law_of("table", n * n),
+             history_chunk=100)
+assert eng._history()[12].size > 3
+fields = [np.zeros((200, n * n)) for _ in range(3)]
+assert eng.run(loading.approach, np.ones(200, bool), *fields, np.zeros((200, 4))) == 200
+digest.update(fields[0].tobytes() + fields[1].tobytes())
+print(digest.hexdigest())
 """
 
 
 def test_engine_results_do_not_depend_on_the_number_of_threads():
-    # the same run in fresh processes limited to 1 and allowed 2 threads (numba, OpenMP, BLAS):
-    # the bytes of every force and compression are identical
+    # the same runs in fresh processes limited to 1 and allowed 2 threads (numba, OpenMP,
+    # BLAS), one of them with the history in parallel chunks: the bytes of every force and
+    # compression are identical
     digests = []
     script = _THREADS_SCRIPT.format(tests=os.path.dirname(__file__))
     for threads in ("1", "2"):
         env = dict(os.environ)
-        for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                     "TYREROAD_ENGINE_THREADS"):  # fmt: skip
             env[name] = threads
         done = subprocess.run(
             [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
@@ -161,13 +172,18 @@ def test_engine_results_do_not_depend_on_the_number_of_threads():
     assert len(digests[0]) == len(hashlib.sha256().hexdigest())
 
 
-@pytest.mark.parametrize("block", [1, 3, 8, None])
-@pytest.mark.parametrize("symmetric", [True, False])
-def test_compiled_history_equals_the_dense_sum(block, symmetric):
+@pytest.mark.parametrize(
+    ("block", "symmetric", "chunk"),
+    [(b, s, None) for b in (1, 3, 8, None) for s in (True, False)]
+    + [(None, True, 7), (3, False, 5)],
+)
+def test_compiled_history_equals_the_dense_sum(block, symmetric, chunk):
     # the engine's compiled history (_history_fill / _history_w / _history_push: direct lags in
     # the running block, the delay line of block spectra) against the plain double sum of
     # eq. (29) over 3 Ng steps from a filled rest state; a symmetric kernel takes the real
-    # spectra of the direct part, an asymmetric one the complex: rounding only (1e-12 relative)
+    # spectra of the direct part, an asymmetric one the complex; a small chunk splits the
+    # 48 spectral points into chunks (the parallel path, its own FFTW plans per chunk):
+    # rounding only (1e-12 relative)
     from tyreroad.contact.solver.history import DenseHistory
 
     rng = np.random.default_rng(13)
@@ -175,8 +191,11 @@ def test_compiled_history_equals_the_dense_sum(block, symmetric):
     g = rng.standard_normal((ng, 7, 9))
     if symmetric:
         g = 0.5 * (g + g[:, ::-1, ::-1])
-    eng = engine_mod.Engine(g, 1e-3, np.zeros(20), shape, None, "rigid", block=block)
+    eng = engine_mod.Engine(
+        g, 1e-3, np.zeros(20), shape, None, "rigid", block=block, history_chunk=chunk
+    )
     hist = eng._history()
+    assert (hist[12].size > 2) == (chunk is not None)
     assert (hist[0].shape[0] > 0) == symmetric  # the real direct part is taken when it exists
     dense = DenseHistory(g, 1e-3, shape)
     rest = rng.standard_normal(shape)

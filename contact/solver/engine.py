@@ -131,6 +131,18 @@ STATUS_CONVERGED, STATUS_FAILED = 0, 1
 
 
 # --- public API ---------------------------------------------------------------------------------
+def engine_threads() -> int:
+    """Threads of the engine's parallel history chunks (grids of more than ~4,000 elements):
+    ``TYREROAD_ENGINE_THREADS`` if set, else 1. On the shared 2-core machine of the bench
+    (load 5-6) two threads did not pay (footprint 150 x 100: 134 against 159 steps/s wall,
+    CPU time up); on free cores they split the history's memory traffic. The results do not
+    depend on it (the chunks are fixed by the grid)."""
+    try:
+        return max(1, int(os.environ.get("TYREROAD_ENGINE_THREADS", "1")))
+    except ValueError:
+        return 1
+
+
 def engine_supports(law, formulation: str) -> bool:
     """Whether the compiled engine runs this case: the rigid formulation, or springs with a
     :class:`~tyreroad.contact.interface.laws.SpringLaws` (table or polynomial; an analytic test
@@ -179,6 +191,12 @@ class Engine:
     working_set : bool or None
         Solve the springs step on a working set of candidate elements (default: on grids of
         more than 4096 elements): see the module docstring.
+    history_chunk : int or None
+        Spectral points per chunk of the history (default :func:`history_chunk`; several
+        chunks run in parallel, with the same results on any number of threads).
+    threads : int or None
+        Threads of the history's parallel chunks during :meth:`run` (default
+        :func:`engine_threads`).
     """
 
     def __init__(
@@ -196,8 +214,11 @@ class Engine:
         block: int | None = None,
         dense_limit: int = 4096,
         working_set: bool | None = None,
+        history_chunk: int | None = None,
+        threads: int | None = None,
     ):
         g = np.asarray(g, dtype=float)
+        self.threads = engine_threads() if threads is None else max(1, int(threads))
         ng, ny, nx = check_kernel(g, shape)
         if formulation not in ("springs", "rigid"):
             raise ValueError(f"formulation {formulation!r}: use 'springs' or 'rigid'")
@@ -265,8 +286,9 @@ class Engine:
         for j in range(ng):
             kernel_hat[j] = spectrum(g[j]) * (dt * scale)
         self._hist, self._hist_keep = build_history(
-            kernel_hat, self._real, self._spec, self._plans, r2c, c2r, ny, nx, self.block
-        )
+            kernel_hat, self._real, self._spec, self._plans, r2c, c2r, ny, nx, self.block,
+            history_chunk,
+        )  # fmt: skip
         del kernel_hat
         self.plans = self._hist[7]
         self.counters = self._hist[9]  # steps, forces in the running block, block index
@@ -411,6 +433,16 @@ class Engine:
         start, stop : int
             Steps to run.
         """
+        previous = numba.get_num_threads()
+        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        try:
+            return self._run_steps(approach, record, force_out, compression_out,
+                                   stiffness_out, summary, start, stop)  # fmt: skip
+        finally:
+            numba.set_num_threads(previous)
+
+    def _run_steps(self, approach, record, force_out, compression_out, stiffness_out, summary,
+                   start, stop) -> int:  # fmt: skip
         stop = approach.size if stop is None else int(stop)
         approach = np.ascontiguousarray(approach, float)
         record = np.ascontiguousarray(record, np.bool_)
@@ -625,21 +657,24 @@ class _Plans:
         plan = _FFTW.fftw_plan_dft_c2r_2d(*real.shape, spec.ctypes.data, real.ctypes.data, _MEASURE)
         return self._keep(plan)
 
-    def many_1d(self, work: np.ndarray, sign: int) -> int:
-        """In-place transforms along axis 0 of a C-order (n, ...) complex array, all columns."""
+    def many_1d(self, work: np.ndarray, sign: int, lo: int = 0, hi: int | None = None) -> int:
+        """In-place transforms along axis 0 of a C-order (n, P) complex array, columns
+        ``lo .. hi - 1`` (default all)."""
+        points = int(np.prod(work.shape[1:]))
+        hi = points if hi is None else int(hi)
         n = ctypes.c_int(work.shape[0])
-        howmany = int(np.prod(work.shape[1:]))
+        data = work.ctypes.data + 16 * int(lo)
         plan = _FFTW.fftw_plan_many_dft(
             1,
             ctypes.addressof(n),
-            howmany,
-            work.ctypes.data,
+            hi - int(lo),
+            data,
             None,
-            howmany,
+            points,
             1,
-            work.ctypes.data,
+            data,
             None,
-            howmany,
+            points,
             1,
             sign,
             _ESTIMATE,  # MEASURE takes seconds for these batched transforms, for ~no gain
@@ -667,9 +702,11 @@ def partition_spectra(kernel_hat: np.ndarray, block: int) -> tuple:
 
     Returns
     -------
-    near_real : ndarray (L, P) float, or (0, P)
+    near_real : ndarray (L, 2 P) float, or (0, 2 P)
         Lags 0..L-1 (lag 0 zero) when the spectra are real (a kernel symmetric under
-        g(o) = g(-o)), else empty.
+        g(o) = g(-o)), else empty; each value twice (for the real and the imaginary part of
+        the force spectrum, so that the direct part is a plain float64 multiply-add over the
+        interleaved complex data: full-width SIMD).
     near : ndarray (L, P) complex, or (0, P)
         The same lags when the spectra are complex, else empty.
     q : ndarray (K, 2 L, P) or (K, L + 1, P) complex
@@ -688,7 +725,7 @@ def partition_spectra(kernel_hat: np.ndarray, block: int) -> tuple:
     real = np.max(np.abs(flat.imag)) <= 1e-12 * np.max(np.abs(flat.real))
     near_lags = np.zeros((length, points), dtype=complex)
     near_lags[1 : min(length, ng)] = flat[1 : min(length, ng)]
-    near_real = np.ascontiguousarray(near_lags.real) if real else np.zeros((0, points))
+    near_real = np.repeat(near_lags.real, 2, axis=1) if real else np.zeros((0, 2 * points))
     near = np.zeros((0, points), dtype=complex) if real else near_lags
     sign = (-1.0) ** np.arange(2 * length)
     bins = length + 1 if real else 2 * length  # Hermitian: bins 0..L suffice
@@ -715,6 +752,7 @@ def build_history(
     ny: int,
     nx: int,
     block: int,
+    chunk: int | None = None,
 ) -> tuple[tuple, list]:
     """The argument tuple of :func:`_history_w` / :func:`_history_push` / :func:`_history_fill`.
 
@@ -743,6 +781,13 @@ def build_history(
         The element block of the real grid: element ``iy * nx + ix`` sits at ``real[iy, ix]``.
     block : int
         Partition length L [steps].
+    chunk : int or None
+        Spectral points per chunk (default :func:`history_chunk`). The points are independent
+        along time: the direct part and the whole flush (time FFT, delay line, inverse time
+        FFT, each chunk with its own FFTW plans) run chunk by chunk, the chunks in parallel
+        (numba ``prange``) when there are several. The chunks do not depend on the number of
+        threads, and each point's arithmetic does not depend on the chunks' order: the
+        results are the same bits on any number of threads.
 
     Returns
     -------
@@ -754,13 +799,34 @@ def build_history(
     length2 = 2 * int(block)
     fdl = pyfftw.zeros_aligned((parts + 1, length2, points), dtype="complex128")
     work = pyfftw.zeros_aligned((length2, points), dtype="complex128")
-    handles = [r2c, c2r, plans.many_1d(work, +1)]
-    handles += [plans.many_1d(fdl[slot], -1) for slot in range(parts + 1)]
+    size = history_chunk(points) if chunk is None else max(1, int(chunk))
+    chunks = np.append(np.arange(0, points, size), points).astype(np.int64)
+    bounds = list(zip(chunks[:-1], chunks[1:], strict=True))
+    handles = [r2c, c2r] + [plans.many_1d(work, +1, lo, hi) for lo, hi in bounds]
+    for slot in range(parts + 1):
+        handles += [plans.many_1d(fdl[slot], -1, lo, hi) for lo, hi in bounds]
     counters = np.zeros(3, dtype=np.int64)  # steps, forces in the running block, block index
     spec_flat = spec.reshape(points)
     hist = (near_real, near, q, fdl, work, real, spec_flat, np.array(handles, dtype=np.uint64),
-            _EXECUTE, counters, int(ny), int(nx))  # fmt: skip
+            _EXECUTE, counters, int(ny), int(nx), chunks)  # fmt: skip
     return hist, [plans, real, spec, fdl, work]
+
+
+_CHUNK_POINTS = 2048  # spectral points per chunk of a large history (32 kB rows: L1/L2-sized)
+_PARALLEL_POINTS = 16384  # below this the history runs as one chunk (fork/join ~5-10 us)
+
+
+def history_chunk(points: int) -> int:
+    """Spectral points per chunk of the history (:func:`build_history`): all of them on small
+    grids (at 20 x 20 the history's ~40 us per step would not pay a fork/join of each
+    parallel pass), else :data:`_CHUNK_POINTS`.
+
+    Parameters
+    ----------
+    points : int
+        Spectral points P.
+    """
+    return points if points < _PARALLEL_POINTS else _CHUNK_POINTS
 
 
 def fill_history(hist: tuple, force: np.ndarray) -> None:
@@ -779,30 +845,55 @@ def fill_history(hist: tuple, force: np.ndarray) -> None:
 
 # --- compiled kernels ---------------------------------------------------------------------------
 @numba.njit(cache=True, fastmath=True)
+def _near_sum(spec, far, raw, near_real, near, count, lo, hi):  # pragma: no cover - compiled
+    """``spec = far + sum_{i=1..count} h[i] raw[count - i]`` at the spectral points lo..hi-1:
+    the running block's own lags, a real kernel (duplicated over re/im: a float64
+    multiply-add on the interleaved data) or a complex one."""
+    # slices of the chunk (contiguous, fixed offsets: the loops vectorise)
+    if near_real.shape[0] > 0:
+        s = spec[lo:hi].view(np.float64)
+        f = far[lo:hi].view(np.float64)
+        for t in range(s.size):
+            s[t] = f[t]
+        for i in range(1, count + 1):
+            kern_r = near_real[i, 2 * lo : 2 * hi]
+            buf = raw[count - i, lo:hi].view(np.float64)
+            for t in range(s.size):
+                s[t] += kern_r[t] * buf[t]
+    else:
+        s = spec[lo:hi]
+        f = far[lo:hi]
+        for p in range(s.size):
+            s[p] = f[p]
+        for i in range(1, count + 1):
+            kern = near[i, lo:hi]
+            buf = raw[count - i, lo:hi]
+            for p in range(s.size):
+                s[p] += kern[p] * buf[p]
+
+
+@numba.njit(cache=True, parallel=True)
+def _near_sum_chunks(spec, far, raw, near_real, near, count, chunks):  # pragma: no cover
+    """:func:`_near_sum` chunk by chunk, the chunks in parallel."""
+    for c in numba.prange(chunks.size - 1):
+        _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
+
+
+@numba.njit(cache=True)
 def _partitioned_history_w(hist, out):  # pragma: no cover - compiled
     """w_old [m] of the coming step into ``out`` (M,): the far part of the running block (from
     the delay line) plus its own lags summed directly, back to the grid
     (:meth:`~tyreroad.contact.solver.history.PartitionedHistory.history`)."""
-    near_real, near, _, fdl, work, real, spec, plans, execute, counters, ny, nx = hist
+    near_real, near, _, fdl, work, real, spec, plans, execute, counters, ny, nx, chunks = hist
     length = fdl.shape[1] // 2
     count = counters[1]
     raw = fdl[_slot(counters[2], fdl.shape[0])]  # rows 0..count-1: this block's spectra
     far = work[length + count]
-    points = spec.size
-    for p in range(points):
-        spec[p] = far[p]
-    if near_real.shape[0] > 0:
-        for i in range(1, count + 1):
-            kern_r = near_real[i]
-            buf = raw[count - i]
-            for p in range(points):
-                spec[p] += kern_r[p] * buf[p]
+    if chunks.size > 2:
+        _near_sum_chunks(spec, far, raw, near_real, near, count, chunks)
     else:
-        for i in range(1, count + 1):
-            kern = near[i]
-            buf = raw[count - i]
-            for p in range(points):
-                spec[p] += kern[p] * buf[p]
+        for c in range(chunks.size - 1):
+            _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
     execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
     for iy in range(ny):
         for ix in range(nx):
@@ -816,64 +907,74 @@ def _slot(block, slots):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, fastmath=True)
+def _delay_bin(acc, fdl, q, a_bin, q_bin, block, conj, lo, hi):  # pragma: no cover - compiled
+    """``acc = sum_{m=1..K} A_{block+1-m}[a_bin] Q_m[q_bin]`` at the points lo..hi-1 (``Q``
+    conjugated for the mirrored bins of a Hermitian Q)."""
+    slots = fdl.shape[0]
+    out = acc[lo:hi]
+    for p in range(out.size):
+        out[p] = 0.0
+    for m in range(1, q.shape[0] + 1):
+        a = fdl[_slot(block + 1 - m, slots), a_bin, lo:hi]
+        qq = q[m - 1, q_bin, lo:hi]
+        if conj:
+            for p in range(out.size):
+                out[p] += a[p] * qq[p].conjugate()
+        else:
+            for p in range(out.size):
+                out[p] += a[p] * qq[p]
+
+
+@numba.njit(cache=True)
+def _flush_chunk(hist, c):  # pragma: no cover - compiled
+    """The flush of :func:`_history_flush` at the points of chunk c: the running block's time
+    FFT (A_block), the delay line into ``work``, the inverse time FFT."""
+    _, _, q, fdl, work, _, _, plans, execute, counters, _, _, chunks = hist
+    slots, length2, _ = fdl.shape
+    length = length2 // 2
+    nchunks = chunks.size - 1
+    lo, hi = chunks[c], chunks[c + 1]
+    block = counters[2]
+    slot = _slot(block, slots)
+    raw = fdl[slot]
+    for t in range(length, length2):
+        raw[t, lo:hi] = 0.0
+    execute(plans[2 + nchunks + slot * nchunks + c])  # forward time FFT in place: A_block
+    hermitian = q.shape[1] != length2  # real kernel spectra: bins 0..L of Q kept
+    for n in range(q.shape[1]):
+        _delay_bin(work[n], fdl, q, n, n, block, False, lo, hi)
+        if hermitian and 0 < n < length:  # bin 2L - n: one read of Q_m[n], conjugated
+            _delay_bin(work[length2 - n], fdl, q, length2 - n, n, block, True, lo, hi)
+    execute(plans[2 + c])  # inverse time FFT in place (1/2L folded into Q)
+
+
+@numba.njit(cache=True, parallel=True)
+def _flush_chunks(hist):  # pragma: no cover - compiled
+    """:func:`_flush_chunk` of every chunk, in parallel."""
+    for c in numba.prange(hist[12].size - 1):
+        _flush_chunk(hist, c)
+
+
+@numba.njit(cache=True)
 def _history_flush(hist):  # pragma: no cover - compiled
     """The running block is complete: its time FFT into the delay line, then the far part of
-    the next block ``IFFT(sum_m A_{b+1-m} Q_m)`` into ``work`` (rows L..2L-1 are used)."""
-    _, _, q, fdl, work, _, _, plans, execute, counters, _, _ = hist
-    slots, length2, points = fdl.shape
-    length = length2 // 2
-    parts = q.shape[0]
-    block = counters[2]
-    raw = fdl[_slot(block, slots)]
-    for t in range(length, length2):
-        raw[t, :] = 0.0
-    execute(plans[3 + _slot(block, slots)])  # forward time FFT in place: A_block
-    if q.shape[1] == length2:
-        for n in range(length2):
-            acc = work[n]
-            a = fdl[_slot(block, slots), n]
-            qq = q[0, n]
-            for p in range(points):
-                acc[p] = a[p] * qq[p]
-            for m in range(2, parts + 1):
-                a = fdl[_slot(block + 1 - m, slots), n]
-                qq = q[m - 1, n]
-                for p in range(points):
-                    acc[p] += a[p] * qq[p]
-    else:  # Hermitian Q (bins 0..L): bins n and 2L - n share one read of Q
-        for n in range(length + 1):
-            mirror = length2 - n
-            acc = work[n]
-            a = fdl[_slot(block, slots), n]
-            qq = q[0, n]
-            for p in range(points):
-                acc[p] = a[p] * qq[p]
-            for m in range(2, parts + 1):
-                a = fdl[_slot(block + 1 - m, slots), n]
-                qq = q[m - 1, n]
-                for p in range(points):
-                    acc[p] += a[p] * qq[p]
-            if 0 < n < length:
-                acc = work[mirror]
-                a = fdl[_slot(block, slots), mirror]
-                qq = q[0, n]
-                for p in range(points):
-                    acc[p] = a[p] * qq[p].conjugate()
-                for m in range(2, parts + 1):
-                    a = fdl[_slot(block + 1 - m, slots), mirror]
-                    qq = q[m - 1, n]
-                    for p in range(points):
-                        acc[p] += a[p] * qq[p].conjugate()
-    execute(plans[2])  # inverse time FFT in place (1/2L folded into Q)
+    the next block ``IFFT(sum_m A_{b+1-m} Q_m)`` into ``work`` (rows L..2L-1 are used), chunk
+    by chunk of spectral points."""
+    counters, chunks = hist[9], hist[12]
+    if chunks.size > 2:
+        _flush_chunks(hist)
+    else:
+        for c in range(chunks.size - 1):
+            _flush_chunk(hist, c)
     counters[1] = 0
-    counters[2] = block + 1
+    counters[2] += 1
 
 
 @numba.njit(cache=True)
 def _partitioned_history_push(hist, force):  # pragma: no cover - compiled
     """Record the solved forces [N] (M,) of the step just finished; a finished block goes into
     the delay line (:meth:`~tyreroad.contact.solver.history.PartitionedHistory.push`)."""
-    _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx = hist
+    _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx, _ = hist
     length = fdl.shape[1] // 2
     real[:, :] = 0.0
     for iy in range(ny):
@@ -908,7 +1009,7 @@ def _history_push(hist, force):  # pragma: no cover - compiled
 def _history_fill(hist, force):  # pragma: no cover - compiled
     """Every block before step 0 full of ``force`` [N] (M,): the delay line and the far part of
     block 0 as if that force had always acted (:func:`fill_history`)."""
-    _, _, _, fdl, work, real, spec, plans, execute, counters, ny, nx = hist
+    _, _, _, fdl, work, real, spec, plans, execute, counters, ny, nx, _ = hist
     slots, length2, points = fdl.shape
     length = length2 // 2
     parts = slots - 1
