@@ -141,7 +141,7 @@ loading = Loading(harmonic(6e-5, 3e-5, 300.0, 200, DT), np.ones(200, bool), None
 out = run_time(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), loading,
                law_of("table", n * n), SolverSettings(stiffness=False)).arrays()
 digest = hashlib.sha256(out["element_force"].tobytes() + out["compression"].tobytes())
-# the history in chunks of 100 spectral points (the parallel prange path of large grids)
+# the history in chunks of 100 spectral points (the path of large grids)
 from tyreroad.contact.solver.engine import Engine
 eng = Engine(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), law_of("table", n * n),
              history_chunk=100)
@@ -155,14 +155,13 @@ print(digest.hexdigest())
 
 def test_engine_results_do_not_depend_on_the_number_of_threads():
     # the same runs in fresh processes limited to 1 and allowed 2 threads (numba, OpenMP,
-    # BLAS), one of them with the history in parallel chunks: the bytes of every force and
+    # BLAS), one of them with the history in chunks: the bytes of every force and
     # compression are identical
     digests = []
     script = _THREADS_SCRIPT.format(tests=os.path.dirname(__file__))
     for threads in ("1", "2"):
         env = dict(os.environ)
-        for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                     "TYREROAD_ENGINE_THREADS"):  # fmt: skip
+        for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
             env[name] = threads
         done = subprocess.run(
             [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
@@ -182,7 +181,7 @@ def test_compiled_history_equals_the_dense_sum(block, symmetric, chunk):
     # the running block, the delay line of block spectra) against the plain double sum of
     # eq. (29) over 3 Ng steps from a filled rest state; a symmetric kernel takes the real
     # spectra of the direct part, an asymmetric one the complex; a small chunk splits the
-    # 48 spectral points into chunks (the parallel path, its own FFTW plans per chunk):
+    # 48 spectral points into chunks (the path of large grids, FFTW plans per chunk):
     # rounding only (1e-12 relative)
     from tyreroad.contact.solver.history import DenseHistory
 

@@ -18,7 +18,7 @@ steps/s of several runs, and for the engine:
 - the counted floor: flops and bytes per step (:func:`engine_cost`: the residual products with
   G1 (the loaded elements' columns, or an FFT pair when many are loaded), the directions (a
   Cholesky factorisation on few loaded elements, else the float32 kept correction, 4 n M
-  bytes), the law, the predictor, and the history term of
+  bytes, Anderson-mixed), the law, the predictor, and the history term of
   :func:`~tyreroad.contact.solver.history.partitioned_cost`) against this machine's one-core
   throughput measured once (:func:`machine_rates`: a dense matrix product for the flop rate, a
   DAXPY over the history's working set and a DGEMV on a cache-resident matrix for bandwidths),
@@ -47,7 +47,7 @@ import scipy.fft
 from tyreroad.bench import BenchCase
 from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
 from tyreroad.contact.solver.drivers import SolverSettings, TimeStepper, _solve_one, run_static
-from tyreroad.contact.solver.engine import _EXACT_LIMIT, Engine
+from tyreroad.contact.solver.engine import _EXACT_LIMIT, ANDERSON_DEPTH, Engine
 from tyreroad.contact.solver.history import partitioned_cost
 from tyreroad.contact.solver.loading import harmonic, ramp_approaches
 from tyreroad.contact.solver.operator import Compliance
@@ -163,8 +163,9 @@ def engine_cost(
     FFT pair on the padded grid), ``iterations`` directions (up to
     :data:`~tyreroad.contact.solver.engine._EXACT_LIMIT` loaded elements a Cholesky
     factorisation, n^3 / 3 flops, plus one product; beyond, the float32 kept correction
-    C r_a: 2 n M flops, 4 n M bytes), the law sweeps (~30 flops per element) and the history
-    term of :func:`~tyreroad.contact.solver.history.partitioned_cost`. With a working set of
+    C r_a: 2 n M flops, 4 n M bytes, and its Anderson mixing, ~40 M flops), the law sweeps
+    (~30 flops per element) and the history term of
+    :func:`~tyreroad.contact.solver.history.partitioned_cost`. With a working set of
     ``working`` elements the Newton runs on it (M -> working) and one product on the whole
     grid gives the compressions outside it.
 
@@ -201,8 +202,12 @@ def engine_cost(
         direction_flops = iterations * (loaded**3 / 3.0 + 2.0 * loaded * size)
         direction_bytes = iterations * (8.0 * loaded**2 + 8.0 * loaded * size)
     else:
-        direction_flops = iterations * 2.0 * loaded * size
-        direction_bytes = iterations * 4.0 * loaded * size
+        # the float32 kept correction, then the Anderson mixing of the chord direction
+        # (engine._anderson: the new pair, the normal equations and the update over
+        # ANDERSON_DEPTH pairs, k (k + 1) + 2 k + 3 k + 4 flops and ~2 k + 4 vectors per element)
+        k = ANDERSON_DEPTH
+        direction_flops = iterations * (2.0 * loaded * size + (k * (k + 1) + 5 * k + 4) * size)
+        direction_bytes = iterations * (4.0 * loaded * size + (2 * k + 4) * 8.0 * size)
     law = (iterations + 1) * 30.0 * size
     newton_flops = residual + direction_flops + law
     newton_bytes = (iterations + 1) * product_bytes + direction_bytes

@@ -45,10 +45,19 @@ Springs step (eq. 32)
       inverse at most steps as elements enter and leave).
     - beyond: a chord iteration on a kept ``A^-1`` and ``C`` (stiffnesses of the last
       refresh), updated in O(n^2) + O(M n) when an element enters (bordering) or leaves
-      (Schur complement downdate), refreshed (rank-one updates of the stiffnesses that
-      drifted, or a full rebuild) when an iteration reduces ``|r|`` less than four-fold; the
-      direction uses a float32 copy of C (it only steers: the iterates converge to the same
-      tolerance on the exact residual).
+      (Schur complement downdate), refreshed (rank-one updates when at most n / 32
+      stiffnesses drifted by more than 1/8, else a full rebuild: 400 rank-one updates cost
+      ~10x a rebuild) when an iteration reduces ``|r|`` less than four-fold; the direction
+      uses a float32 copy of C (it only steers: the iterates converge to the same tolerance
+      on the exact residual). The chord directions are Anderson-mixed (:func:`_anderson`,
+      three secant pairs kept across steps while the kept inverse stays the same, reset
+      when it changes; a mixed direction the line search rejects is retried plain): the
+      chord alone contracts ~12-fold per iteration at 20 x 20 all active (the drift of the
+      kept stiffnesses), so the adaptive predictor's residual (~270 times the tolerance)
+      took 4.13 iterations; mixed, the first iteration of a step already gains ~180-fold
+      and a step takes 2.73. A mixed step may contract unevenly, so only from its eighth
+      iteration does a poor contraction trigger a refresh (else rebuilds ran at every ~30
+      steps, 2.5 ms each).
 
     The residual is evaluated in float64: the loaded elements' columns of G1 when few are
     loaded (dense columns on grids up to 1024 elements, else read from the kernel), else an
@@ -79,7 +88,17 @@ Predictor: the extrapolation of the last compressions, fixed quadratic or adapti
 
 Threads: the engine runs on one core. At 20 x 20 a step is ~100-250 us of small FFTs and
 products on a few hundred elements, too short to split over two cores with profit (a fork/join
-costs ~5-10 us per product); results therefore do not depend on the number of threads (tested).
+costs ~5-10 us per product). On grids with P >= 16,384 spectral points (footprint 150 x 100:
+P = 30,200) the history runs in chunks of 2,048 points, each with its own FFTW plans for the
+time transforms: the direct part and the whole flush (time FFT, delay line, inverse FFT) of a
+chunk are independent of the others, and the chunks depend on the grid only. A numba
+``prange`` over them was measured (same bits on 1 and 2 threads) and left out: on the shared
+2-core machine at load 5-8 two threads did not pay (footprint 40-134 against 111-159 steps/s
+wall, CPU time up: OpenMP threads spin while they wait for a core), and numba's cache of
+parallel functions is not safe when several processes compile it at once (segfaults,
+numba/numba#10128; dask sweeps start such processes). On free cores a split of the chunks would
+share out the history's memory traffic (~70 % of a footprint step). Results therefore do not
+depend on the number of threads (tested).
 
 Profile (where a step's time goes: timers inside the compiled loop, wall clock with the
 2-core machine at load ~9, so wall ~2x CPU time; the proportions are what count):
@@ -131,18 +150,6 @@ STATUS_CONVERGED, STATUS_FAILED = 0, 1
 
 
 # --- public API ---------------------------------------------------------------------------------
-def engine_threads() -> int:
-    """Threads of the engine's parallel history chunks (grids of more than ~4,000 elements):
-    ``TYREROAD_ENGINE_THREADS`` if set, else 1. On the shared 2-core machine of the bench
-    (load 5-6) two threads did not pay (footprint 150 x 100: 134 against 159 steps/s wall,
-    CPU time up); on free cores they split the history's memory traffic. The results do not
-    depend on it (the chunks are fixed by the grid)."""
-    try:
-        return max(1, int(os.environ.get("TYREROAD_ENGINE_THREADS", "1")))
-    except ValueError:
-        return 1
-
-
 def engine_supports(law, formulation: str) -> bool:
     """Whether the compiled engine runs this case: the rigid formulation, or springs with a
     :class:`~tyreroad.contact.interface.laws.SpringLaws` (table or polynomial; an analytic test
@@ -192,11 +199,8 @@ class Engine:
         Solve the springs step on a working set of candidate elements (default: on grids of
         more than 4096 elements): see the module docstring.
     history_chunk : int or None
-        Spectral points per chunk of the history (default :func:`history_chunk`; several
-        chunks run in parallel, with the same results on any number of threads).
-    threads : int or None
-        Threads of the history's parallel chunks during :meth:`run` (default
-        :func:`engine_threads`).
+        Spectral points per chunk of the history (default :func:`history_chunk`; the chunks
+        are independent, see the module docstring's Threads).
     """
 
     def __init__(
@@ -215,10 +219,8 @@ class Engine:
         dense_limit: int = 4096,
         working_set: bool | None = None,
         history_chunk: int | None = None,
-        threads: int | None = None,
     ):
         g = np.asarray(g, dtype=float)
-        self.threads = engine_threads() if threads is None else max(1, int(threads))
         ng, ny, nx = check_kernel(g, shape)
         if formulation not in ("springs", "rigid"):
             raise ValueError(f"formulation {formulation!r}: use 'springs' or 'rigid'")
@@ -433,16 +435,6 @@ class Engine:
         start, stop : int
             Steps to run.
         """
-        previous = numba.get_num_threads()
-        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
-        try:
-            return self._run_steps(approach, record, force_out, compression_out,
-                                   stiffness_out, summary, start, stop)  # fmt: skip
-        finally:
-            numba.set_num_threads(previous)
-
-    def _run_steps(self, approach, record, force_out, compression_out, stiffness_out, summary,
-                   start, stop) -> int:  # fmt: skip
         stop = approach.size if stop is None else int(stop)
         approach = np.ascontiguousarray(approach, float)
         record = np.ascontiguousarray(record, np.bool_)
@@ -784,10 +776,9 @@ def build_history(
     chunk : int or None
         Spectral points per chunk (default :func:`history_chunk`). The points are independent
         along time: the direct part and the whole flush (time FFT, delay line, inverse time
-        FFT, each chunk with its own FFTW plans) run chunk by chunk, the chunks in parallel
-        (numba ``prange``) when there are several. The chunks do not depend on the number of
-        threads, and each point's arithmetic does not depend on the chunks' order: the
-        results are the same bits on any number of threads.
+        FFT, each chunk with its own FFTW plans) run chunk by chunk: cache-sized passes, and
+        independent ones (a split over cores would not change a bit: each point's arithmetic
+        does not depend on the chunks or their order).
 
     Returns
     -------
@@ -818,8 +809,8 @@ _PARALLEL_POINTS = 16384  # below this the history runs as one chunk (fork/join 
 
 def history_chunk(points: int) -> int:
     """Spectral points per chunk of the history (:func:`build_history`): all of them on small
-    grids (at 20 x 20 the history's ~40 us per step would not pay a fork/join of each
-    parallel pass), else :data:`_CHUNK_POINTS`.
+    grids (at 20 x 20 the history's ~40 us per step would not pay a fork/join of a parallel
+    pass), else :data:`_CHUNK_POINTS`.
 
     Parameters
     ----------
@@ -872,13 +863,6 @@ def _near_sum(spec, far, raw, near_real, near, count, lo, hi):  # pragma: no cov
                 s[p] += kern[p] * buf[p]
 
 
-@numba.njit(cache=True, parallel=True)
-def _near_sum_chunks(spec, far, raw, near_real, near, count, chunks):  # pragma: no cover
-    """:func:`_near_sum` chunk by chunk, the chunks in parallel."""
-    for c in numba.prange(chunks.size - 1):
-        _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
-
-
 @numba.njit(cache=True)
 def _partitioned_history_w(hist, out):  # pragma: no cover - compiled
     """w_old [m] of the coming step into ``out`` (M,): the far part of the running block (from
@@ -889,11 +873,8 @@ def _partitioned_history_w(hist, out):  # pragma: no cover - compiled
     count = counters[1]
     raw = fdl[_slot(counters[2], fdl.shape[0])]  # rows 0..count-1: this block's spectra
     far = work[length + count]
-    if chunks.size > 2:
-        _near_sum_chunks(spec, far, raw, near_real, near, count, chunks)
-    else:
-        for c in range(chunks.size - 1):
-            _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
+    for c in range(chunks.size - 1):
+        _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
     execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
     for iy in range(ny):
         for ix in range(nx):
@@ -948,24 +929,14 @@ def _flush_chunk(hist, c):  # pragma: no cover - compiled
     execute(plans[2 + c])  # inverse time FFT in place (1/2L folded into Q)
 
 
-@numba.njit(cache=True, parallel=True)
-def _flush_chunks(hist):  # pragma: no cover - compiled
-    """:func:`_flush_chunk` of every chunk, in parallel."""
-    for c in numba.prange(hist[12].size - 1):
-        _flush_chunk(hist, c)
-
-
 @numba.njit(cache=True)
 def _history_flush(hist):  # pragma: no cover - compiled
     """The running block is complete: its time FFT into the delay line, then the far part of
     the next block ``IFFT(sum_m A_{b+1-m} Q_m)`` into ``work`` (rows L..2L-1 are used), chunk
     by chunk of spectral points."""
     counters, chunks = hist[9], hist[12]
-    if chunks.size > 2:
-        _flush_chunks(hist)
-    else:
-        for c in range(chunks.size - 1):
-            _flush_chunk(hist, c)
+    for c in range(chunks.size - 1):  # independent: a prange would split them over cores
+        _flush_chunk(hist, c)
     counters[1] = 0
     counters[2] += 1
 
