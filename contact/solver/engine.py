@@ -119,6 +119,24 @@ Profile (where a step's time goes: timers inside the compiled loop, wall clock w
 - after, 150 x 100 partial, 11.0 ms wall (4.4 ms CPU): history 3.8 + 5.8 ms (memory-bound: the
   direct part reads ~11 MB and the delay line ~12 MB per step), Newton on the working set
   1.5 ms (2.7 iterations), predictor 0.06 ms.
+- next (Anderson-mixed chord, vectorised direct part; CPU time per step from timers that read
+  the process clock in the compiled loop, load 4-7): 20 x 20 all active ~190 us: history
+  ~20 (w) + ~45 (push) in the loop against 38 us in isolation (the flush streams the 7.7 MB
+  delay line and 3.5 MB of Q once per 32 steps: ~730 us, 630 of them the multiply-adds at the
+  L3 bandwidth), the first residual (law + FFT pair) ~18, 2.73 mixed chord iterations of
+  ~28 each (the float32 correction 12 us, the law 3.6 us, the FFT pair 8 us), predictor ~7.
+  20 x 20 partial ~100 us: history 12 + 44 (isolated 38), exact-Newton directions 26 (3.35
+  iterations), line search 16, predictor 7. 150 x 100: history 2.7 ms of ~3.7 ms in
+  isolation, the flush 47 ms per 32 steps (11 ms of it the time FFTs of 30,200 columns).
+
+Speed (CPU-time steps/s, medians of 7 (20 x 20) or 3 (150 x 100) runs alternated in one
+process with the code before, load 8.4-9.0): all active 5,785 against 4,604 (iterations 2.73
+against 4.13), partial 10,001 against 9,514, footprint 266 against 266; forces equal to those
+of the code before to 4.4e-12 of their largest (identical contact sets). The targets (10,000 /
+15,000 / 500) are not reached: at 20 x 20 the history alone takes 40-65 us of the 100 / 67 us
+the targets allow, so they need the history's traffic cut (a non-uniform partition, or an
+exact recursive form per spatial frequency) besides a Newton of ~1 iteration per step; the
+footprint needs its history's 23 MB per step split over free cores or cut likewise.
 
 Module layout: public API (:class:`Engine`, :func:`engine_supports`), then FFTW bindings, then
 the Python-side builders of the kernels' argument tuples (:func:`build_history`,
