@@ -1455,7 +1455,15 @@ ANDERSON_DEPTH = 3  # secant pairs kept by the Anderson mixing of the chord iter
 def new_accel(size: int, depth: int = ANDERSON_DEPTH) -> tuple:
     """The state of :func:`_anderson` for ``size`` elements: the last ``depth`` differences of
     iterates and of chord directions, the last iterate and direction, and (pairs kept, next
-    slot, last point usable)."""
+    slot, last point usable).
+
+    Parameters
+    ----------
+    size : int
+        Elements of the problem.
+    depth : int
+        Secant pairs kept.
+    """
     depth = max(int(depth), 1)
     return (np.zeros((depth, size)), np.zeros((depth, size)), np.zeros(size), np.zeros(size),
             np.zeros(3, dtype=np.int64))  # fmt: skip
