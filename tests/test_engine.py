@@ -140,13 +140,23 @@ n = 16  # large enough that the grid and its FFTs would be split if anything wer
 loading = Loading(harmonic(6e-5, 3e-5, 300.0, 200, DT), np.ones(200, bool), None, 6e-5)
 out = run_time(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), loading,
                law_of("table", n * n), SolverSettings(stiffness=False)).arrays()
-print(hashlib.sha256(out["element_force"].tobytes() + out["compression"].tobytes()).hexdigest())
+digest = hashlib.sha256(out["element_force"].tobytes() + out["compression"].tobytes())
+# the history in chunks of 100 spectral points (the path of large grids)
+from tyreroad.contact.solver.engine import Engine
+eng = Engine(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), law_of("table", n * n),
+             history_chunk=100)
+assert eng._history()[12].size > 3
+fields = [np.zeros((200, n * n)) for _ in range(3)]
+assert eng.run(loading.approach, np.ones(200, bool), *fields, np.zeros((200, 4))) == 200
+digest.update(fields[0].tobytes() + fields[1].tobytes())
+print(digest.hexdigest())
 """
 
 
 def test_engine_results_do_not_depend_on_the_number_of_threads():
-    # the same run in fresh processes limited to 1 and allowed 2 threads (numba, OpenMP, BLAS):
-    # the bytes of every force and compression are identical
+    # the same runs in fresh processes limited to 1 and allowed 2 threads (numba, OpenMP,
+    # BLAS), one of them with the history in chunks: the bytes of every force and
+    # compression are identical
     digests = []
     script = _THREADS_SCRIPT.format(tests=os.path.dirname(__file__))
     for threads in ("1", "2"):
@@ -161,13 +171,18 @@ def test_engine_results_do_not_depend_on_the_number_of_threads():
     assert len(digests[0]) == len(hashlib.sha256().hexdigest())
 
 
-@pytest.mark.parametrize("block", [1, 3, 8, None])
-@pytest.mark.parametrize("symmetric", [True, False])
-def test_compiled_history_equals_the_dense_sum(block, symmetric):
+@pytest.mark.parametrize(
+    ("block", "symmetric", "chunk"),
+    [(b, s, None) for b in (1, 3, 8, None) for s in (True, False)]
+    + [(None, True, 7), (3, False, 5)],
+)
+def test_compiled_history_equals_the_dense_sum(block, symmetric, chunk):
     # the engine's compiled history (_history_fill / _history_w / _history_push: direct lags in
     # the running block, the delay line of block spectra) against the plain double sum of
     # eq. (29) over 3 Ng steps from a filled rest state; a symmetric kernel takes the real
-    # spectra of the direct part, an asymmetric one the complex: rounding only (1e-12 relative)
+    # spectra of the direct part, an asymmetric one the complex; a small chunk splits the
+    # 48 spectral points into chunks (the path of large grids, FFTW plans per chunk):
+    # rounding only (1e-12 relative)
     from tyreroad.contact.solver.history import DenseHistory
 
     rng = np.random.default_rng(13)
@@ -175,8 +190,11 @@ def test_compiled_history_equals_the_dense_sum(block, symmetric):
     g = rng.standard_normal((ng, 7, 9))
     if symmetric:
         g = 0.5 * (g + g[:, ::-1, ::-1])
-    eng = engine_mod.Engine(g, 1e-3, np.zeros(20), shape, None, "rigid", block=block)
+    eng = engine_mod.Engine(
+        g, 1e-3, np.zeros(20), shape, None, "rigid", block=block, history_chunk=chunk
+    )
     hist = eng._history()
+    assert (hist[12].size > 2) == (chunk is not None)
     assert (hist[0].shape[0] > 0) == symmetric  # the real direct part is taken when it exists
     dense = DenseHistory(g, 1e-3, shape)
     rest = rng.standard_normal(shape)
@@ -262,3 +280,53 @@ def test_working_set_equals_the_whole_grid():
         assert np.allclose(part, whole, rtol=0, atol=1e-9 * np.abs(whole).max())
     touching = fields[0][0] > 0
     assert np.any(touching[1:] & ~touching[:-1]) and np.any(~touching[1:] & touching[:-1])
+
+
+def test_anderson_mixing_equals_its_readable_twin_and_solves_a_linear_chord():
+    # the compiled mixing (_anderson: pairs in a ring, Cholesky with dropped pivots) against
+    # the readable least squares (newton.anderson_direction) to rounding (1e-12 relative: a
+    # 3 x 3 normal system of condition ~1e3); and on a linear chord iteration x <- x + P(b - Jx)
+    # with P = J0^-1 of a drifted J the mixed iteration converges in fewer steps than the plain
+    # one (the pairs span the few slow error modes of I - P J)
+    from tyreroad.contact.solver.newton import anderson_direction
+
+    rng = np.random.default_rng(4)
+    m = 30
+    accel = engine_mod.new_accel(m, 3)
+    xs, ds = [], []
+    for _ in range(5):
+        x, d = rng.standard_normal(m), rng.standard_normal(m)
+        xs.append(x)
+        ds.append(d.copy())
+        engine_mod._anderson(accel, x, d)
+        pairs = min(len(xs) - 1, 3)
+        dx = np.array([xs[-i] - xs[-i - 1] for i in range(1, pairs + 1)]).reshape(pairs, m)
+        df = np.array([ds[-i] - ds[-i - 1] for i in range(1, pairs + 1)]).reshape(pairs, m)
+        expected = anderson_direction(ds[-1], dx, df)
+        assert np.allclose(d, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    # a dependent pair (the same difference twice) is dropped, not divided by zero
+    engine_mod._anderson_reset(accel, False)
+    base = rng.standard_normal(m)
+    for x in (base, 2 * base, 3 * base):
+        d = x.copy()
+        engine_mod._anderson(accel, x, d)
+        assert np.all(np.isfinite(d))
+
+    a = rng.standard_normal((m, m))
+    j0 = np.eye(m) + 0.2 * a @ a.T / m
+    j = j0 + np.diag(rng.uniform(0.0, 0.1, m))  # the drift since P was made
+    p = np.linalg.inv(j0)
+    b = rng.standard_normal(m)
+    counts = []
+    for mixed in (False, True):
+        accel = engine_mod.new_accel(m, 3)
+        x = np.zeros(m)
+        count = 0
+        while np.abs(b - j @ x).max() > 1e-12 * np.abs(b).max() and count < 200:
+            d = p @ (b - j @ x)
+            if mixed:
+                engine_mod._anderson(accel, x, d)
+            x = x + d
+            count += 1
+        counts.append(count)
+    assert counts[1] < 0.8 * counts[0], counts  # measured 8 against 12 iterations

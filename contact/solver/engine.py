@@ -45,10 +45,19 @@ Springs step (eq. 32)
       inverse at most steps as elements enter and leave).
     - beyond: a chord iteration on a kept ``A^-1`` and ``C`` (stiffnesses of the last
       refresh), updated in O(n^2) + O(M n) when an element enters (bordering) or leaves
-      (Schur complement downdate), refreshed (rank-one updates of the stiffnesses that
-      drifted, or a full rebuild) when an iteration reduces ``|r|`` less than four-fold; the
-      direction uses a float32 copy of C (it only steers: the iterates converge to the same
-      tolerance on the exact residual).
+      (Schur complement downdate), refreshed (rank-one updates when at most n / 32
+      stiffnesses drifted by more than 1/8, else a full rebuild: 400 rank-one updates cost
+      ~10x a rebuild) when an iteration reduces ``|r|`` less than four-fold; the direction
+      uses a float32 copy of C (it only steers: the iterates converge to the same tolerance
+      on the exact residual). The chord directions are Anderson-mixed (:func:`_anderson`,
+      three secant pairs kept across steps while the kept inverse stays the same, reset
+      when it changes; a mixed direction the line search rejects is retried plain): the
+      chord alone contracts ~12-fold per iteration at 20 x 20 all active (the drift of the
+      kept stiffnesses), so the adaptive predictor's residual (~270 times the tolerance)
+      took 4.13 iterations; mixed, the first iteration of a step already gains ~180-fold
+      and a step takes 2.73. A mixed step may contract unevenly, so only from its eighth
+      iteration does a poor contraction trigger a refresh (else rebuilds ran at every ~30
+      steps, 2.5 ms each).
 
     The residual is evaluated in float64: the loaded elements' columns of G1 when few are
     loaded (dense columns on grids up to 1024 elements, else read from the kernel), else an
@@ -79,7 +88,17 @@ Predictor: the extrapolation of the last compressions, fixed quadratic or adapti
 
 Threads: the engine runs on one core. At 20 x 20 a step is ~100-250 us of small FFTs and
 products on a few hundred elements, too short to split over two cores with profit (a fork/join
-costs ~5-10 us per product); results therefore do not depend on the number of threads (tested).
+costs ~5-10 us per product). On grids with P >= 16,384 spectral points (footprint 150 x 100:
+P = 30,200) the history runs in chunks of 2,048 points, each with its own FFTW plans for the
+time transforms: the direct part and the whole flush (time FFT, delay line, inverse FFT) of a
+chunk are independent of the others, and the chunks depend on the grid only. A numba
+``prange`` over them was measured (same bits on 1 and 2 threads) and left out: on the shared
+2-core machine at load 5-8 two threads did not pay (footprint 40-134 against 111-159 steps/s
+wall, CPU time up: OpenMP threads spin while they wait for a core), and numba's cache of
+parallel functions is not safe when several processes compile it at once (segfaults,
+numba/numba#10128; dask sweeps start such processes). On free cores a split of the chunks would
+share out the history's memory traffic (~70 % of a footprint step). Results therefore do not
+depend on the number of threads (tested).
 
 Profile (where a step's time goes: timers inside the compiled loop, wall clock with the
 2-core machine at load ~9, so wall ~2x CPU time; the proportions are what count):
@@ -100,6 +119,24 @@ Profile (where a step's time goes: timers inside the compiled loop, wall clock w
 - after, 150 x 100 partial, 11.0 ms wall (4.4 ms CPU): history 3.8 + 5.8 ms (memory-bound: the
   direct part reads ~11 MB and the delay line ~12 MB per step), Newton on the working set
   1.5 ms (2.7 iterations), predictor 0.06 ms.
+- next (Anderson-mixed chord, vectorised direct part; CPU time per step from timers that read
+  the process clock in the compiled loop, load 4-7): 20 x 20 all active ~190 us: history
+  ~20 (w) + ~45 (push) in the loop against 38 us in isolation (the flush streams the 7.7 MB
+  delay line and 3.5 MB of Q once per 32 steps: ~730 us, 630 of them the multiply-adds at the
+  L3 bandwidth), the first residual (law + FFT pair) ~18, 2.73 mixed chord iterations of
+  ~28 each (the float32 correction 12 us, the law 3.6 us, the FFT pair 8 us), predictor ~7.
+  20 x 20 partial ~100 us: history 12 + 44 (isolated 38), exact-Newton directions 26 (3.35
+  iterations), line search 16, predictor 7. 150 x 100: history 2.7 ms of ~3.7 ms in
+  isolation, the flush 47 ms per 32 steps (11 ms of it the time FFTs of 30,200 columns).
+
+Speed (CPU-time steps/s, medians of 7 (20 x 20) or 3 (150 x 100) runs alternated in one
+process with the code before, load 8.4-9.0): all active 5,785 against 4,604 (iterations 2.73
+against 4.13), partial 10,001 against 9,514, footprint 266 against 266; forces equal to those
+of the code before to 4.4e-12 of their largest (identical contact sets). The targets (10,000 /
+15,000 / 500) are not reached: at 20 x 20 the history alone takes 40-65 us of the 100 / 67 us
+the targets allow, so they need the history's traffic cut (a non-uniform partition, or an
+exact recursive form per spatial frequency) besides a Newton of ~1 iteration per step; the
+footprint needs its history's 23 MB per step split over free cores or cut likewise.
 
 Module layout: public API (:class:`Engine`, :func:`engine_supports`), then FFTW bindings, then
 the Python-side builders of the kernels' argument tuples (:func:`build_history`,
@@ -179,6 +216,9 @@ class Engine:
     working_set : bool or None
         Solve the springs step on a working set of candidate elements (default: on grids of
         more than 4096 elements): see the module docstring.
+    history_chunk : int or None
+        Spectral points per chunk of the history (default :func:`history_chunk`; the chunks
+        are independent, see the module docstring's Threads).
     """
 
     def __init__(
@@ -196,6 +236,7 @@ class Engine:
         block: int | None = None,
         dense_limit: int = 4096,
         working_set: bool | None = None,
+        history_chunk: int | None = None,
     ):
         g = np.asarray(g, dtype=float)
         ng, ny, nx = check_kernel(g, shape)
@@ -265,8 +306,9 @@ class Engine:
         for j in range(ng):
             kernel_hat[j] = spectrum(g[j]) * (dt * scale)
         self._hist, self._hist_keep = build_history(
-            kernel_hat, self._real, self._spec, self._plans, r2c, c2r, ny, nx, self.block
-        )
+            kernel_hat, self._real, self._spec, self._plans, r2c, c2r, ny, nx, self.block,
+            history_chunk,
+        )  # fmt: skip
         del kernel_hat
         self.plans = self._hist[7]
         self.counters = self._hist[9]  # steps, forces in the running block, block index
@@ -284,6 +326,7 @@ class Engine:
         self.ws_member = np.zeros(m, dtype=np.bool_)
         self.ws_size = 0 if self.working_set else m
         self._allocate_kept(min(m, self.dense_limit, 512) if not self.working_set else 1)
+        self.accel = new_accel(m)  # Anderson mixing of the chord (of the working set's problem)
 
         # the state of the last step
         self.force = np.zeros(m)
@@ -346,6 +389,7 @@ class Engine:
                           np.zeros(size, dtype=np.bool_), np.zeros(size, dtype=np.int64),
                           np.zeros(size))  # fmt: skip
         self._allocate_kept(min(size, self.dense_limit, max(64, self.capacity)))
+        self.accel = new_accel(size)
         self.ws_state[0] = 0
         self.ws_state[1] += 1
 
@@ -464,6 +508,7 @@ class Engine:
                 self._state(),
                 self._predictor(),
                 ws,
+                self.accel,
             )
         )
 
@@ -622,21 +667,24 @@ class _Plans:
         plan = _FFTW.fftw_plan_dft_c2r_2d(*real.shape, spec.ctypes.data, real.ctypes.data, _MEASURE)
         return self._keep(plan)
 
-    def many_1d(self, work: np.ndarray, sign: int) -> int:
-        """In-place transforms along axis 0 of a C-order (n, ...) complex array, all columns."""
+    def many_1d(self, work: np.ndarray, sign: int, lo: int = 0, hi: int | None = None) -> int:
+        """In-place transforms along axis 0 of a C-order (n, P) complex array, columns
+        ``lo .. hi - 1`` (default all)."""
+        points = int(np.prod(work.shape[1:]))
+        hi = points if hi is None else int(hi)
         n = ctypes.c_int(work.shape[0])
-        howmany = int(np.prod(work.shape[1:]))
+        data = work.ctypes.data + 16 * int(lo)
         plan = _FFTW.fftw_plan_many_dft(
             1,
             ctypes.addressof(n),
-            howmany,
-            work.ctypes.data,
+            hi - int(lo),
+            data,
             None,
-            howmany,
+            points,
             1,
-            work.ctypes.data,
+            data,
             None,
-            howmany,
+            points,
             1,
             sign,
             _ESTIMATE,  # MEASURE takes seconds for these batched transforms, for ~no gain
@@ -664,9 +712,11 @@ def partition_spectra(kernel_hat: np.ndarray, block: int) -> tuple:
 
     Returns
     -------
-    near_real : ndarray (L, P) float, or (0, P)
+    near_real : ndarray (L, 2 P) float, or (0, 2 P)
         Lags 0..L-1 (lag 0 zero) when the spectra are real (a kernel symmetric under
-        g(o) = g(-o)), else empty.
+        g(o) = g(-o)), else empty; each value twice (for the real and the imaginary part of
+        the force spectrum, so that the direct part is a plain float64 multiply-add over the
+        interleaved complex data: full-width SIMD).
     near : ndarray (L, P) complex, or (0, P)
         The same lags when the spectra are complex, else empty.
     q : ndarray (K, 2 L, P) or (K, L + 1, P) complex
@@ -685,7 +735,7 @@ def partition_spectra(kernel_hat: np.ndarray, block: int) -> tuple:
     real = np.max(np.abs(flat.imag)) <= 1e-12 * np.max(np.abs(flat.real))
     near_lags = np.zeros((length, points), dtype=complex)
     near_lags[1 : min(length, ng)] = flat[1 : min(length, ng)]
-    near_real = np.ascontiguousarray(near_lags.real) if real else np.zeros((0, points))
+    near_real = np.repeat(near_lags.real, 2, axis=1) if real else np.zeros((0, 2 * points))
     near = np.zeros((0, points), dtype=complex) if real else near_lags
     sign = (-1.0) ** np.arange(2 * length)
     bins = length + 1 if real else 2 * length  # Hermitian: bins 0..L suffice
@@ -712,6 +762,7 @@ def build_history(
     ny: int,
     nx: int,
     block: int,
+    chunk: int | None = None,
 ) -> tuple[tuple, list]:
     """The argument tuple of :func:`_history_w` / :func:`_history_push` / :func:`_history_fill`.
 
@@ -740,6 +791,12 @@ def build_history(
         The element block of the real grid: element ``iy * nx + ix`` sits at ``real[iy, ix]``.
     block : int
         Partition length L [steps].
+    chunk : int or None
+        Spectral points per chunk (default :func:`history_chunk`). The points are independent
+        along time: the direct part and the whole flush (time FFT, delay line, inverse time
+        FFT, each chunk with its own FFTW plans) run chunk by chunk: cache-sized passes, and
+        independent ones (a split over cores would not change a bit: each point's arithmetic
+        does not depend on the chunks or their order).
 
     Returns
     -------
@@ -751,13 +808,34 @@ def build_history(
     length2 = 2 * int(block)
     fdl = pyfftw.zeros_aligned((parts + 1, length2, points), dtype="complex128")
     work = pyfftw.zeros_aligned((length2, points), dtype="complex128")
-    handles = [r2c, c2r, plans.many_1d(work, +1)]
-    handles += [plans.many_1d(fdl[slot], -1) for slot in range(parts + 1)]
+    size = history_chunk(points) if chunk is None else max(1, int(chunk))
+    chunks = np.append(np.arange(0, points, size), points).astype(np.int64)
+    bounds = list(zip(chunks[:-1], chunks[1:], strict=True))
+    handles = [r2c, c2r] + [plans.many_1d(work, +1, lo, hi) for lo, hi in bounds]
+    for slot in range(parts + 1):
+        handles += [plans.many_1d(fdl[slot], -1, lo, hi) for lo, hi in bounds]
     counters = np.zeros(3, dtype=np.int64)  # steps, forces in the running block, block index
     spec_flat = spec.reshape(points)
     hist = (near_real, near, q, fdl, work, real, spec_flat, np.array(handles, dtype=np.uint64),
-            _EXECUTE, counters, int(ny), int(nx))  # fmt: skip
+            _EXECUTE, counters, int(ny), int(nx), chunks)  # fmt: skip
     return hist, [plans, real, spec, fdl, work]
+
+
+_CHUNK_POINTS = 2048  # spectral points per chunk of a large history (32 kB rows: L1/L2-sized)
+_PARALLEL_POINTS = 16384  # below this the history runs as one chunk (fork/join ~5-10 us)
+
+
+def history_chunk(points: int) -> int:
+    """Spectral points per chunk of the history (:func:`build_history`): all of them on small
+    grids (at 20 x 20 the history's ~40 us per step would not pay a fork/join of a parallel
+    pass), else :data:`_CHUNK_POINTS`.
+
+    Parameters
+    ----------
+    points : int
+        Spectral points P.
+    """
+    return points if points < _PARALLEL_POINTS else _CHUNK_POINTS
 
 
 def fill_history(hist: tuple, force: np.ndarray) -> None:
@@ -776,30 +854,45 @@ def fill_history(hist: tuple, force: np.ndarray) -> None:
 
 # --- compiled kernels ---------------------------------------------------------------------------
 @numba.njit(cache=True, fastmath=True)
+def _near_sum(spec, far, raw, near_real, near, count, lo, hi):  # pragma: no cover - compiled
+    """``spec = far + sum_{i=1..count} h[i] raw[count - i]`` at the spectral points lo..hi-1:
+    the running block's own lags, a real kernel (duplicated over re/im: a float64
+    multiply-add on the interleaved data) or a complex one."""
+    # slices of the chunk (contiguous, fixed offsets: the loops vectorise)
+    if near_real.shape[0] > 0:
+        s = spec[lo:hi].view(np.float64)
+        f = far[lo:hi].view(np.float64)
+        for t in range(s.size):
+            s[t] = f[t]
+        for i in range(1, count + 1):
+            kern_r = near_real[i, 2 * lo : 2 * hi]
+            buf = raw[count - i, lo:hi].view(np.float64)
+            for t in range(s.size):
+                s[t] += kern_r[t] * buf[t]
+    else:
+        s = spec[lo:hi]
+        f = far[lo:hi]
+        for p in range(s.size):
+            s[p] = f[p]
+        for i in range(1, count + 1):
+            kern = near[i, lo:hi]
+            buf = raw[count - i, lo:hi]
+            for p in range(s.size):
+                s[p] += kern[p] * buf[p]
+
+
+@numba.njit(cache=True)
 def _partitioned_history_w(hist, out):  # pragma: no cover - compiled
     """w_old [m] of the coming step into ``out`` (M,): the far part of the running block (from
     the delay line) plus its own lags summed directly, back to the grid
     (:meth:`~tyreroad.contact.solver.history.PartitionedHistory.history`)."""
-    near_real, near, _, fdl, work, real, spec, plans, execute, counters, ny, nx = hist
+    near_real, near, _, fdl, work, real, spec, plans, execute, counters, ny, nx, chunks = hist
     length = fdl.shape[1] // 2
     count = counters[1]
     raw = fdl[_slot(counters[2], fdl.shape[0])]  # rows 0..count-1: this block's spectra
     far = work[length + count]
-    points = spec.size
-    for p in range(points):
-        spec[p] = far[p]
-    if near_real.shape[0] > 0:
-        for i in range(1, count + 1):
-            kern_r = near_real[i]
-            buf = raw[count - i]
-            for p in range(points):
-                spec[p] += kern_r[p] * buf[p]
-    else:
-        for i in range(1, count + 1):
-            kern = near[i]
-            buf = raw[count - i]
-            for p in range(points):
-                spec[p] += kern[p] * buf[p]
+    for c in range(chunks.size - 1):
+        _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
     execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
     for iy in range(ny):
         for ix in range(nx):
@@ -813,64 +906,64 @@ def _slot(block, slots):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, fastmath=True)
+def _delay_bin(acc, fdl, q, a_bin, q_bin, block, conj, lo, hi):  # pragma: no cover - compiled
+    """``acc = sum_{m=1..K} A_{block+1-m}[a_bin] Q_m[q_bin]`` at the points lo..hi-1 (``Q``
+    conjugated for the mirrored bins of a Hermitian Q)."""
+    slots = fdl.shape[0]
+    out = acc[lo:hi]
+    for p in range(out.size):
+        out[p] = 0.0
+    for m in range(1, q.shape[0] + 1):
+        a = fdl[_slot(block + 1 - m, slots), a_bin, lo:hi]
+        qq = q[m - 1, q_bin, lo:hi]
+        if conj:
+            for p in range(out.size):
+                out[p] += a[p] * qq[p].conjugate()
+        else:
+            for p in range(out.size):
+                out[p] += a[p] * qq[p]
+
+
+@numba.njit(cache=True)
+def _flush_chunk(hist, c):  # pragma: no cover - compiled
+    """The flush of :func:`_history_flush` at the points of chunk c: the running block's time
+    FFT (A_block), the delay line into ``work``, the inverse time FFT."""
+    _, _, q, fdl, work, _, _, plans, execute, counters, _, _, chunks = hist
+    slots, length2, _ = fdl.shape
+    length = length2 // 2
+    nchunks = chunks.size - 1
+    lo, hi = chunks[c], chunks[c + 1]
+    block = counters[2]
+    slot = _slot(block, slots)
+    raw = fdl[slot]
+    for t in range(length, length2):
+        raw[t, lo:hi] = 0.0
+    execute(plans[2 + nchunks + slot * nchunks + c])  # forward time FFT in place: A_block
+    hermitian = q.shape[1] != length2  # real kernel spectra: bins 0..L of Q kept
+    for n in range(q.shape[1]):
+        _delay_bin(work[n], fdl, q, n, n, block, False, lo, hi)
+        if hermitian and 0 < n < length:  # bin 2L - n: one read of Q_m[n], conjugated
+            _delay_bin(work[length2 - n], fdl, q, length2 - n, n, block, True, lo, hi)
+    execute(plans[2 + c])  # inverse time FFT in place (1/2L folded into Q)
+
+
+@numba.njit(cache=True)
 def _history_flush(hist):  # pragma: no cover - compiled
     """The running block is complete: its time FFT into the delay line, then the far part of
-    the next block ``IFFT(sum_m A_{b+1-m} Q_m)`` into ``work`` (rows L..2L-1 are used)."""
-    _, _, q, fdl, work, _, _, plans, execute, counters, _, _ = hist
-    slots, length2, points = fdl.shape
-    length = length2 // 2
-    parts = q.shape[0]
-    block = counters[2]
-    raw = fdl[_slot(block, slots)]
-    for t in range(length, length2):
-        raw[t, :] = 0.0
-    execute(plans[3 + _slot(block, slots)])  # forward time FFT in place: A_block
-    if q.shape[1] == length2:
-        for n in range(length2):
-            acc = work[n]
-            a = fdl[_slot(block, slots), n]
-            qq = q[0, n]
-            for p in range(points):
-                acc[p] = a[p] * qq[p]
-            for m in range(2, parts + 1):
-                a = fdl[_slot(block + 1 - m, slots), n]
-                qq = q[m - 1, n]
-                for p in range(points):
-                    acc[p] += a[p] * qq[p]
-    else:  # Hermitian Q (bins 0..L): bins n and 2L - n share one read of Q
-        for n in range(length + 1):
-            mirror = length2 - n
-            acc = work[n]
-            a = fdl[_slot(block, slots), n]
-            qq = q[0, n]
-            for p in range(points):
-                acc[p] = a[p] * qq[p]
-            for m in range(2, parts + 1):
-                a = fdl[_slot(block + 1 - m, slots), n]
-                qq = q[m - 1, n]
-                for p in range(points):
-                    acc[p] += a[p] * qq[p]
-            if 0 < n < length:
-                acc = work[mirror]
-                a = fdl[_slot(block, slots), mirror]
-                qq = q[0, n]
-                for p in range(points):
-                    acc[p] = a[p] * qq[p].conjugate()
-                for m in range(2, parts + 1):
-                    a = fdl[_slot(block + 1 - m, slots), mirror]
-                    qq = q[m - 1, n]
-                    for p in range(points):
-                        acc[p] += a[p] * qq[p].conjugate()
-    execute(plans[2])  # inverse time FFT in place (1/2L folded into Q)
+    the next block ``IFFT(sum_m A_{b+1-m} Q_m)`` into ``work`` (rows L..2L-1 are used), chunk
+    by chunk of spectral points."""
+    counters, chunks = hist[9], hist[12]
+    for c in range(chunks.size - 1):  # independent: a prange would split them over cores
+        _flush_chunk(hist, c)
     counters[1] = 0
-    counters[2] = block + 1
+    counters[2] += 1
 
 
 @numba.njit(cache=True)
 def _partitioned_history_push(hist, force):  # pragma: no cover - compiled
     """Record the solved forces [N] (M,) of the step just finished; a finished block goes into
     the delay line (:meth:`~tyreroad.contact.solver.history.PartitionedHistory.push`)."""
-    _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx = hist
+    _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx, _ = hist
     length = fdl.shape[1] // 2
     real[:, :] = 0.0
     for iy in range(ny):
@@ -905,7 +998,7 @@ def _history_push(hist, force):  # pragma: no cover - compiled
 def _history_fill(hist, force):  # pragma: no cover - compiled
     """Every block before step 0 full of ``force`` [N] (M,): the delay line and the far part of
     block 0 as if that force had always acted (:func:`fill_history`)."""
-    _, _, _, fdl, work, real, spec, plans, execute, counters, ny, nx = hist
+    _, _, _, fdl, work, real, spec, plans, execute, counters, ny, nx, _ = hist
     slots, length2, points = fdl.shape
     length = length2 // 2
     parts = slots - 1
@@ -1248,7 +1341,7 @@ def _refresh_springs(op, kept_t, stiff, full):  # pragma: no cover - compiled
             c = 1.0 / stiff[kept[p]]
             if abs(c - diag[p]) > 0.125 * max(c, diag[p]):
                 drifted += 1
-        if 0 < drifted and 3 * drifted < n:
+        if 0 < drifted and 32 * drifted <= n:
             for p in range(n):
                 c = 1.0 / stiff[kept[p]]
                 if abs(c - diag[p]) > 0.125 * max(c, diag[p]):
@@ -1356,10 +1449,123 @@ def _newton_direction(op, stiff, r, out):  # pragma: no cover - compiled
     return True
 
 
+ANDERSON_DEPTH = 3  # secant pairs kept by the Anderson mixing of the chord iteration
+
+
+def new_accel(size: int, depth: int = ANDERSON_DEPTH) -> tuple:
+    """The state of :func:`_anderson` for ``size`` elements: the last ``depth`` differences of
+    iterates and of chord directions, the last iterate and direction, and (pairs kept, next
+    slot, last point usable).
+
+    Parameters
+    ----------
+    size : int
+        Elements of the problem.
+    depth : int
+        Secant pairs kept.
+    """
+    depth = max(int(depth), 1)
+    return (np.zeros((depth, size)), np.zeros((depth, size)), np.zeros(size), np.zeros(size),
+            np.zeros(3, dtype=np.int64))  # fmt: skip
+
+
 @numba.njit(cache=True)
-def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # pragma: no cover
+def _anderson_reset(accel, keep_pairs):  # pragma: no cover - compiled
+    """Forget the last point (a new step: its free compression b differs, so no secant pair
+    spans two steps) and, unless ``keep_pairs``, the pairs (the kept inverse changed)."""
+    astate = accel[4]
+    astate[2] = 0
+    if not keep_pairs:
+        astate[0] = 0
+        astate[1] = 0
+
+
+@numba.njit(cache=True)
+def _anderson(accel, zeta, d):  # pragma: no cover - compiled
+    """Type-II Anderson mixing of the chord iteration ``zeta <- zeta + d(zeta)``, ``d = -P r``
+    (P the kept inverse): with the differences ``dX``, ``dF`` of the last k iterates and chord
+    directions, ``gamma = argmin |d - dF gamma|_2`` and ``d <- d - (dX + dF) gamma`` (Walker &
+    Ni 2011, doi:10.1137/10078356X; the readable twin is
+    :func:`tyreroad.contact.solver.newton.anderson_direction`). The pairs persist across time
+    steps while P stays the same (the Jacobian drifts slowly; a pair never spans two steps):
+    they capture how P misses the current Jacobian, which a chord alone corrects by one factor
+    of its contraction (~0.1) per iteration. The normal equations are solved by a Cholesky
+    factorisation that drops a pair whose pivot falls below 1e-10 of its diagonal (nearly
+    dependent differences)."""
+    dx, df, xp, fp, astate = accel
+    depth, m = dx.shape
+    count, slot = astate[0], astate[1]
+    if astate[2]:
+        for e in range(m):
+            dx[slot, e] = zeta[e] - xp[e]
+            df[slot, e] = d[e] - fp[e]
+        slot = (slot + 1) % depth
+        count = min(count + 1, depth)
+    for e in range(m):
+        xp[e] = zeta[e]
+        fp[e] = d[e]
+    astate[0], astate[1], astate[2] = count, slot, 1
+    if count == 0:
+        return
+    h = np.zeros((count, count))
+    g = np.zeros(count)
+    for i in range(count):
+        for j in range(i + 1):
+            acc = 0.0
+            for e in range(m):
+                acc += df[i, e] * df[j, e]
+            h[i, j] = acc
+        acc = 0.0
+        for e in range(m):
+            acc += df[i, e] * d[e]
+        g[i] = acc
+    # Cholesky in the lower triangle; a dependent pair gets gamma = 0
+    use = np.ones(count, dtype=np.bool_)
+    for j in range(count):
+        t = h[j, j]
+        for k in range(j):
+            if use[k]:
+                t -= h[j, k] * h[j, k]
+        if not t > 1e-10 * h[j, j]:
+            use[j] = False
+            continue
+        ljj = math.sqrt(t)
+        h[j, j] = ljj
+        for i in range(j + 1, count):
+            t = h[i, j]
+            for k in range(j):
+                if use[k]:
+                    t -= h[i, k] * h[j, k]
+            h[i, j] = t / ljj
+    gamma = np.zeros(count)
+    for i in range(count):
+        if use[i]:
+            t = g[i]
+            for k in range(i):
+                if use[k]:
+                    t -= h[i, k] * gamma[k]
+            gamma[i] = t / h[i, i]
+    for i in range(count - 1, -1, -1):
+        if use[i]:
+            t = gamma[i]
+            for k in range(i + 1, count):
+                if use[k]:
+                    t -= h[k, i] * gamma[k]
+            gamma[i] = t / h[i, i]
+    for i in range(count):
+        gi = gamma[i]
+        if gi != 0.0:
+            for e in range(m):
+                d[e] -= gi * (dx[i, e] + df[i, e])
+
+
+@numba.njit(cache=True)
+def _springs_step(
+    law, op, kept_t, state, b, tolerance, max_iterations, accel=None
+):  # pragma: no cover - compiled
     """One springs time step from the start in ``state`` compression (see the module docstring;
-    the reference is :func:`~tyreroad.contact.solver.newton.solve_springs_step`).
+    the reference is :func:`~tyreroad.contact.solver.newton.solve_springs_step`). With
+    ``accel`` (:func:`new_accel`) the chord directions are Anderson-mixed (:func:`_anderson`).
     Returns (status, iterations, |r|_inf)."""
     force, zeta, stiff, closed, interval, _ = state
     kstate = kept_t[6]
@@ -1381,6 +1587,9 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
     iterations = 0
     fresh = False
     escalated = 0  # 0: partial refresh next, 1: full refresh next
+    mix = True  # Anderson-mix the chord direction (off for one retry after a failed mix)
+    if accel is not None:
+        _anderson_reset(accel, True)
     while True:
         if _converged(r, force, stiff, tolerance, bscale):
             return STATUS_CONVERGED, iterations, np.max(np.abs(r))
@@ -1395,9 +1604,12 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
             # A = diag(1/k) + G1_aa (O(n^3 / 3), cheaper here than keeping A^-1 and C up to
             # date as the set and the stiffnesses change); the kept inverse is dropped
             _forget_kept(kept_t)
+            if accel is not None:
+                _anderson_reset(accel, False)
             if not _newton_direction(op, stiff, r, d):
                 return STATUS_FAILED, iterations, np.max(np.abs(r))
             fresh = True
+            mixed = False
         else:
             # the kept set follows the contact set, then (if due) its stiffnesses are refreshed
             full = kstate[1] == 2
@@ -1408,7 +1620,16 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
                     return STATUS_FAILED, iterations, np.max(np.abs(r))
                 fresh = full
             kstate[1] = 0
+            changed = kstate[2] == 1  # the kept inverse changed since the last direction
             _direction(kept_t, r, d)
+            mixed = False
+            if accel is not None:
+                if changed or not mix:
+                    _anderson_reset(accel, False)
+                if mix:
+                    _anderson(accel, zeta, d)
+                    mixed = accel[4][0] > 0
+            mix = True
         norm = _norm2(r)
         alpha = 1.0
         accepted = False
@@ -1429,6 +1650,9 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
         if not accepted:
             if fresh:
                 return STATUS_FAILED, iterations, np.max(np.abs(r))
+            if mixed:
+                mix = False  # the secant pairs misled: retry with the plain chord
+                continue
             kstate[1] = 2  # a stale inverse may point the wrong way: rebuild, retry
             continue
         zeta[:] = trial
@@ -1438,8 +1662,11 @@ def _springs_step(law, op, kept_t, state, b, tolerance, max_iterations):  # prag
         iterations += 1
         fresh = False
         if norm_t > 0.25 * norm and not _converged(r, force, stiff, tolerance, bscale):
-            kstate[1] = 1 + escalated  # partial refresh first, then full
-            escalated = 1
+            # a poor contraction: refresh the kept stiffnesses (partial first, then full);
+            # a mixed step may contract unevenly, so there only once it is the fourth
+            if not mixed or iterations >= 8:
+                kstate[1] = 1 + escalated
+                escalated = 1
         else:
             escalated = 0
 
@@ -1680,6 +1907,7 @@ def _working_set_step(
     tolerance,
     max_iterations,
     gf,
+    accel,
 ):  # pragma: no cover - compiled
     """The springs step on the working set S (``index``): every element with b > 0 must be in
     S (an element outside it cannot be compressed when G1 >= 0; checked after the solve all
@@ -1697,7 +1925,7 @@ def _working_set_step(
     for q in range(index.size):
         b_s[q] = b[index[q]]
     status, its, res = _springs_step(law_s, op_s, kept_t, state_s, b_s, tolerance,
-                                     max_iterations)  # fmt: skip
+                                     max_iterations, accel)  # fmt: skip
     if status != STATUS_CONVERGED:
         return status, its, res
     force[:] = 0.0
@@ -1741,6 +1969,7 @@ def _run(
     state,
     pred,
     ws,
+    accel,
 ):  # pragma: no cover - compiled
     """The time loop: for each step history, free compression b, predictor, solve, record,
     push. Returns the index of the first failed step (or len(approach)); with a working set
@@ -1776,10 +2005,13 @@ def _run(
                 tolerance,
                 max_iterations,
                 gf,
+                accel,
             )
         else:
             _predict(recent, weights, pstate, adaptive, b, zeta)
-            status, its, res = _springs_step(law, op, kept_t, state, b, tolerance, max_iterations)
+            status, its, res = _springs_step(
+                law, op, kept_t, state, b, tolerance, max_iterations, accel
+            )
         if status != STATUS_CONVERGED:
             return n
         total = 0.0
