@@ -1383,6 +1383,41 @@ def _forget_kept(kept_t):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _cholesky(a, n):  # pragma: no cover - compiled
+    """A = L L^T in place (lower triangle) of the leading n x n block; False if A is not
+    positive definite."""
+    for j in range(n):
+        s = a[j, j]
+        for k in range(j):
+            s -= a[j, k] * a[j, k]
+        if not s > 0.0:
+            return False
+        ljj = math.sqrt(s)
+        a[j, j] = ljj
+        for i in range(j + 1, n):
+            t = a[i, j]
+            for k in range(j):
+                t -= a[i, k] * a[j, k]
+            a[i, j] = t / ljj
+    return True
+
+
+@numba.njit(cache=True)
+def _cholesky_solve(a, n, x):  # pragma: no cover - compiled
+    """x <- A^-1 x with the factor of :func:`_cholesky`."""
+    for i in range(n):
+        t = x[i]
+        for k in range(i):
+            t -= a[i, k] * x[k]
+        x[i] = t / a[i, i]
+    for i in range(n - 1, -1, -1):
+        t = x[i]
+        for k in range(i + 1, n):
+            t -= a[k, i] * x[k]
+        x[i] = t / a[i, i]
+
+
+@numba.njit(cache=True)
 def _newton_direction(op, stiff, r, out):  # pragma: no cover - compiled
     """The exact Newton direction of the springs residual, ``J d = -r`` with
     ``J = I + G1 diag(k)``: ``d = -r + G1[:, a] y``, ``(diag(1/k_a) + G1_aa) y = r_a`` on the
@@ -1415,31 +1450,12 @@ def _newton_direction(op, stiff, r, out):  # pragma: no cover - compiled
             for p in range(n):
                 a[p, q] = column[members[p]]
             a[q, q] += 1.0 / stiff[members[q]]
-    # Cholesky A = L L^T in the lower triangle
-    for j in range(n):
-        s = a[j, j]
-        for k in range(j):
-            s -= a[j, k] * a[j, k]
-        if not s > 0.0:
-            return False
-        ljj = math.sqrt(s)
-        a[j, j] = ljj
-        for i in range(j + 1, n):
-            t = a[i, j]
-            for k in range(j):
-                t -= a[i, k] * a[j, k]
-            a[i, j] = t / ljj
+    if not _cholesky(a, n):
+        return False
     y = np.empty(n)
     for i in range(n):
-        t = r[members[i]]
-        for k in range(i):
-            t -= a[i, k] * y[k]
-        y[i] = t / a[i, i]
-    for i in range(n - 1, -1, -1):
-        t = y[i]
-        for k in range(i + 1, n):
-            t -= a[k, i] * y[k]
-        y[i] = t / a[i, i]
+        y[i] = r[members[i]]
+    _cholesky_solve(a, n, y)
     full = np.zeros(m)
     for q in range(n):
         full[members[q]] = y[q]

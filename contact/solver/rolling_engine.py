@@ -117,6 +117,8 @@ from tyreroad.contact.solver.engine import (
     STATUS_CONVERGED,
     Engine,
     _apply,
+    _cholesky,
+    _cholesky_solve,
     _column,
     _forget_kept,
     _history_push,
@@ -865,41 +867,6 @@ def _load_residual(mode, total, delta, control, wheel_t):  # pragma: no cover - 
         acc = 4.0 / dt**2 * (delta - control[0] - dt * control[2]) - control[3]
         return mass * acc - wheel_t[5] + total
     return total - wheel_t[5]
-
-
-@numba.njit(cache=True)
-def _cholesky(a, n):  # pragma: no cover - compiled
-    """A = L L^T in place (lower triangle) of the leading n x n block; False if A is not
-    positive definite."""
-    for j in range(n):
-        s = a[j, j]
-        for k in range(j):
-            s -= a[j, k] * a[j, k]
-        if not s > 0.0:
-            return False
-        ljj = math.sqrt(s)
-        a[j, j] = ljj
-        for i in range(j + 1, n):
-            t = a[i, j]
-            for k in range(j):
-                t -= a[i, k] * a[j, k]
-            a[i, j] = t / ljj
-    return True
-
-
-@numba.njit(cache=True)
-def _cholesky_solve(a, n, x):  # pragma: no cover - compiled
-    """x <- A^-1 x with the factor of :func:`_cholesky`."""
-    for i in range(n):
-        t = x[i]
-        for k in range(i):
-            t -= a[i, k] * x[k]
-        x[i] = t / a[i, i]
-    for i in range(n - 1, -1, -1):
-        t = x[i]
-        for k in range(i + 1, n):
-            t -= a[k, i] * x[k]
-        x[i] = t / a[i, i]
 
 
 @numba.njit(cache=True)
