@@ -473,7 +473,7 @@ def _rolling(out: Path, base: Config, rigid: dict, cache: Path, figures: bool, l
     """The rolling case (cached) with the demo's greens.nc, its figures and numbers."""
     from tyreroad.pipeline.demo_rolling import run_rolling_case
 
-    log("== rolling: the tread over a seeded 220 mm chippings strip (issue 10)")
+    log("== rolling: the tread over a seeded 220 mm chippings strip")
     key = rigid["stages"]["greens"]["key"]
     return run_rolling_case(out, base, cache, Path(rigid["greens"]), key, figures, log)
 

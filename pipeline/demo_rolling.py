@@ -1,4 +1,4 @@
-"""The demo's rolling case (issue 10): a wheel rolling over a seeded synthetic chippings road.
+"""The demo's rolling case: a wheel rolling over a seeded synthetic chippings road.
 
 The paper stops at a block pressed onto the road; this case rolls the demo's tread (its 20 x 20
 greens.nc of 1 mm elements: the tread's reach) over a 220 x 20 mm strip of 1 mm elements cut from
@@ -280,7 +280,7 @@ def report_section(case: dict[str, Any]) -> list[str]:
     nx, ny = cfg.grid.elements
     a = cfg.grid.element_size
     return [
-        "## Rolling over a seeded chippings road (issue 10)",
+        "## Rolling over a seeded chippings road",
         "",
         f"The tread above rolls over a {nx * a * 1e3:.0f} x {ny * a * 1e3:.0f} mm strip of "
         f"{a * 1e3:g} mm elements of a synthetic `{road.recipe}` road (seed {road.seed}), "

@@ -199,7 +199,7 @@ def test_demo_report_has_the_rolling_case_with_finite_numbers(tmp_path, monkeypa
     )  # fmt: skip
     text = report({**results, "rolling": case}, 4e6, 1.0)
     headings = _headings(text)
-    assert headings == [*DEMO_HEADINGS, "## Rolling over a seeded chippings road (issue 10)"]
+    assert headings == [*DEMO_HEADINGS, "## Rolling over a seeded chippings road"]
     section = text.split("## Rolling over")[1]
     assert not re.search(r"\bnan\b|\binf\b", section, re.IGNORECASE)
     assert f"{s['coefficient']:.3e}" in section and f"{s['force_mean']:.1f}" in section

@@ -787,7 +787,7 @@ CASES: list[Case] = [
         lambda tmp, good: ["green", config(tmp), "-o", tmp],
         "file name",
     ),  # fmt: skip
-    # --- rolling (issue 10's bad input) ------------------------------------------------------
+    # --- rolling ------------------------------------------------------
     roll_case(
         "rolling speed zero", _edit("speed = 10.0", "speed = 0.0"), "rolling.speed", "config"
     ),
