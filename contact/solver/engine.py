@@ -132,11 +132,48 @@ Profile (where a step's time goes: timers inside the compiled loop, wall clock w
 Speed (CPU-time steps/s, medians of 7 (20 x 20) or 3 (150 x 100) runs alternated in one
 process with the code before, load 8.4-9.0): all active 5,785 against 4,604 (iterations 2.73
 against 4.13), partial 10,001 against 9,514, footprint 266 against 266; forces equal to those
-of the code before to 4.4e-12 of their largest (identical contact sets). The targets (10,000 /
-15,000 / 500) are not reached: at 20 x 20 the history alone takes 40-65 us of the 100 / 67 us
-the targets allow, so they need the history's traffic cut (a non-uniform partition, or an
-exact recursive form per spatial frequency) besides a Newton of ~1 iteration per step; the
-footprint needs its history's 23 MB per step split over free cores or cut likewise.
+of the code before to 4.4e-12 of their largest (identical contact sets).
+
+The direct part's real kernel spectra are stored once per point (8 bytes a point and lag, the
+count of :func:`~tyreroad.contact.solver.history.partitioned_cost`; they were duplicated over
+the real and imaginary parts, 16): the same products, bit-identical forces. Side by side with
+the code before in one process (chunks of 256 steps (20 x 20) or 32 (150 x 100) alternated,
+CPU-time medians of 16 (8) chunks, load 4-6, two sessions): all active 3,649 against 3,552 and
+3,705 against 3,376 steps/s; partial 7,543 against 7,754 and 5,937 against 5,889 (within the
+noise); footprint 237 against 203 and 187 against 170 (wall 113 against 101).
+
+What would bring the floor down, counted per spectral point and step for Ng = 256 (flops;
+bytes streamed), and what was measured:
+
+- A non-uniform (multi-level) partition does not pay here. A level of block L over the lags
+  [S, S + n L) (S >= L: no direct part) costs n + 1 delay-line parts, i.e. 2 (n + 1) complex
+  multiply-adds (16 (n + 1) flops, 48 (n + 1) bytes with the Hermitian Q) plus its two time
+  FFTs of 2L points per L steps (20 log2(2L) flops, ~128 bytes of in-place passes); the direct
+  part of this scheme already covers only the running block's own lags ((L - 1) / 2 on
+  average, 4 flops and 24 bytes each), not a fixed P1. Uniform L = 32: 310 flops, ~880 bytes;
+  16 | 64 (direct 7.5 lags, [0, 64) in blocks of 16, [64, 256) in blocks of 64): 398 flops,
+  ~820 bytes; 8 | 32: 406, ~920; 4 | 16 | 64: 498, ~1,190. Emulated with two engine
+  histories (the level of the short lags in full, the flush of the long one), interleaved,
+  medians of 7 (5 at 150 x 100), load 5.8-6.8: 20 x 20, 16 | 64 96 against 110 us per step,
+  8 | 32 101 against 99; 150 x 100, 16 | 64 3.35 against 3.53 ms. At most ~12 % of the
+  history (~5 % of a step) at 20 x 20 and ~5 % at the footprint, for a second delay line,
+  its plans and its tests: not built.
+- The Newton's iterations (2.73 per step all active) are set by the force criterion
+  ``|k r|_inf <= tol |F|_inf``: after the second iteration ``|r|_inf`` is already 0.05-0.15 of
+  its bound at most steps. Measured and rejected: a linear-response start (the predicted
+  compressions corrected by the kept inverse times the extrapolation error of b: 2.75
+  iterations against 2.72; the predictor's error is not the extrapolation of b's), a
+  least-squares extrapolation over 8-12 past steps (3.5-4.3 iterations), Anderson depths 2, 4,
+  6, 8 (2.83, 2.67, 2.85, 3.02 iterations; 4 is within the noise of 3 in time). An exact Newton
+  at 400 loaded elements (a Cholesky per iteration, 21 Mflop) costs ~5 steps' budget.
+- So the targets (10,000 / 15,000 / 500) are not reached: per all-active step the first
+  residual (law + FFT pair) ~18 us, 2.7 iterations of ~28 us and the history's ~40 us (quiet
+  machine) leave ~125 us; partial ~100 us, half of it history; the footprint's history (~3.5
+  ms of ~4.3) streams ~23 MB per step from memory (the delay line's A and Q ~11.6 MB, the
+  direct part ~11.3 MB, at ~7 GB/s measured while others ran). What would reach them: the
+  history's streamed bytes split over free cores (the chunks are independent), an exact
+  recursive history per spatial frequency (a kernel that is a sum of a few exponentials in
+  time), or a direction that makes one iteration suffice at 400 loaded elements.
 
 Module layout: public API (:class:`Engine`, :func:`engine_supports`), then FFTW bindings, then
 the Python-side builders of the kernels' argument tuples (:func:`build_history`,
