@@ -140,7 +140,13 @@ the real and imaginary parts, 16): the same products, bit-identical forces. Side
 the code before in one process (chunks of 256 steps (20 x 20) or 32 (150 x 100) alternated,
 CPU-time medians of 16 (8) chunks, load 4-6, two sessions): all active 3,649 against 3,552 and
 3,705 against 3,376 steps/s; partial 7,543 against 7,754 and 5,937 against 5,889 (within the
-noise); footprint 237 against 203 and 187 against 170 (wall 113 against 101).
+noise); footprint 237 against 203 and 187 against 170 (wall 113 against 101). The delay line
+then computes the mirrored bins n and 2L - n of a Hermitian Q in one pass over the parts
+(:func:`_delay_pair`: each ``Q_m[n]`` read once; the same products and sums, bit-identical):
+a flush, interleaved with the code of main (both changes), CPU medians at load ~6, 0.81 against
+0.99 ms at 20 x 20 and 58.6 against 72.8 ms at 150 x 100; the history's whole step (w and
+push, flush amortised) 3.51 against 3.95 ms there (20 x 20: 50 against 49 us, noise); the
+footprint engine 189 against 174 steps/s CPU (96 against 86 wall).
 
 What would bring the floor down, counted per spectral point and step for Ng = 256 (flops;
 bytes streamed), and what was measured:
@@ -964,6 +970,26 @@ def _delay_bin(acc, fdl, q, a_bin, q_bin, block, conj, lo, hi):  # pragma: no co
                 out[p] += a[p] * qq[p]
 
 
+@numba.njit(cache=True, fastmath=True)
+def _delay_pair(acc, mirror, fdl, q, n, block, lo, hi):  # pragma: no cover - compiled
+    """:func:`_delay_bin` for the bins n and 2L - n of a Hermitian Q at once: each
+    ``Q_m[n]`` read once for both (the same products and sums as two calls)."""
+    slots, length2, _ = fdl.shape
+    out = acc[lo:hi]
+    out_m = mirror[lo:hi]
+    for p in range(out.size):
+        out[p] = 0.0
+        out_m[p] = 0.0
+    for m in range(1, q.shape[0] + 1):
+        slot = _slot(block + 1 - m, slots)
+        a = fdl[slot, n, lo:hi]
+        a_m = fdl[slot, length2 - n, lo:hi]
+        qq = q[m - 1, n, lo:hi]
+        for p in range(out.size):
+            out[p] += a[p] * qq[p]
+            out_m[p] += a_m[p] * qq[p].conjugate()
+
+
 @numba.njit(cache=True)
 def _flush_chunk(hist, c):  # pragma: no cover - compiled
     """The flush of :func:`_history_flush` at the points of chunk c: the running block's time
@@ -981,9 +1007,10 @@ def _flush_chunk(hist, c):  # pragma: no cover - compiled
     execute(plans[2 + nchunks + slot * nchunks + c])  # forward time FFT in place: A_block
     hermitian = q.shape[1] != length2  # real kernel spectra: bins 0..L of Q kept
     for n in range(q.shape[1]):
-        _delay_bin(work[n], fdl, q, n, n, block, False, lo, hi)
         if hermitian and 0 < n < length:  # bin 2L - n: one read of Q_m[n], conjugated
-            _delay_bin(work[length2 - n], fdl, q, length2 - n, n, block, True, lo, hi)
+            _delay_pair(work[n], work[length2 - n], fdl, q, n, block, lo, hi)
+        else:
+            _delay_bin(work[n], fdl, q, n, n, block, False, lo, hi)
     execute(plans[2 + c])  # inverse time FFT in place (1/2L folded into Q)
 
 
