@@ -197,9 +197,11 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int) -> dict:
     (on average (L - 1) / 2, a real kernel spectrum times a complex force spectrum: 4 flops,
     24 bytes), and per finished block one forward and one inverse complex FFT of length 2L
     (5 n log2 n flops each, 3 passes of 16 n bytes each) and the delay line (K complex
-    multiply-adds per bin: 8 flops, the stored block and Q spectra read: 32 bytes), divided
-    by L; plus the two real 2-D FFTs per step. Returns a dict with ``flops``, ``bytes`` and
-    the parts.
+    multiply-adds per bin: 8 flops, the stored block spectrum read, 16 bytes, and Q: real
+    kernel spectra make Q Hermitian in time, and one read of ``Q_m[n]`` serves the bins n and
+    2L - n, 8 bytes per multiply-add), divided by L; plus the two real 2-D FFTs per step.
+    The counts are those of a symmetric kernel (real spectra), as the bench cases. Returns a
+    dict with ``flops``, ``bytes`` and the parts.
 
     Parameters
     ----------
@@ -221,7 +223,7 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int) -> dict:
     fft_t = 2 * 5.0 * n * math.log2(n) * nspec / length
     delay = 8.0 * n * parts * nspec / length
     bytes_near = 24.0 * nspec * (length - 1) / 2.0
-    bytes_far = (2 * 3 * 16.0 * n + 32.0 * n * parts + 16.0 * n) * nspec / length
+    bytes_far = (2 * 3 * 16.0 * n + 24.0 * n * parts + 16.0 * n) * nspec / length
     return {
         "flops": 2 * fft2 + near + fft_t + delay,
         "bytes": bytes_near + bytes_far + 4 * 8.0 * py * px + 3 * 16.0 * nspec,
