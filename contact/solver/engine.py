@@ -952,22 +952,18 @@ def _slot(block, slots):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, fastmath=True)
-def _delay_bin(acc, fdl, q, a_bin, q_bin, block, conj, lo, hi):  # pragma: no cover - compiled
-    """``acc = sum_{m=1..K} A_{block+1-m}[a_bin] Q_m[q_bin]`` at the points lo..hi-1 (``Q``
-    conjugated for the mirrored bins of a Hermitian Q)."""
+def _delay_bin(acc, fdl, q, n, block, lo, hi):  # pragma: no cover - compiled
+    """``acc = sum_{m=1..K} A_{block+1-m}[n] Q_m[n]`` at the points lo..hi-1 (every bin of a
+    complex Q; bins 0 and L of a Hermitian one, the others go in pairs, :func:`_delay_pair`)."""
     slots = fdl.shape[0]
     out = acc[lo:hi]
     for p in range(out.size):
         out[p] = 0.0
     for m in range(1, q.shape[0] + 1):
-        a = fdl[_slot(block + 1 - m, slots), a_bin, lo:hi]
-        qq = q[m - 1, q_bin, lo:hi]
-        if conj:
-            for p in range(out.size):
-                out[p] += a[p] * qq[p].conjugate()
-        else:
-            for p in range(out.size):
-                out[p] += a[p] * qq[p]
+        a = fdl[_slot(block + 1 - m, slots), n, lo:hi]
+        qq = q[m - 1, n, lo:hi]
+        for p in range(out.size):
+            out[p] += a[p] * qq[p]
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -1010,7 +1006,7 @@ def _flush_chunk(hist, c):  # pragma: no cover - compiled
         if hermitian and 0 < n < length:  # bin 2L - n: one read of Q_m[n], conjugated
             _delay_pair(work[n], work[length2 - n], fdl, q, n, block, lo, hi)
         else:
-            _delay_bin(work[n], fdl, q, n, n, block, False, lo, hi)
+            _delay_bin(work[n], fdl, q, n, block, lo, hi)
     execute(plans[2 + c])  # inverse time FFT in place (1/2L folded into Q)
 
 
