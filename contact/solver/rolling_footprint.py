@@ -92,7 +92,7 @@ import numpy as np
 import pyfftw
 import scipy.fft
 
-from tyreroad.contact.interface.laws import SpringLaw, SpringLaws, evaluate_all
+from tyreroad.contact.interface.laws import SpringLaw, SpringLaws, _bisect, evaluate_all, law_value
 from tyreroad.contact.solver import rolling_engine
 from tyreroad.contact.solver._kernels import _converged
 from tyreroad.contact.solver.engine import (
@@ -121,7 +121,11 @@ _APPROACH, _LOAD, _NEWMARK = 0, 1, 2
 # conjugate-gradient products per step (diagnostics, not part of the result)
 _OUT = ("approach", "total_force", "resistance_force", "input_power", "active_elements",
         "spring_work", "newton_iterations", "products")  # fmt: skip
-_ETA = 1e-3  # relative residual of the first linear solves of a step's Newton
+# relative residuals (max |k res|) of the linear solves: the first of a step's Newton (its
+# step is limited by the contact set's change, ~10x measured, not by the solve), and the
+# largest of the later ones (Eisenstat-Walker picks them from the decrease of |k r|)
+_ETA_FIRST = 0.1
+_ETA = 1e-3
 _EPS = float(np.finfo(float).eps)
 _NEWTON_LIMIT = 60  # joint Newton iterations per step
 # joint Newton iterations of the rest state: it starts far from the solution (the uncoupled
@@ -535,75 +539,131 @@ def _sgs(diag, nb, nbv, r, z, y):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _cg(conv, box, offset, which, members, invk, rhs, x, tol, full, gfull, work):
-    # pragma: no cover - compiled
-    """x with ``(diag(invk) + G[members, members]) x = rhs`` by conjugate gradients with the
-    symmetric Gauss-Seidel preconditioner of the near field (:func:`_sgs`), from the start in
-    x, until ``|residual|_2 <= tol |rhs|_2``;
-    products on the box grid at ``offset`` (>= 0) or the window's (:func:`_member_product`).
-    Returns the FFT products made (negative if the iteration limit was reached)."""
+def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_cap,
+         full, gfull, work):  # fmt: skip  # pragma: no cover - compiled
+    """u = x with ``(diag(invk) + G[members, members]) u = rhs + d 1`` by preconditioned
+    conjugate gradients (the symmetric Gauss-Seidel of the near field, :func:`_sgs`;
+    products on the box grid at ``offset`` >= 0 or the window's, :func:`_member_product`):
+
+    - kind 0: d = 0 (a prescribed approach);
+    - kind 1: d the multiplier of the load's linearisation ``1^T u = -s``: the projected
+      conjugate gradients of Gould, Hribar & Nocedal (2001, doi:10.1137/S1064827598345667)
+      from the feasible start ``u = -s w / 1^T w``, w = M^-1 1, M the preconditioner;
+    - kind 2: d = (-s - 1^T u) / extra (the wheel mass's ``1^T u + c d = -s``, c = extra):
+      plain CG on the positive definite ``A + 1 1^T / c``.
+
+    Stops when the residual of the A equations (with the current d) falls to ``tol`` of its
+    first value in the stiffness-weighted maximum norm ``max |k res|`` (what the Newton's
+    convergence test weighs), or below both caps (``max |res| <= r_cap``, ``max |k res| <=
+    f_cap``). Returns (FFT products (negative: iteration limit), d, ``1^T M^-1 1`` (the
+    preconditioner's estimate of ``1^T A^-1 1``))."""
     n = members.size
     shift = max(offset, 0)
     r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
     diag = work[4, :n]
     sweep = work[5, :n]
+    w = work[6, :n]
+    b = work[7, :n]
     nb = np.empty((n, 8), np.int64)
     nbv = np.empty((n, 8))
     _neighbours(conv, which, members, full.size, nb, nbv)
     g0 = conv[7][which]
-    products = 0
-    norm_rhs = 0.0
     for i in range(n):
         diag[i] = invk[i] + g0
-        norm_rhs += rhs[i] * rhs[i]
-    norm_rhs = math.sqrt(norm_rhs)
-    if norm_rhs == 0.0:
-        x[:n] = 0.0
-        return 0
+        b[i] = rhs[i]
+    products = 0
+    ones_w = 0.0
+    for i in range(n):
+        q[i] = 1.0
+    _sgs(diag, nb, nbv, q, w, sweep)
+    for i in range(n):
+        ones_w += w[i]
+    if kind == 1:
+        for i in range(n):
+            x[i] = -s * w[i] / ones_w
+    elif kind == 2:
+        for i in range(n):
+            b[i] -= s / extra
+            x[i] = 0.0
+    else:
+        for i in range(n):
+            x[i] = 0.0
     start = False
     for i in range(n):
         start = start or x[i] != 0.0
+    # r = A x - b (the gradient)
     if start:
         _member_product(conv, box, which, members, offset, x, full, gfull)
         products += 1
+        total = 0.0
         for i in range(n):
-            r[i] = rhs[i] - invk[i] * x[i] - gfull[members[i] - shift]
+            total += x[i]
+        for i in range(n):
+            r[i] = invk[i] * x[i] + gfull[members[i] - shift] - b[i]
+            if kind == 2:
+                r[i] += total / extra
     else:
         for i in range(n):
-            r[i] = rhs[i]
-    rz = 0.0
-    norm = 0.0
-    _sgs(diag, nb, nbv, r, z, sweep)
-    for i in range(n):
-        p[i] = z[i]
-        rz += r[i] * z[i]
-        norm += r[i] * r[i]
-    for _ in range(_CG_LIMIT):
-        if math.sqrt(norm) <= tol * norm_rhs:
-            return products
+            r[i] = -b[i]
+    d = 0.0
+    f_first = -1.0
+    rg = 0.0
+    for it in range(_CG_LIMIT + 1):
+        _sgs(diag, nb, nbv, r, z, sweep)
+        if kind == 1:
+            # the projection onto 1^T u = 0 in the preconditioner's metric; d its multiplier
+            d = 0.0
+            for i in range(n):
+                d += z[i]
+            d /= ones_w
+            for i in range(n):
+                z[i] -= d * w[i]
+        elif kind == 2:
+            total = 0.0
+            for i in range(n):
+                total += x[i]
+            d = (-s - total) / extra
+        r_inf = 0.0
+        f_inf = 0.0
+        for i in range(n):
+            res = r[i] - (d if kind == 1 else 0.0)
+            r_inf = max(r_inf, abs(res))
+            f_inf = max(f_inf, abs(res) / invk[i])
+        if f_first < 0.0:
+            f_first = f_inf
+        if f_inf <= tol * f_first or (r_inf <= r_cap and f_inf <= f_cap):
+            return products, d, ones_w
+        if it == _CG_LIMIT:
+            break
+        rg_new = 0.0
+        for i in range(n):
+            rg_new += r[i] * z[i]
+        if it == 0:
+            for i in range(n):
+                p[i] = -z[i]
+        else:
+            beta = rg_new / rg
+            for i in range(n):
+                p[i] = -z[i] + beta * p[i]
+        rg = rg_new
         _member_product(conv, box, which, members, offset, p, full, gfull)
         products += 1
+        total = 0.0
+        for i in range(n):
+            total += p[i]
         pq = 0.0
         for i in range(n):
             q[i] = invk[i] * p[i] + gfull[members[i] - shift]
+            if kind == 2:
+                q[i] += total / extra
             pq += p[i] * q[i]
         if not pq > 0.0:
-            return -products
-        alpha = rz / pq
-        rz_new = 0.0
-        norm = 0.0
+            break
+        alpha = rg / pq
         for i in range(n):
             x[i] += alpha * p[i]
-            r[i] -= alpha * q[i]
-            norm += r[i] * r[i]
-        _sgs(diag, nb, nbv, r, z, sweep)
-        for i in range(n):
-            rz_new += r[i] * z[i]
-        beta = rz_new / rz
-        rz = rz_new
-        for i in range(n):
-            p[i] = z[i] + beta * p[i]
-    return -products
+            r[i] += alpha * q[i]
+    return -products, d, ones_w
 
 
 @numba.njit(cache=True)
@@ -622,16 +682,39 @@ def _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r
 
 
 @numba.njit(cache=True)
+def _own_share(law, e, target, g0):  # pragma: no cover - compiled
+    """The compression z in [0, target] with ``z + g0 F_e(z) = target`` [m] (target > 0): the
+    element's own force acting back on it through its self-compliance g0 [m N-1], the others'
+    forces held. Safeguarded Newton (bracket [0, target]: the left side is increasing)."""
+    lo_z, hi_z = 0.0, target
+    z = target
+    for _ in range(60):
+        f, k = law_value(law, e, z, _bisect(law[1], e, z))
+        phi = z + g0 * f - target
+        if phi > 0.0:
+            hi_z = z
+        else:
+            lo_z = z
+        z_new = z - phi / (1.0 + g0 * k)
+        if not (lo_z < z_new < hi_z):
+            z_new = 0.5 * (lo_z + hi_z)
+        if abs(z_new - z) <= 1e-15 * target:
+            return z_new
+        z = z_new
+    return z
+
+
+@numba.njit(cache=True)
 def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, tolerance,
-           state, stats, limit, refresh):  # fmt: skip  # pragma: no cover - compiled
+           state, stats, limit):  # fmt: skip  # pragma: no cover - compiled
     """The joint Newton in (zeta, delta) of the module docstring from the start in
     ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
     offset`` (load: extra 0, offset the load; Newmark: ``extra = 4 m / dt^2``). Returns
     (converged, delta); ``stats`` gains the iterations and FFT products. ``limit``: Newton
-    iterations; ``refresh``: relative residual of the tangent's solves."""
+    iterations."""
     force, zeta, stiff, interval = state[0], state[1], state[2], state[3]
-    tangent = state[7]
     m = zeta.size
+    g0 = conv[7][which]
     r = np.empty(m)
     gf = np.empty(m)
     dz = np.empty(m)
@@ -644,13 +727,13 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
     members = np.empty(m, np.int64)
     invk = np.empty(m)
     rhs = np.empty(m)
-    y1 = np.empty(m)
-    y2 = np.empty(m)
-    work = np.empty((6, m))
+    u = np.empty(m)
+    work = np.empty((8, m))
     b = np.empty(m)
     norm, total = _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r)
     stats[1] += 1
-    first_norm = norm
+    previous = -1.0  # |k r|_inf of the last iteration (Eisenstat-Walker)
+    eta = _ETA_FIRST
     for it in range(limit + 1):
         bscale = 0.0
         bmax = -np.inf
@@ -666,7 +749,13 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         if it == limit:
             break
         n = 0
+        kmax = 0.0
+        fmax = 0.0
+        kr = 0.0
         for e in range(m):
+            kmax = max(kmax, stiff[e])
+            fmax = max(fmax, force[e])
+            kr = max(kr, abs(stiff[e] * r[e]))
             if stiff[e] > 0.0:
                 members[n] = e
                 invk[n] = 1.0 / stiff[e]
@@ -679,70 +768,64 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
             hi_col = mem[n - 1] // box[5]
             if hi_col - lo_col < box[6]:
                 at = min(lo_col, m // box[5] - box[6]) * box[5]
-        # y1 = A^-1 r_a, to a relative residual tightened as the Newton converges, but no
-        # further than a third of what the convergence test asks of r (compression, and force
-        # through the stiffest spring): a tighter linear solve cannot make the step better
-        kmax = 0.0
-        fmax = 0.0
-        rhs_norm = 0.0
+        # u = K dzeta_a and d delta from the linearisation (module docstring), inexactly: the
+        # relative residual eta of Eisenstat and Walker (1996, doi:10.1137/0917003, choice 2)
+        # from the decrease of |k r|, and never past a third of what the convergence test
+        # asks of r and k r
+        if previous > 0.0:
+            eta = min(_ETA, 0.9 * (kr / previous) ** 2)
+        previous = kr
+        r_cap = 0.3 * tolerance * bscale
+        f_cap = 0.3 * (tolerance * fmax + 64 * _EPS * bscale * kmax)
         for i in range(n):
-            rhs[i] = r[mem[i]]
-            y1[i] = 0.0
-            rhs_norm += rhs[i] * rhs[i]
-            kmax = max(kmax, stiff[mem[i]])
-            fmax = max(fmax, force[mem[i]])
-        needed = tolerance * bscale
-        if kmax > 0.0:
-            needed = min(needed, (tolerance * fmax + 64 * _EPS * bscale * kmax) / kmax)
-        eta = min(_ETA, math.sqrt(norm / max(first_norm, 1e-300)))
-        eta = min(_ETA, max(eta, 0.3 * needed / max(math.sqrt(rhs_norm), 1e-300)))
-        done = _cg(conv, box, at, which, mem, invk[:n], rhs[:n], y1[:n], eta, full, gfull,
-                   work)  # fmt: skip
-        if done < 0:
-            return False, delta
-        stats[1] += done
+            rhs[i] = -r[mem[i]]
+        kind = 0 if mode == 0 else (1 if extra == 0.0 else 2)
         d_delta = 0.0
         stiffness = extra
-        if mode != 0:
-            # the tangent y2 = A^-1 1 (dF/d delta), warm started from the last one, loosely: it
-            # steers d delta, whose error the next iteration corrects (the convergence test is
-            # on the exact residuals); looser than 1e-3 measured more iterations, not fewer
-            for i in range(n):
-                rhs[i] = 1.0
-                y2[i] = tangent[mem[i]]
-            done = _cg(conv, box, at, which, mem, invk[:n], rhs[:n], y2[:n], refresh,
-                       full, gfull, work)  # fmt: skip
+        if n > 0:
+            done, d_delta, ones_w = _pcg(conv, box, at, which, mem, invk[:n], rhs[:n], u[:n], kind,
+                                 extra, s, eta, r_cap, f_cap, full, gfull, work)  # fmt: skip
             if done < 0:
                 return False, delta
             stats[1] += done
-            tangent[:] = 0.0
-            sum_y1 = 0.0
-            for i in range(n):
-                tangent[mem[i]] = y2[i]
-                stiffness += y2[i]
-                sum_y1 += y1[i]
-            if stiffness > 0.0:
-                d_delta = (sum_y1 - s) / stiffness
+            if mode != 0:
+                stiffness += ones_w
+        elif mode != 0:
+            if extra > 0.0:
+                d_delta = -s / extra
             elif bmax < 0.0:
                 d_delta = 1e-6 - bmax  # no element can touch yet: lift the road into contact
-        # dzeta = -r + d delta - G1 u, u_a = -y1 + d delta y2
+        # dzeta = -r + d delta - G1 u
         full[:] = 0.0
         for i in range(n):
-            full[mem[i]] = -y1[i] + (d_delta * y2[i] if mode != 0 else 0.0)
+            full[mem[i]] = u[i]
         if n > 0:
             _product(conv, which, full, gfull)
             stats[1] += 1
         else:
             gfull[:] = 0.0
+        # (members: dzeta = u / k, so that the new residual there is the linear solve's
+        # residual; -r + d delta - G1 u would be G1 K times it)
         for e in range(m):
             dz[e] = -r[e] + d_delta - gfull[e]
-        weight = 1.0 / max(stiffness, 1.0 / conv[7][which]) ** 2
+        for i in range(n):
+            dz[mem[i]] = u[i] * invk[i]
+        weight = 1.0 / max(stiffness, 1.0 / g0) ** 2
         merit = norm + weight * s * s
         alpha = 1.0
         accepted = False
         for _ in range(40):
             for e in range(m):
-                z_t[e] = zeta[e] + alpha * dz[e]
+                z_e = zeta[e] + alpha * dz[e]
+                # an element whose force the linear model misses (entering the contact, or a
+                # strongly curved law): its own force acts back through g0 (module docstring)
+                if z_e > 0.0:
+                    f_e, k_e = law_value(law, e, z_e, _bisect(law[1], e, z_e))
+                    f_lin = force[e] + alpha * stiff[e] * dz[e]
+                    if abs(f_e - f_lin) > 0.1 * abs(f_lin) + 1e-300:
+                        target = z_e + g0 * f_lin
+                        z_e = _own_share(law, e, target, g0) if target > 0.0 else 0.0
+                z_t[e] = z_e
             delta_t = delta + alpha * d_delta
             norm_t, total_t = _residual(law, conv, which, z_t, base, delta_t, f_t, k_t,
                                         interval, gf, r_t)  # fmt: skip
@@ -801,7 +884,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
     """The rest state at X(0) with the static compliance (its forces, compressions and
     displacement; the caller fills the history with it), the control set. Returns a
     status."""
-    force, zeta, stiff, interval, zeta_prev, zeta_prev2, w_prev, tangent = state
+    force, zeta, stiff, interval, zeta_prev, zeta_prev2, w_prev, force_prev = state
     ny = ye.size
     m = zeta.size
     first = columns[0]
@@ -840,7 +923,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
     stats = np.zeros(2, np.int64)
     # the rest state carries the load itself (no wheel dynamics at rest)
     ok, delta = _solve(law_w, conv, box, 1, min(mode, 1), base, delta, 0.0, target, force_tol,
-                       tolerance, state, stats, _REST_LIMIT, 1e-3)  # fmt: skip
+                       tolerance, state, stats, _REST_LIMIT)  # fmt: skip
     if not ok:
         return _FAILED
     if _on_edge(force, ny, np.isfinite(wheel_t[1])):
@@ -848,6 +931,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
     _product(conv, 1, force, w_prev)
     zeta_prev[:] = zeta
     zeta_prev2[:] = zeta
+    force_prev[:] = force
     control[0] = delta
     control[1] = delta
     return _DONE
@@ -858,10 +942,12 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
           control, where, hist, table, frames, frame_every):  # fmt: skip  # pragma: no cover
     """The rolling time loop over steps start..stop-1 (1-based): move the window, history,
     gap, joint Newton, edge check, outputs, push. Returns (status, step)."""
-    force, zeta, stiff, interval, zeta_prev, zeta_prev2, w_prev, tangent = state
+    force, zeta, stiff, interval, zeta_prev, zeta_prev2, w_prev, force_prev = state
     ny = ye.size
     m = zeta.size
     window = m // ny
+    saved = np.empty(m)
+    g0 = conv[7][0]
     px = hist[10]
     radius, crown, mass, dt = wheel_t[0], wheel_t[1], wheel_t[3], wheel_t[4]
     load, force_tol, tolerance = wheel_t[5], wheel_t[6], wheel_t[7]
@@ -878,7 +964,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
         if first != where[0]:
             s = (first - where[0]) * ny
             entering = min(s, m)
-            for x in (force, zeta, stiff, zeta_prev, zeta_prev2, w_prev, tangent):
+            for x in (force, zeta, stiff, zeta_prev, zeta_prev2, w_prev, force_prev):
                 _shift_array(x, s)
             _shift_array(interval, s)
             where[0] = first
@@ -893,9 +979,15 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
                 base[e] -= w_old[e]
         # predictor (module docstring): last compression in contact, linear extrapolation outside
         for e in range(m):
-            zeta[e] = zeta_prev[e]
-            if zeta_prev[e] <= 0.0:
-                zeta[e] += zeta_prev[e] - zeta_prev2[e]
+            f1 = force[e]
+            saved[e] = f1
+            if stiff[e] > 0.0:
+                fp = max(2.0 * f1 - force_prev[e], 0.0)
+                zeta[e] = zeta_prev[e] + (fp - f1) / stiff[e]
+            else:
+                zeta[e] = 2.0 * zeta_prev[e] - zeta_prev2[e]
+                if zeta[e] > 0.0:
+                    zeta[e] = _own_share(law_w, e, zeta[e], g0)
         delta = 2.0 * control[0] - control[1]
         extra, offset = 0.0, load
         if mode == 0:
@@ -908,7 +1000,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
             zeta[e] = base[e] + delta
         stats[:] = 0
         ok, delta = _solve(law_w, conv, box, 0, mode, base, delta, extra, offset, force_tol,
-                           tolerance, state, stats, _NEWTON_LIMIT, 1e-3)  # fmt: skip
+                           tolerance, state, stats, _NEWTON_LIMIT)  # fmt: skip
         if not ok:
             return _FAILED, n
         if _on_edge(force, ny, crowned):
@@ -955,6 +1047,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
         control[1] = control[0]
         control[0] = delta
         w_prev[:] = w_now
+        force_prev[:] = saved
         zeta_prev2[:] = zeta_prev
         zeta_prev[:] = zeta
         # the columns that entered this step extrapolate from their first value next step
