@@ -189,3 +189,78 @@ def test_footprint_rolling_with_a_grooved_relief_agrees(small_limit):
     groove = np.isnan(relief[:, cols])
     assert np.all(fast.last_force[groove] == 0.0)
     assert np.count_nonzero(fast.last_force[~groove] > 0) >= 5
+
+
+@pytest.mark.parametrize("kind", [0, 1, 2])
+def test_projected_conjugate_gradients_solve_the_bordered_newton_system(kind):
+    # the one linear solve of a Newton iteration (rolling_footprint._pcg) against a dense solve
+    # of A u = rhs + d 1 with d = 0 (prescribed approach), the load's 1^T u = -s (projected CG,
+    # d the multiplier) or the wheel mass's 1^T u + c d = -s; A = diag(1/k) + G[a, a] on a
+    # scattered loaded set of a 7 x 11 window, the static Love kernel (positive definite).
+    # Asked to 1e-13 of the first weighted residual, the solution is held to 1e-10 of its
+    # scale (the system's condition number is ~1e2: a hundred times the stopping level, with
+    # margin)
+    rng = np.random.default_rng(11)
+    ny, window = 7, 11
+    m = ny * window
+    kernel = element_influence(A * np.arange(-4, 5), A * np.arange(-4, 5), A, E, NU)
+    conv, keep = rolling_footprint.window_products([kernel], ny, window)
+    members = np.sort(rng.choice(m, 40, replace=False)).astype(np.int64)
+    k = 10 ** rng.uniform(5.0, 7.0, members.size)  # spring stiffnesses [N/m]
+    invk = 1.0 / k
+    rhs = 1e-6 * rng.standard_normal(members.size)  # [m]
+    s, c = 0.3, 2e5  # load residual [N], wheel-mass coefficient [N/m]
+    extra = c if kind == 2 else 0.0
+    full, gfull = np.empty(m), np.empty(m)
+    work = np.empty((8, m))
+    x = np.zeros(members.size)
+    done, d, _ = rolling_footprint._pcg(
+        conv, conv, -1, 0, members, invk, rhs, x, kind, extra, s, 1e-13, 0.0, 0.0, full,
+        gfull, work, np.empty(m, np.int64), np.empty((m, 8), np.int64), np.empty((m, 8)),
+    )  # fmt: skip
+    assert done > 0
+    compliance = Compliance(crop_kernel(kernel, ny, window), (ny, window))
+    dense = np.column_stack([compliance.matvec(unit) for unit in np.eye(m)])  # row order
+    order = _column_order(ny, window)  # the window's column order: element ix * ny + iy
+    g = dense[order][:, order][members][:, members]
+    a = np.diag(invk) + g
+    n = members.size
+    if kind == 0:
+        u, d_ref = np.linalg.solve(a, rhs), 0.0
+    else:
+        bordered = np.zeros((n + 1, n + 1))
+        bordered[:n, :n] = a
+        bordered[:n, n] = -1.0
+        bordered[n, :n] = 1.0
+        bordered[n, n] = extra
+        sol = np.linalg.solve(bordered, np.append(rhs, -s))
+        u, d_ref = sol[:n], sol[n]
+        np.testing.assert_allclose(x.sum() + extra * d, -s, rtol=1e-10)
+    np.testing.assert_allclose(x, u, atol=1e-10 * np.abs(u).max())
+    assert abs(d - d_ref) <= 1e-10 * max(abs(d_ref), np.abs(rhs).max())
+
+
+def _column_order(ny, window):
+    """Row-order index of each column-order element (ix * ny + iy -> iy * window + ix)."""
+    ix, iy = np.divmod(np.arange(ny * window), ny)
+    return iy * window + ix
+
+
+def test_own_share_solves_the_element_s_self_consistent_compression():
+    # z + g0 F(z) = target (rolling_footprint._own_share): linear springs give the closed form
+    # z = target / (1 + g0 k) (to the table's exactness for a linear law: rounding, 1e-12);
+    # power-law springs satisfy the equation with their own law to 1e-12 of the target, and
+    # the answer lies in (0, target)
+    from tyreroad.contact.interface.laws import LinearSprings, law_value
+
+    g0, k = 2e-5, 3e5  # self-compliance [m/N], stiffness [N/m]
+    linear = SpringLaws.from_law(LinearSprings(k), 1, 1e-4, 32).arrays()
+    for target in (1e-7, 3e-6, 5e-5):
+        z = rolling_footprint._own_share(linear, 0, target, g0)
+        assert z == pytest.approx(target / (1.0 + g0 * k), rel=1e-12)
+    power = SpringLaws.from_law(PowerLawSprings(3e8), 1, 1e-4, 64).arrays()
+    for target in (1e-8, 2e-6, 8e-5):
+        z = rolling_footprint._own_share(power, 0, target, g0)
+        f, _ = law_value(power, 0, z, rolling_footprint._bisect(power[1], 0, z))
+        assert 0.0 < z < target
+        assert abs(z + g0 * f - target) <= 1e-12 * target

@@ -35,17 +35,32 @@ Working set and the Newton step
     The Newton (semismooth: loaded elements, k > 0, enter the linear solve; the others follow
     explicitly) is solved jointly in (zeta, delta): with the loaded set a, ``A = diag(1/k_a) +
     G1_aa`` and ``u = K dzeta``, the linearisation gives ``A u_a = -r_a + d delta 1_a`` and
-    ``1^T u + c d delta = -s`` (c = 0 under a load, ``4 m / dt^2`` with a wheel mass), hence
-    ``y1 = A^-1 r_a``, ``y2 = A^-1 1_a``, ``d delta = (1^T y1 - s) / (1^T y2 + c)``,
-    ``dzeta = -r + d delta - G1 u``. The two solves run only on the loaded set (the working
-    set of the step) by conjugate gradients with the FFT product and a symmetric
-    Gauss-Seidel preconditioner on the near field (the diagonal and the 8 nearest couplings),
-    inexactly (relative residual 1e-3 for y1, tightened as the Newton converges down to what
-    the convergence test asks of r; 1e-3 for the tangent y2, warm started from the last
-    solve): the Newton's own convergence test is on the
-    exact nonlinear residual, so the inexact linear solves change the iteration count, not the
-    answer. One joint Newton replaces the reference's nested loops (a springs Newton per trial
-    approach); a backtracking line search (Armijo on ``|r|^2 + (s / K)^2``, K the tangent
+    ``1^T u + c d delta = -s`` (c = 0 under a load, ``4 m / dt^2`` with a wheel mass). One
+    conjugate-gradient solve a Newton iteration gives u and d delta together
+    (:func:`_pcg`): under a load the projected conjugate gradients of Gould, Hribar & Nocedal
+    (2001, doi:10.1137/S1064827598345667) on ``1^T u = -s``, d delta their multiplier (no
+    separate tangent ``A^-1 1``); with a wheel mass plain CG on ``A + 1 1^T / c``; at a
+    prescribed approach plain CG. The solves run on the loaded set (the working set of the
+    step) with the FFT product on the contact's box and a symmetric Gauss-Seidel
+    preconditioner on the near field (the diagonal and the 8 nearest couplings), inexactly:
+    the relative residual of Eisenstat & Walker (1996, doi:10.1137/0917003, choice 2) from
+    the decrease of the Newton's ``max |k r|``, 0.1 in a step's first iteration (its gain is
+    limited by the contact set's change, ~10x measured) and at most 1e-2 after, measured in
+    the norm the convergence test weighs (``max |k res|``, the force error through each
+    spring), and never past a third of what the test asks of r and k r. The Newton's own
+    convergence test is on the exact nonlinear residual (full-window FFT pair), so the
+    inexact linear solves change the iteration count, not the answer, and the stated
+    tolerances are the reference's. The loaded elements step by ``dzeta = u / k``, so that
+    their new residual is the linear solve's residual (``-r + d delta - G1 u`` would be G1 K
+    times it: measured a hundred times slower Newton convergence through the stiff springs);
+    the others by ``dzeta = -r + d delta - G1 u`` (one full-window product). An element that
+    enters the contact in the trial point (or whose law the linearisation misses by more
+    than 10 % of its force) takes the compression with ``z + g0 F(z) = z_trial + g0 F_lin``
+    (:func:`_own_share`, g0 the self-compliance): its own force acts back on it, which the
+    linear model, blind to a spring at zero stiffness, cannot see; it is exact at the
+    solution (no element enters there) and keeps the first step from overshooting. One joint
+    Newton replaces the reference's nested loops (a springs Newton per trial approach); a
+    backtracking line search (Armijo on ``|r|^2 + (s / K)^2``, K ~ ``1^T M^-1 1`` the load
     stiffness) guards it.
 
 Moving window, history
@@ -57,13 +72,18 @@ Moving window, history
     ``_history_push``): a 300 mm strip costs what the moving window costs, not the strip.
 
 Predictor
-    Elements in contact start from their last compression (the reference's start: a linear
-    extrapolation of a stiff spring's compression overshoots its force where it enters the
-    contact and measured a ten times larger first residual there); the others from the linear
-    extrapolation ``2 zeta_{N-1} - zeta_{N-2}`` in road coordinates (it carries the wheel's
-    parabola); the columns entering the window from ``zeta = b`` (they lie beyond the kernel's
-    reach of the contact); the approach from ``2 delta_{N-1} - delta_{N-2}``. The start changes
-    the iterations, not the answer.
+    Elements in contact start from the linear extrapolation of their force in road
+    coordinates, ``F = max(2 F_{N-1} - F_{N-2}, 0)``, through their last stiffness (``zeta =
+    zeta_{N-1} + (F - F_{N-1}) / k_{N-1}``): the force over a road cell changes smoothly as the
+    wheel passes, while the compression a stiff spring carries changes little and the tread's
+    displacement takes the wheel's profile (the last compression, the start before, left the
+    profile's shift of up to 4e-5 m a step at the contact's edges in the residual). The
+    others from the linear extrapolation ``2 zeta_{N-1} - zeta_{N-2}`` (it carries the
+    wheel's parabola); where that touches, from :func:`_own_share` of it (their own force
+    acting back: the bare extrapolation put ~20 N on an element entering the contact). The
+    columns entering the window start from ``zeta = b`` (they lie beyond the kernel's reach
+    of the contact); the approach from ``2 delta_{N-1} - delta_{N-2}``. The start changes the
+    iterations, not the answer.
 
 Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~1,700 of
 9,600 elements in contact under 3.5 kN on a chippings road)
@@ -125,7 +145,7 @@ _OUT = ("approach", "total_force", "resistance_force", "input_power", "active_el
 # step is limited by the contact set's change, ~10x measured, not by the solve), and the
 # largest of the later ones (Eisenstat-Walker picks them from the decrease of |k r|)
 _ETA_FIRST = 0.1
-_ETA = 1e-3
+_ETA = 1e-2
 _EPS = float(np.finfo(float).eps)
 _NEWTON_LIMIT = 60  # joint Newton iterations per step
 # joint Newton iterations of the rest state: it starts far from the solution (the uncoupled
@@ -488,13 +508,14 @@ def _member_product(conv, box, which, members, offset, v, full, gfull):
 
 
 @numba.njit(cache=True)
-def _neighbours(conv, which, members, size, nb, nbv):  # pragma: no cover - compiled
+def _neighbours(conv, which, members, pos, nb, nbv):  # pragma: no cover - compiled
     """The members among each member's 8 nearest elements (``nb``: member index or -1) and
-    their couplings G[i, j] (``nbv``) on a window of ``size`` elements (column order)."""
+    their couplings G[i, j] (``nbv``) on the window of ``pos.size`` elements (column order;
+    ``pos`` a work array)."""
     ny = conv[5]
     near = conv[8][which]
-    cols = size // ny
-    pos = np.full(size, -1, np.int64)
+    cols = pos.size // ny
+    pos[:] = -1
     for i in range(members.size):
         pos[members[i]] = i
     for i in range(members.size):
@@ -540,7 +561,7 @@ def _sgs(diag, nb, nbv, r, z, y):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_cap,
-         full, gfull, work):  # fmt: skip  # pragma: no cover - compiled
+         full, gfull, work, pos, nb_all, nbv_all):  # fmt: skip  # pragma: no cover - compiled
     """u = x with ``(diag(invk) + G[members, members]) u = rhs + d 1`` by preconditioned
     conjugate gradients (the symmetric Gauss-Seidel of the near field, :func:`_sgs`;
     products on the box grid at ``offset`` >= 0 or the window's, :func:`_member_product`):
@@ -564,9 +585,9 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     sweep = work[5, :n]
     w = work[6, :n]
     b = work[7, :n]
-    nb = np.empty((n, 8), np.int64)
-    nbv = np.empty((n, 8))
-    _neighbours(conv, which, members, full.size, nb, nbv)
+    nb = nb_all[:n]
+    nbv = nbv_all[:n]
+    _neighbours(conv, which, members, pos, nb, nbv)
     g0 = conv[7][which]
     for i in range(n):
         diag[i] = invk[i] + g0
@@ -611,13 +632,18 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     for it in range(_CG_LIMIT + 1):
         _sgs(diag, nb, nbv, r, z, sweep)
         if kind == 1:
-            # the projection onto 1^T u = 0 in the preconditioner's metric; d its multiplier
-            d = 0.0
+            # the projection onto 1^T u = 0 in the preconditioner's metric, and the residual
+            # update of Gould et al. (r -= step 1: r becomes the residual of the A equations
+            # with the multiplier so far, d; without it r grows along 1 and r^T z cancels, so
+            # that the iteration diverged past ~1e-9 measured)
+            step = 0.0
             for i in range(n):
-                d += z[i]
-            d /= ones_w
+                step += z[i]
+            step /= ones_w
+            d += step
             for i in range(n):
-                z[i] -= d * w[i]
+                z[i] -= step * w[i]
+                r[i] -= step
         elif kind == 2:
             total = 0.0
             for i in range(n):
@@ -626,9 +652,8 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
         r_inf = 0.0
         f_inf = 0.0
         for i in range(n):
-            res = r[i] - (d if kind == 1 else 0.0)
-            r_inf = max(r_inf, abs(res))
-            f_inf = max(f_inf, abs(res) / invk[i])
+            r_inf = max(r_inf, abs(r[i]))
+            f_inf = max(f_inf, abs(r[i]) / invk[i])
         if f_first < 0.0:
             f_first = f_inf
         if f_inf <= tol * f_first or (r_inf <= r_cap and f_inf <= f_cap):
@@ -705,31 +730,31 @@ def _own_share(law, e, target, g0):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
+def _scratch(m):  # pragma: no cover - compiled
+    """Work arrays of :func:`_solve` for a window of m elements, allocated once per compiled
+    call (fresh arrays per step measured ~20 % of the time in the kernel's page clearing)."""
+    return (np.empty((21, m)), np.empty((2, m), np.int64), np.empty((m, 8), np.int64),
+            np.empty((m, 8)))  # fmt: skip
+
+
+@numba.njit(cache=True)
 def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, tolerance,
-           state, stats, limit):  # fmt: skip  # pragma: no cover - compiled
+           state, stats, limit, scratch):  # fmt: skip  # pragma: no cover - compiled
     """The joint Newton in (zeta, delta) of the module docstring from the start in
     ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
     offset`` (load: extra 0, offset the load; Newmark: ``extra = 4 m / dt^2``). Returns
     (converged, delta); ``stats`` gains the iterations and FFT products. ``limit``: Newton
-    iterations."""
+    iterations; ``scratch``: :func:`_scratch` (work arrays kept across calls)."""
     force, zeta, stiff, interval = state[0], state[1], state[2], state[3]
     m = zeta.size
     g0 = conv[7][which]
-    r = np.empty(m)
-    gf = np.empty(m)
-    dz = np.empty(m)
-    z_t = np.empty(m)
-    f_t = np.empty(m)
-    k_t = np.empty(m)
-    r_t = np.empty(m)
-    full = np.empty(m)
-    gfull = np.empty(m)
-    members = np.empty(m, np.int64)
-    invk = np.empty(m)
-    rhs = np.empty(m)
-    u = np.empty(m)
-    work = np.empty((8, m))
-    b = np.empty(m)
+    floats, ints, nb, nbv = scratch
+    r, gf, dz, z_t, f_t, k_t, r_t = floats[0], floats[1], floats[2], floats[3], floats[4], \
+        floats[5], floats[6]  # fmt: skip
+    full, gfull, invk, rhs, u, b = floats[7], floats[8], floats[9], floats[10], floats[11], \
+        floats[12]  # fmt: skip
+    work = floats[13:21]
+    members, pos = ints[0], ints[1]
     norm, total = _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r)
     stats[1] += 1
     previous = -1.0  # |k r|_inf of the last iteration (Eisenstat-Walker)
@@ -784,7 +809,8 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         stiffness = extra
         if n > 0:
             done, d_delta, ones_w = _pcg(conv, box, at, which, mem, invk[:n], rhs[:n], u[:n], kind,
-                                 extra, s, eta, r_cap, f_cap, full, gfull, work)  # fmt: skip
+                                 extra, s, eta, r_cap, f_cap, full, gfull, work, pos, nb,
+                                 nbv)  # fmt: skip
             if done < 0:
                 return False, delta
             stats[1] += done
@@ -923,7 +949,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
     stats = np.zeros(2, np.int64)
     # the rest state carries the load itself (no wheel dynamics at rest)
     ok, delta = _solve(law_w, conv, box, 1, min(mode, 1), base, delta, 0.0, target, force_tol,
-                       tolerance, state, stats, _REST_LIMIT)  # fmt: skip
+                       tolerance, state, stats, _REST_LIMIT, _scratch(m))  # fmt: skip
     if not ok:
         return _FAILED
     if _on_edge(force, ny, np.isfinite(wheel_t[1])):
@@ -948,6 +974,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
     window = m // ny
     saved = np.empty(m)
     g0 = conv[7][0]
+    scratch = _scratch(m)
     px = hist[10]
     radius, crown, mass, dt = wheel_t[0], wheel_t[1], wheel_t[3], wheel_t[4]
     load, force_tol, tolerance = wheel_t[5], wheel_t[6], wheel_t[7]
@@ -1000,7 +1027,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
             zeta[e] = base[e] + delta
         stats[:] = 0
         ok, delta = _solve(law_w, conv, box, 0, mode, base, delta, extra, offset, force_tol,
-                           tolerance, state, stats, _NEWTON_LIMIT)  # fmt: skip
+                           tolerance, state, stats, _NEWTON_LIMIT, scratch)  # fmt: skip
         if not ok:
             return _FAILED, n
         if _on_edge(force, ny, crowned):
