@@ -332,7 +332,7 @@ def roll_footprint(
          force_tol, float(tolerance)]
     )  # fmt: skip
     # per-element state of the window (column order): force, compression, stiffness, table
-    # interval, the last two steps' compressions, the last displacement, the tangent A^-1 1
+    # interval, the last two steps' compressions, the last displacement, the last step's force
     state = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m, np.int64), np.zeros(m),
              np.zeros(m), np.zeros(m), np.zeros(m))  # fmt: skip
     # delta_{N-1}, delta_{N-2}, wheel velocity, acceleration
