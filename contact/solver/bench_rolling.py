@@ -33,9 +33,9 @@ the window's grid 11.4 / 28.5 steps/s (150 products; load ~7), products on the c
 tangent solves), stiffness-weighted Eisenstat-Walker stops and the loaded elements stepping by
 u / k (:mod:`~.rolling_footprint`): 32.9 / 69.7 against 17.4 / 36.8 for the code before (medians of
 5 runs alternated in one shell, load average 8-12; 1.9x), 4.29 Newton iterations and 50.1 products
-a step, floor as run 336 steps/s (44 MFlop and 64 MB a step; the history alone 900): 0.21 of it
-in CPU time, the target 200 not reached. (Before: the reference loop, rigid, ~2,500 elements in
-contact, 0.24 steps/s, 1 GB peak.)
+a step, floor as run 336-340 steps/s (44 MFlop and 62-64 MB a step; the history alone 900-980):
+0.21 of it in CPU time, the target 200 not reached. (Before: the reference loop, rigid, ~2,500
+elements in contact, 0.24 steps/s, 1 GB peak.)
 Moving-frame curve of 20 speeds: 5.1 s against 52.5 s for the code before (alternated in one
 process, medians of 5, load average 5.5-8; coefficients equal to 7e-15): the LU solves on one
 BLAS thread (two threads spinning on a loaded machine made each ~30x slower), the load and the

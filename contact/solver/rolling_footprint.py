@@ -89,22 +89,22 @@ Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~
 9,600 elements in contact under 3.5 kN on a chippings road)
     69.7 steps/s CPU, 32.9 wall (medians of 5 runs alternated in one shell with the code before,
     load average 8-12), against 36.8 / 17.4 for the code before (1.9x): 4.29 joint Newton
-    iterations and 50.1 FFT products a step (before: 6.45 and 111.4), a counted floor of 336
-    steps/s as run (44 MFlop and 64 MB a step; before 194: 84 MFlop, 110 MB; the history alone
-    900), so 0.21 of the floor in CPU time. Of the products, ~9.6 a step are the Newton's
-    full-window residuals and directions, the rest its conjugate gradients on the box (the
-    tangent solves ``A^-1 1`` of the code before, ~23 products a step, are gone: the projected
-    CG). The target of 200 steps/s is not reached: the convergence test asks the force through
-    every spring to 1e-10 of the largest (``|k r| <= tol |F|_inf``, the reference's tolerance,
-    kept), ~10 decades from the predictor's residual, and the near-field Gauss-Seidel CG costs
-    ~4 products a decade; measured offline on a contact set of the run, a circulant
-    (FFT-diagonal) preconditioner of ``G1 + mean(1/k)`` on the box cuts the CG iterations to
-    1e-10 from 29 to 23, not enough to pay for its own FFT pair per iteration. Further levers: a
-    coarse-space (deflation) correction of the smooth far field, a better predictor of the
-    elements entering the contact (the first Newton iteration gains ~10x), and the CPU time
-    outside the products: an FFT pair measured 0.06-0.13 ms (~5 ms a step), the history 1.7 ms,
-    of ~14 ms a step; the rest (law evaluations, near-field sweeps, the line search's trial
-    points) is not in the counted floor.
+    iterations and 50.1 FFT products a step (before: 6.45 and 111.4), a counted floor of 336-340
+    steps/s as run (44 MFlop and 62-64 MB a step, the machine rates measured under load; before
+    154-194: 84 MFlop, 108-110 MB; the history alone 900-980), so 0.21 of the floor in CPU time.
+    Of the products, ~9.6 a step are the Newton's full-window residuals and directions, the rest
+    its conjugate gradients on the box (the tangent solves ``A^-1 1`` of the code before, ~23
+    products a step, are gone: the projected CG). The target of 200 steps/s is not reached: the
+    convergence test asks the force through every spring to 1e-10 of the largest (``|k r| <= tol
+    |F|_inf``, the reference's tolerance, kept), ~10 decades from the predictor's residual, and
+    the near-field Gauss-Seidel CG costs ~4 products a decade; measured offline on a contact set
+    of the run, a circulant (FFT-diagonal) preconditioner of ``G1 + mean(1/k)`` on the box cuts
+    the CG iterations to 1e-10 from 29 to 23, not enough to pay for its own FFT pair per
+    iteration. Further levers: a coarse-space (deflation) correction of the smooth far field, a
+    better predictor of the elements entering the contact (the first Newton iteration gains
+    ~10x), and the CPU time outside the products: an FFT pair measured 0.06-0.13 ms (~5 ms a
+    step), the history 1.7 ms, of ~14 ms a step; the rest (law evaluations, near-field sweeps,
+    the line search's trial points) is not in the counted floor.
 
 The rest state at X(0) is solved by the same step with the static compliance (no history), from
 the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
