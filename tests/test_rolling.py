@@ -427,12 +427,123 @@ def test_sampled_compliance_converges_to_the_continuous_one_at_first_order():
     assert abs(errors[-1]) < 0.02
 
 
+HALFSPACE_TAU = 3e-5  # [s] a fast Zener: surface waves at low k are damped only weakly
+
+
+@pytest.fixture(scope="module")
+def halfspace_greens():
+    """Green's functions of the tread model for a 2 mm wide rib on a Zener half-space with
+    inertia (rho 1100 kg/m^3, E 25 -> 75 MPa, tau = 30 us): 0.5 mm elements, 28 x 4, 64 samples
+    at 25.6 kHz (2.5 ms). Rayleigh waves (~80 m/s) leave the 14 mm grid within 0.2 ms, so every
+    element's static sum is met to 2e-6; a single wavenumber below ~1/(c_R T) is still ringing
+    or building up at T (the loss factor at omega = c_R k is ~2 omega tau, 0.02 at k = 10)."""
+    from tyreroad.tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
+    from tyreroad.tread_model.greens import compute_greens
+
+    tread = TreadConfig(
+        thickness=0.004,
+        base="halfspace",
+        modulus=ModulusConfig(model="zener", relaxation_time=HALFSPACE_TAU),
+    )
+    ds = compute_greens(
+        tread,
+        GridConfig(element_size=5e-4, elements=(28, 4)),
+        GreensConfig(sampling_frequency=FS, samples=64),
+    )
+    g = np.asarray(ds["g"].transpose("time", "offset_y", "offset_x").values, float)
+    static = np.asarray(ds["g_static"].transpose("offset_y", "offset_x").values, float)
+    return g, static, TimeSampling.from_greens(ds)
+
+
+def _rib_steady_state(g, speed, load, radius=0.2, ny=4, a=5e-4):
+    """Road-frame steady rolling of a cylinder over a flat strip: mean approach [m] and
+    resistance coefficient [1] over the last 4 mm, after the kernel's memory and 10 mm of
+    run-in (the contact, ~9 mm long, has left the material pressed at rest)."""
+    keep = int(round(4e-3 / (speed * DT)))
+    steps = int(memory_time(g, DT) / DT) + int(round(10e-3 / (speed * DT))) + keep
+    nx = int((0.032 + speed * steps * DT) / a)
+    wheel = Wheel(speed=speed, radius=radius, start=0.016, load=load)
+    r = roll(g, DT, np.zeros((ny, nx)), a, wheel, steps, formulation="rigid")
+    force = np.mean(r.total_force[-keep:])
+    return np.mean(r.approach[-keep:]), np.mean(r.resistance_force[-keep:]) / force
+
+
+def _rib_moving_frame(layer, speed, sampling, load, radius=0.2, shape=(4, 40), a=5e-4):
+    """Wheel-frame steady rolling with the sampled compliance, averaged over the road-grid
+    phases the time stepping sees (a / (v dt) of them, at most 8): approach [m], coefficient."""
+    kernel = doppler_kernel(layer, speed, a, shape, sampling=sampling)
+    phases = max(1, min(8, int(round(a / (speed * DT)))))
+    runs = [
+        steady_rolling(layer, speed, radius, math.inf, a, shape, load=load, offset=off,
+                       kernel=kernel)
+        for off in np.arange(phases) * a / phases
+    ]  # fmt: skip
+    return np.mean([m.approach for m in runs]), np.mean([m.coefficient for m in runs])
+
+
+def test_sampled_moving_frame_is_static_at_rest_on_a_halfspace_with_inertia(halfspace_greens):
+    # v -> 0 on a half-space with inertia: the moving frame with the time stepping's sampled
+    # compliance, the time stepping and the static solve must give the same approach. Each
+    # wavenumber's record has not settled by T (surface waves at every k: ``unsettled`` is the
+    # largest remainder, 0.99 of U_z(k, 0)); summed over k that remainder is a wave front ~0.2 m
+    # away, outside the greens grid, but the periodic FFT cell folded it back as a uniform
+    # offset (+0.67 % on the approach before the remainder was folded into the last lag; 1.6 %
+    # with the paper's tau = 6.2 us; these tolerances fail it).
+    # - at rest, sampled = continuous to 1e-5 (measured 2e-7: the table's interpolation, 1e-4 of
+    #   |H| per wavenumber, and the creep's c(T) = 1 - 2e-6);
+    # - sampled at rest against the static solve with the tread model's own g_static (Love's
+    #   rectangle + wavenumber quadrature, independent of the FFT kernel): approach 2e-4, force
+    #   map 5e-3 of its peak (the two static kernels differ by ~1e-4 of the self term: the FFT
+    #   cell's mean displacement, O((a/L)^2)); no resistance (the omega = 0 kernel is even);
+    # - the time stepping at 0.8 m/s (v dt = a/32, v 3 tau / a_c ~ 0.02) against the sampled
+    #   moving frame at that speed and the static solve: 1e-3 (measured -2.2e-4 and -2.8e-4: the
+    #   road grid, which grows with v; the old code was +6.5e-3 off), and its resistance is
+    #   small: below 1e-2 of a_c / R, the scale of a rolling resistance (measured 7.7e-3 of it,
+    #   the creep lag v 3 tau / a_c; 0.1 of it at 12.8 m/s).
+    g, g_static, sampling = halfspace_greens
+    layer = TreadLayer(0.004, NU, 1100.0, "halfspace", ZenerModulus(E, 3 * E, HALFSPACE_TAU))
+    a, shape, radius, load = 5e-4, (4, 40), 0.2, 24.0
+    assert SampledCompliance(layer, sampling, 10.0, 1e4).unsettled > 0.5
+    at_rest = dict(radius=radius, crown_radius=math.inf, element_size=a, shape=shape, load=load)
+    static = steady_rolling(layer, 0.0, kernel=crop_kernel(g_static, *shape), **at_rest)
+    continuous = steady_rolling(layer, 0.0, **at_rest)
+    sampled = steady_rolling(layer, 0.0, sampling=sampling, **at_rest)
+    assert sampled.approach == pytest.approx(continuous.approach, rel=1e-5)
+    assert sampled.approach == pytest.approx(static.approach, rel=2e-4)
+    assert np.max(np.abs(sampled.force - static.force)) < 5e-3 * np.max(static.force)
+    assert abs(sampled.coefficient) < 1e-12
+    delta, mu = _rib_steady_state(g, 0.8, load)
+    mf_delta, _ = _rib_moving_frame(layer, 0.8, sampling, load)
+    assert delta == pytest.approx(mf_delta, rel=1e-3)
+    assert delta == pytest.approx(static.approach, rel=1e-3)
+    contact = a * np.count_nonzero(static.force.any(axis=0)) / 2
+    assert abs(mu) < 1e-2 * contact / radius
+
+
+def test_time_stepping_and_moving_frame_agree_on_a_halfspace_with_inertia(halfspace_greens):
+    # The issue's 1 % on the approach and 3 % on the resistance, on the half-space with inertia
+    # (the bonded 4 mm layer of the resistance-curve test has no waves below its first
+    # thickness resonance) at 3.2 and 6.4 m/s (v dt = a/4, a/2; resistance rising with v tau).
+    # Measured: approach -0.20 %, -0.31 %; coefficient -1.3 %, -0.9 %, the same as with a
+    # massless tread (the road-frame elements: the method's own difference, see the curve test).
+    g, _, sampling = halfspace_greens
+    layer = TreadLayer(0.004, NU, 1100.0, "halfspace", ZenerModulus(E, 3 * E, HALFSPACE_TAU))
+    for speed in (3.2, 6.4):
+        delta, mu = _rib_steady_state(g, speed, 24.0)
+        mf_delta, mf_mu = _rib_moving_frame(layer, speed, sampling, 24.0)
+        assert delta == pytest.approx(mf_delta, rel=0.01), speed
+        assert mu == pytest.approx(mf_mu, rel=0.03), speed
+        assert mu > 0
+
+
 def test_sampled_compliance_is_the_z_transform_of_the_sampled_step_response():
     # The table lookup (4-point Lagrange in log k and omega) against the direct sum
-    # sum_j (s_{j+1} - s_j) exp(-i omega j dt) of the same step response, at wavenumbers and
-    # frequencies between the table's nodes, negative and aliased (beyond pi/dt) frequencies
-    # included: 1e-4 of |H| (the interpolation's error; the sum itself is exact). At omega = 0
-    # it is s(T), the static compliance to the record's decay (2e-3).
+    # sum_j (s_{j+1} - s_j) exp(-i omega j dt) of the same step response, with the record's
+    # remainder beyond a massless tread's, r = c(T) U_z(k, 0) - s(T), at the last lag (c the
+    # sampled creep of E(0)/E(omega)), at wavenumbers and frequencies between the table's nodes,
+    # negative and aliased (beyond pi/dt) frequencies included: 1e-4 of |H| (the interpolation's
+    # error; the sum itself is exact). At omega = 0 it is c(T) U_z(k, 0), the static compliance
+    # to the record's creep, to the same 1e-4.
     from tyreroad.tread_model import timedomain
     from tyreroad.tread_model.layer import surface_compliance
 
@@ -443,16 +554,19 @@ def test_sampled_compliance_is_the_z_transform_of_the_sampled_step_response():
     taper = timedomain.lowpass_taper(freq, FS, 0.4, 0.5)
     w = 2 * np.pi * freq
     modulus = layer.modulus(w)
+    creep = timedomain.step_response(np.real(E / modulus), freq, FS, taper)[128]
+    assert 0.999 < creep < 1.0  # the record holds 6.7 retardation times: exp(-6.7) ~ 1e-3
     for k in (73.0, 1234.5, 2.2e4):
         u = surface_compliance(k, w, layer.thickness, modulus, NU, layer.density, layer.base)
         step = timedomain.step_response(u.real, freq, FS, taper)
+        static = float(np.real(u[0]))
         held = np.diff(step[:129])
+        held[-1] += creep * static - step[128]
         omegas = np.array([0.0, 333.0, -2.1e3, 4.4e4, 1.7e5, -3.9e5])
         direct = np.exp(-1j * omegas[:, None] * DT * np.arange(128)[None, :]) @ held
         got = table(np.full(omegas.size, k), omegas)
         assert np.allclose(got, direct, rtol=0, atol=1e-4 * np.max(np.abs(direct))), k
-        static = surface_compliance(k, 0.0, layer.thickness, E, NU, layer.density, layer.base)
-        assert got[0].real == pytest.approx(float(np.real(static)), rel=2e-3)
+        assert got[0].real == pytest.approx(creep * static, rel=1e-4)
 
 
 # --- bad input ----------------------------------------------------------------------------------
@@ -505,6 +619,37 @@ def test_bad_rolling_input_is_refused_with_a_fix():
     layer = zener_layer(1e-3)
     with pytest.raises(InputError, match="shear wave speed"):
         steady_rolling(layer, 100.0, 0.05, 0.05, 5e-4, (8, 8), load=1.0)
+
+
+def test_sampled_compliance_refuses_what_the_time_stepping_cannot_run():
+    # An elastic tread with inertia rings undamped at every wavenumber: the sampled form does
+    # not converge (before: the active set cycled at rest, 87.8 um against 104.9 um at 5 m/s in
+    # one set-up; with the remainder folded, a spurious coefficient -1e-4) and the time stepping
+    # has no Green's functions for it (a static-only greens.nc): refused, the fix naming the
+    # continuous compliance. A record shorter than the creep has no greens.nc either (the
+    # greens stage's static-sum check): refused with the samples that would do.
+    from tyreroad.errors import DatasetError
+    from tyreroad.tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
+    from tyreroad.tread_model.greens import compute_greens
+    from tyreroad.tread_model.modulus import ConstantModulus
+
+    elastic = TreadLayer(0.004, NU, 1100.0, "halfspace", ConstantModulus(E))
+    with pytest.raises(InputError, match="lossless") as err:
+        steady_rolling(
+            elastic, 1.0, 0.05, 0.05, 5e-4, (8, 8), load=1.0, sampling=TimeSampling(FS, 64)
+        )
+    assert "sampling=None" in err.value.fix
+    static_only = compute_greens(
+        TreadConfig(base="halfspace", modulus=ModulusConfig(model="constant")),
+        GridConfig(element_size=1e-3, elements=(4, 4)),
+        GreensConfig(sampling_frequency=FS, samples=64),
+    )
+    with pytest.raises(DatasetError, match="static-only"):
+        TimeSampling.from_greens(static_only)
+    slow = zener_layer(1e-3)  # retardation 3 ms: a 2.5 ms record holds ~0.7 of the creep
+    with pytest.raises(InputError, match="too short for the tread's creep") as err:
+        SampledCompliance(slow, TimeSampling(FS, 64), 10.0, 1e4)
+    assert "greens.samples" in err.value.fix
 
 
 def test_wheel_mass_settles_to_the_constant_load_solution():

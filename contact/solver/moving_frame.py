@@ -44,9 +44,15 @@ Two compliances (``sampling``). By default U_z(k, omega) itself: the continuous 
 limit the road-frame time stepping converges to as dt -> 0 (at first order: the held forces
 lead by dt/2). With a :class:`TimeSampling` (that of a greens.nc) the compliance is the
 z-transform of the sampled kernel at the Doppler frequency, ``H_d(k, omega) = sum_j (s_k((j+1)
-dt) - s_k(j dt)) exp(-i omega j dt)`` (:class:`SampledCompliance`): exactly what the time
-stepping applies to a force pattern travelling at v, hold, taper, record length and aliasing
-included. Then the two methods share one discretisation in time and differ only in method
+dt) - s_k(j dt)) exp(-i omega j dt)`` (:class:`SampledCompliance`): what the time stepping
+applies to a force pattern travelling at v, hold, taper, record length and aliasing included.
+One exception, stated there: what a single wavenumber of a tread with inertia has not settled
+by the end of the record (surface waves, on a half-space at every k) is a wave far outside the
+time stepping's kernel, which the periodic cell would fold back onto the contact; it is moved
+to the record's last sample, so that the static limit is the time stepping's (without it the
+static approach on a half-space was 0.4-2 % off). A lossless tread, which the time stepping
+cannot run, and a record too short for the creep, which no greens.nc has, are refused. Then
+the two methods share one discretisation in time and differ only in method
 (time stepping on the road grid with the windowed history against one steady solve in the
 wheel frame), which is what their agreement checks; the continuous compliance measures the time
 stepping's own discretisation error. The alternative, a second-order time stepping (forces
@@ -96,13 +102,17 @@ def _sinc(x: np.ndarray) -> np.ndarray:
 class TimeSampling:
     """The time discretisation of a greens.nc (the road-frame time stepping's kernel):
     sampling frequency f_s [Hz], samples Ng, frequency oversampling of the causal transform and
-    the low-pass taper edges (fractions of f_s); see :mod:`tyreroad.tread_model.timedomain`."""
+    the low-pass taper edges (fractions of f_s); see :mod:`tyreroad.tread_model.timedomain`.
+    ``static_sum_tolerance`` [1] is the greens stage's bound on the record's static-sum miss
+    (``greens.static_sum_tolerance``): a record the tread's creep does not complete within it
+    has no greens.nc, and :class:`SampledCompliance` refuses it too."""
 
     sampling_frequency: float
     samples: int
     oversampling: int = 4
     taper_start: float = 0.4
     taper_end: float = 0.5
+    static_sum_tolerance: float = 0.005
 
     @classmethod
     def from_greens(cls, greens) -> TimeSampling:
@@ -123,9 +133,17 @@ class TimeSampling:
         ------
         DatasetError
             The dataset records no ``[greens]`` config (not made by this tread model: its
-            time discretisation is unknown).
+            time discretisation is unknown), or it is static-only (an elastic tread: no time
+            records, so no time stepping to reproduce).
         """
         import tomllib
+
+        if int(greens.attrs.get("static_only", 0)) or int(greens.attrs.get("samples", 0)) < 2:
+            raise DatasetError(
+                "this greens.nc is static-only (an elastic tread: no time records g), so it has "
+                "no time sampling and the time stepping cannot run it",
+                "use the continuous compliance (sampling=None) for this tread",
+            )
 
         try:
             table = tomllib.loads(str(greens.attrs.get("config", "")))["greens"]
@@ -141,6 +159,7 @@ class TimeSampling:
             int(table.get("frequency_oversampling", 4)),
             float(table.get("taper_start", 0.4)),
             float(table.get("taper_end", 0.5)),
+            float(table.get("static_sum_tolerance", 0.005)),
         )
 
 
@@ -153,17 +172,53 @@ class SampledCompliance:
     tapered step response (:func:`tyreroad.tread_model.timedomain.step_response`). A force
     ``F exp(i omega N dt)`` therefore gives the displacement ``H_d(omega) F exp(i omega N dt)``,
 
-        H_d(k, omega) = sum_{j=0}^{Ng-1} (s_k((j+1) dt) - s_k(j dt)) exp(-i omega j dt),
+        H_d(k, omega) = sum_{j=0}^{Ng-1} (s_k((j+1) dt) - s_k(j dt)) exp(-i omega j dt)
+                        + r_k exp(-i omega (Ng-1) dt),
 
-    the z-transform of the sampled kernel at z = exp(i omega dt). It differs from U_z(k, omega)
-    by the hold (to first order a phase lead ``exp(i omega dt / 2)``: the held force acts on
-    average dt/2 before the time it belongs to), the taper (the causal partner of the cut Re U_z)
-    and the record length Ng; it is periodic in omega with 2 pi / dt (aliasing). Computed here per
-    wavenumber exactly as the tread model does per element (the transforms are linear and act
-    per frequency, so they commute with the spatial integral): s_k from Re U_z(k, omega_i) on the
-    internal frequency grid, then H_d on an omega grid ``omega_oversampling`` times finer than
-    the DFT of the Ng samples, on a grid uniform in log k. Queries interpolate with 4-point
-    Lagrange polynomials in log k (of k H_d) and in omega.
+    the z-transform of the sampled kernel at z = exp(i omega dt), with the remainder r_k of the
+    record folded into its last sample (below). It differs from U_z(k, omega) by the hold (to
+    first order a phase lead ``exp(i omega dt / 2)``: the held force acts on average dt/2 before
+    the time it belongs to), the taper (the causal partner of the cut Re U_z) and the record
+    length Ng; it is periodic in omega with 2 pi / dt (aliasing). Computed here per wavenumber
+    as the tread model does per element (the transforms are linear and act per frequency, so
+    they commute with the spatial integral): s_k from Re U_z(k, omega_i) on the internal
+    frequency grid, then H_d on an omega grid ``omega_oversampling`` times finer than the DFT of
+    the Ng samples, on a grid uniform in log k. Queries interpolate with 4-point Lagrange
+    polynomials in log k (of k H_d) and in omega.
+
+    The record's remainder. The element Green's functions of the time stepping reach their
+    static sum within the record (``dt sum g = g_static`` at every offset of the greens grid, to
+    ``greens.static_sum_tolerance``: :func:`tyreroad.tread_model.greens.compute_greens` refuses
+    a shorter record), but a single wavenumber of a tread with inertia need not: on a half-space
+    (and a sliding layer) surface waves exist at every k, and at low k (omega = c_R k) a Zener
+    tread damps them only weakly (loss factor ~ 2 omega tau), so s_k(T) still rings, and the
+    largest patterns (k < 1 / (c_R T)) have not even built up. Summed over all wavenumbers that
+    remainder is a wave front at r ~ c_R T (0.4 m at 5 ms), far outside the greens grid (the
+    time stepping crops its kernel to that grid), but the periodic FFT cell of
+    :func:`doppler_kernel` (side L < c_R T) folds it back onto the contact, mostly as a uniform
+    offset of the displacement: with the plain truncated sum the static approach of the paper's
+    Zener (tau 6.2 us) on a half-space was 0.4 to 2.2 % off, of either sign (a 2 mm rib of 0.5
+    mm elements and crowned wheels on 1 mm elements, records of 2.5 and 5 ms), where the time
+    stepping and the continuous compliance agree to 1e-4. Each wavenumber's remainder beyond
+    what a massless tread leaves, ``r_k = c(T) U_z(k, 0) - s_k(T)``, is therefore added at the
+    last lag, c(T) the sampled creep reached at T (the step response of Re E(0)/E(omega) on the
+    same grid, the same for all k; the remainder of the time stepping's own kernels at the
+    grid's offsets once the waves have left: it is kept). Then H_d(k, 0) = c(T) U_z(k, 0)
+    exactly (the static sum that the Green's functions meet), a massless tread is unchanged (r_k
+    = 0 to rounding), and at omega != 0 the fold is exact up to a relative O(v / c_R) of r_k:
+    summation by parts leaves ``i omega dt sum_{j >= Ng} (s_k(j dt) - s_k(inf)) exp(-i omega j
+    dt)``, which is ~omega / omega_wave of the remainder for a ringing one (omega = v k_x
+    against c_R k) and ~v / c of it for a building-up one. ``unsettled`` is the largest |r_k| /
+    U_z(k, 0) of the table (the size of what was folded).
+
+    A lossless (elastic) tread with inertia never settles: its waves ring undamped at every
+    wavenumber, and the remainder's O(v / c_R) part does not vanish (measured: a spurious
+    resistance coefficient -1e-4 and +0.3 % approach at 5 m/s on a half-space). The time
+    stepping has no Green's functions for it either (its greens.nc is static-only,
+    :func:`tyreroad.tread_model.greens.compute_greens`), so there is nothing to reproduce: a
+    loss factor below :data:`tyreroad.tread_model.greens.LOSSLESS` anywhere on the internal
+    frequency grid is refused (use the continuous compliance, ``sampling=None``, which is exact
+    for it).
 
     Parameters
     ----------
@@ -177,6 +232,11 @@ class SampledCompliance:
         Wavenumbers per decade of the table.
     omega_oversampling : int
         Frequency points per DFT bin of the Ng samples.
+
+    Raises
+    ------
+    InputError
+        A lossless tread (a loss factor below ``LOSSLESS`` somewhere in the band).
     """
 
     def __init__(
@@ -194,6 +254,11 @@ class SampledCompliance:
         taper = timedomain.lowpass_taper(freq, fs, sampling.taper_start, sampling.taper_end)
         omega_i = 2 * np.pi * freq
         modulus = layer.modulus(omega_i)
+        _refuse_lossless(modulus[1:], freq[1:])
+        # the sampled creep c(t) of E(0) / E(omega): what a massless tread leaves at T
+        creep_curve = timedomain.step_response(np.real(modulus[0] / modulus), freq, fs, taper)
+        _refuse_short_record(creep_curve, sampling)
+        creep = creep_curve[ng]
         # a uniform grid in log k with two extra points each side for the 4-point stencil
         lo, hi = math.log10(k_min), math.log10(k_max)
         count = max(4, int(math.ceil((hi - lo) * per_decade)))
@@ -203,6 +268,7 @@ class SampledCompliance:
         self.samples_per_period = int(omega_oversampling) * ng
         rows = self.samples_per_period // 2 + 1
         table = np.empty((rows + 4, k.size), dtype=complex)
+        unsettled = 0.0
         for cols in np.array_split(np.arange(k.size), max(1, k.size // 32)):
             with np.errstate(invalid="ignore", over="ignore"):
                 u = surface_compliance(
@@ -216,11 +282,16 @@ class SampledCompliance:
                 )
             step = timedomain.step_response(u.real, freq, fs, taper)
             held = np.diff(step[: ng + 1], axis=0)  # g[j] dt, j < Ng
+            # the remainder of the record beyond a massless tread's, folded into the last lag
+            remainder = creep * u[0].real - step[ng]
+            held[-1] += remainder
+            unsettled = max(unsettled, float(np.max(np.abs(remainder) / u[0].real)))
             table[2:-2, cols] = np.fft.rfft(held, n=self.samples_per_period, axis=0) * k[cols]
         # H_d(-omega) = conj H_d(omega), and H_d is 2 pi/dt periodic: mirror two rows each end
         table[:2] = np.conj(table[4:2:-1])
         table[-2:] = np.conj(table[-4:-6:-1])
         self.table = table
+        self.unsettled = unsettled
 
     def __call__(self, k: np.ndarray, omega: np.ndarray) -> np.ndarray:
         """H_d(k, omega) [m3 N-1] at wavenumbers ``k`` [rad m-1] and frequencies ``omega``
@@ -262,6 +333,52 @@ class SampledCompliance:
                 value += wr[i] * wc[j] * self.table[row0 + i, col0 + j]
         value /= k
         return np.where(mirrored, np.conj(value), value)
+
+
+def _refuse_lossless(modulus: np.ndarray, frequency: np.ndarray) -> None:
+    """Refuse a tread whose loss factor E''/E' falls below ``greens.LOSSLESS`` somewhere on the
+    internal frequency grid (``frequency`` [Hz], ``modulus`` [Pa]): :class:`SampledCompliance`."""
+    from tyreroad.tread_model.greens import LOSSLESS
+
+    loss = np.imag(modulus) / np.real(modulus)
+    worst = int(np.argmin(loss))
+    if loss[worst] < LOSSLESS:
+        raise InputError(
+            f"the tread's loss factor E''/E' is {loss[worst]:.2g} at {frequency[worst]:g} Hz: "
+            "a (nearly) lossless tread has no time-sampled Green's functions (its waves never "
+            "decay; its greens.nc is static-only), so the time stepping's sampled compliance "
+            "does not exist for it",
+            "use the continuous compliance (sampling=None), exact for an elastic tread, or a "
+            "viscoelastic modulus (e.g. zener)",
+        )
+
+
+def _refuse_short_record(creep: np.ndarray, sampling: TimeSampling) -> None:
+    """Refuse a record ``Ng / f_s`` within which the tread's sampled creep ``creep`` [1] (the
+    normalised step response of E(0)/E(omega), time first, 2 Ng + 1 long) misses its end value 1
+    by more than ``sampling.static_sum_tolerance``: every element's static sum would miss by
+    as much, and the greens stage refuses such a record (the time stepping has none)."""
+    ng, fs = int(sampling.samples), float(sampling.sampling_frequency)
+    tolerance = float(sampling.static_sum_tolerance)
+    miss = abs(1.0 - float(creep[ng]))
+    if miss <= tolerance:
+        return
+    unsettled = np.nonzero(np.abs(1.0 - creep) > 0.5 * tolerance)[0]
+    settle = int(unsettled[-1]) + 1 if unsettled.size else ng
+    need = int(2 ** math.ceil(math.log2(max(settle, 2))))
+    fix = (
+        f"set greens.samples >= {need} at this sampling frequency"
+        if settle < creep.size - 1
+        else f"raise greens.samples to {4 * ng} or more (the creep had not settled by "
+        f"{1e3 * (creep.size - 1) / fs:.3g} ms)"
+    )
+    raise InputError(
+        f"the record of {ng} samples at {fs:g} Hz ({1e3 * ng / fs:.3g} ms) is too short for the "
+        f"tread's creep: it reaches {100 * (1 - miss):.4g} % of the static compliance (tolerance "
+        f"{100 * tolerance:.2g} %), so no greens.nc has this sampling and the time stepping "
+        "would miss the static limit",
+        fix,
+    )
 
 
 def _lagrange4(x: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -314,6 +431,12 @@ def doppler_kernel(
     -------
     ndarray (2 ny - 1, 2 nx - 1)
         Element kernel [m N-1] on centred offsets.
+
+    Raises
+    ------
+    InputError
+        With ``sampling``: a lossless tread or a record too short for its creep
+        (:class:`SampledCompliance`).
     """
     ny, nx = shape
     a = float(element_size)
@@ -645,7 +768,8 @@ def steady_rolling(
     ------
     InputError
         Both or neither of load and approach, a negative speed or one at or beyond the shear wave
-        speed, or a contact reaching the edge of the grid.
+        speed, a contact reaching the edge of the grid, or with ``sampling`` a lossless tread
+        or a record too short for its creep (:class:`SampledCompliance`).
     SolverError
         The approach under the load does not converge.
     """
