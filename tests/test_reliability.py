@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+from rolling_cases import flat_strip_rolling
 
 from tyreroad.pipeline.cli import main
 
@@ -51,24 +52,9 @@ approach_steps = 10
 """
 
 # Valid bases of the rolling and reference commands (roll takes the greens.nc of TINY).
-ROLL_BASE = """
-[grid]
-elements = [50, 12]
-[road.synthetic]
-recipe = "flat"
-size = [0.06, 0.015]
-resolution = 2.5e-4
-[contact]
-formulation = "rigid"
-[rolling]
-speed = 10.0
-radius = 0.3
-crown_radius = 0.1
-load = 10.0
-start = 0.016
-distance = 0.01
-frame_rate = 5000.0
-"""
+ROLL_BASE = flat_strip_rolling(
+    (50, 12), (0.06, 0.015), load=10.0, start=0.016, distance=0.01, frame_rate=5000.0
+)
 REFERENCE_BASE = (
     TINY
     + """
@@ -266,26 +252,10 @@ def cfg_case(name: str, extra: str, fix: str, command: str = "green", area: str 
 
 
 # A wheel rolling 30 mm over a flat 70 x 10 mm strip (1 mm elements) with the tiny greens.nc.
-ROLL = """
-[grid]
-elements = [70, 10]
-[road]
-origin = [0.0, 0.0]
-[road.synthetic]
-recipe = "flat"
-size = [0.08, 0.012]
-resolution = 2.5e-4
-[contact]
-formulation = "rigid"
-[rolling]
-speed = 10.0
-radius = 0.3
-crown_radius = 0.1
-load = 20.0
-start = 0.02
-distance = 0.03
-frame_rate = 0
-"""
+ROLL = flat_strip_rolling(
+    (70, 10), (0.08, 0.012), load=20.0, start=0.02, distance=0.03, frame_rate=0,
+    road="origin = [0.0, 0.0]",
+)  # fmt: skip
 
 
 def roll_case(name: str, change: Callable[[str], str], fix: str, area: str = "solver"):

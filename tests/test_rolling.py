@@ -322,27 +322,33 @@ def test_resistance_curve_does_not_depend_on_how_the_speeds_are_chained():
 RIB_TAU = 2.5e-4  # [s] Zener relaxation time of the rib's tread (retardation 3 tau = 0.75 ms)
 
 
-@pytest.fixture(scope="module")
-def rib_greens():
-    """Green's functions of the tread model for a 2 mm wide rib: bonded 4 mm Zener tread (E 25 ->
-    75 MPa, tau = 0.25 ms, so that the resistance peak lies at ~6 m/s), 0.5 mm elements, 28 x 4
-    (offsets to 13.5 mm along x), 128 samples at 25.6 kHz (5 ms: 6.7 retardation times, the
-    creep has decayed to 1e-3 within the record)."""
+def rib_tread_greens(base: str, tau: float, samples: int):
+    """Green's functions of the tread model for a 2 mm wide rib of a 4 mm Zener tread (E 25 -> 75
+    MPa, relaxation time ``tau`` [s], rho 1100 kg/m^3) on ``base``: 0.5 mm elements, 28 x 4
+    (offsets to 13.5 mm along x), ``samples`` at 25.6 kHz. Returns g [m N-1 s-1] (time,
+    offset_y, offset_x), g_static [m N-1] and the time sampling."""
     from tyreroad.tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
     from tyreroad.tread_model.greens import compute_greens
 
     tread = TreadConfig(
-        thickness=0.004,
-        base="bonded",
-        modulus=ModulusConfig(model="zener", relaxation_time=RIB_TAU),
+        thickness=0.004, base=base, modulus=ModulusConfig(model="zener", relaxation_time=tau)
     )
     ds = compute_greens(
         tread,
         GridConfig(element_size=5e-4, elements=(28, 4)),
-        GreensConfig(sampling_frequency=FS, samples=128),
+        GreensConfig(sampling_frequency=FS, samples=samples),
     )
     g = np.asarray(ds["g"].transpose("time", "offset_y", "offset_x").values, float)
-    return g, TimeSampling.from_greens(ds)
+    static = np.asarray(ds["g_static"].transpose("offset_y", "offset_x").values, float)
+    return g, static, TimeSampling.from_greens(ds)
+
+
+@pytest.fixture(scope="module")
+def rib_greens():
+    """The rib on a bonded tread, tau = 0.25 ms (the resistance peak lies at ~6 m/s), 128
+    samples (5 ms: 6.7 retardation times, the creep has decayed to 1e-3 within the record)."""
+    g, _, sampling = rib_tread_greens("bonded", RIB_TAU, 128)
+    return g, sampling
 
 
 @pytest.mark.slow
@@ -432,27 +438,11 @@ HALFSPACE_TAU = 3e-5  # [s] a fast Zener: surface waves at low k are damped only
 
 @pytest.fixture(scope="module")
 def halfspace_greens():
-    """Green's functions of the tread model for a 2 mm wide rib on a Zener half-space with
-    inertia (rho 1100 kg/m^3, E 25 -> 75 MPa, tau = 30 us): 0.5 mm elements, 28 x 4, 64 samples
-    at 25.6 kHz (2.5 ms). Rayleigh waves (~80 m/s) leave the 14 mm grid within 0.2 ms, so every
-    element's static sum is met to 2e-6; a single wavenumber below ~1/(c_R T) is still ringing
-    or building up at T (the loss factor at omega = c_R k is ~2 omega tau, 0.02 at k = 10)."""
-    from tyreroad.tread_model.config import GreensConfig, GridConfig, ModulusConfig, TreadConfig
-    from tyreroad.tread_model.greens import compute_greens
-
-    tread = TreadConfig(
-        thickness=0.004,
-        base="halfspace",
-        modulus=ModulusConfig(model="zener", relaxation_time=HALFSPACE_TAU),
-    )
-    ds = compute_greens(
-        tread,
-        GridConfig(element_size=5e-4, elements=(28, 4)),
-        GreensConfig(sampling_frequency=FS, samples=64),
-    )
-    g = np.asarray(ds["g"].transpose("time", "offset_y", "offset_x").values, float)
-    static = np.asarray(ds["g_static"].transpose("offset_y", "offset_x").values, float)
-    return g, static, TimeSampling.from_greens(ds)
+    """The rib on a Zener half-space with inertia, tau = 30 us, 64 samples (2.5 ms). Rayleigh
+    waves (~80 m/s) leave the 14 mm grid within 0.2 ms, so every element's static sum is met to
+    2e-6; a single wavenumber below ~1/(c_R T) is still ringing or building up at T (the loss
+    factor at omega = c_R k is ~2 omega tau, 0.02 at k = 10)."""
+    return rib_tread_greens("halfspace", HALFSPACE_TAU, 64)
 
 
 def _rib_steady_state(g, speed, load, radius=0.2, ny=4, a=5e-4):
@@ -573,49 +563,19 @@ def test_sampled_compliance_is_the_z_transform_of_the_sampled_step_response():
 def test_bad_rolling_input_is_refused_with_a_fix():
     g = sls_kernel(halfspace(6, 8), ng=16)
     road = np.zeros((6, 30))
+
+    def run(wheel, steps, **kw):
+        return roll(g, DT, road, A, wheel, steps, formulation="rigid", **kw)
+
     with pytest.raises(InputError, match="speed"):
-        roll(
-            g,
-            DT,
-            road,
-            A,
-            Wheel(speed=0.0, radius=0.1, start=0.01, load=5.0),
-            5,
-            formulation="rigid",
-        )
+        run(Wheel(speed=0.0, radius=0.1, start=0.01, load=5.0), 5)
     with pytest.raises(InputError, match="not both"):
-        roll(
-            g,
-            DT,
-            road,
-            A,
-            Wheel(speed=5.0, radius=0.1, start=0.01, load=5.0, approach=1e-5),
-            5,
-            formulation="rigid",
-        )
+        run(Wheel(speed=5.0, radius=0.1, start=0.01, load=5.0, approach=1e-5), 5)
     with pytest.raises(InputError, match="leaves the road strip") as err:
-        roll(
-            g,
-            DT,
-            road,
-            A,
-            Wheel(speed=50.0, radius=0.1, start=0.01, load=5.0),
-            40,
-            formulation="rigid",
-            window=10,
-        )
+        run(Wheel(speed=50.0, radius=0.1, start=0.01, load=5.0), 40, window=10)
     assert "rolling.start" in err.value.fix
     with pytest.raises(SolverError, match="window cannot carry"):
-        roll(
-            g,
-            DT,
-            road,
-            A,
-            Wheel(speed=5.0, radius=0.1, start=0.015, load=500.0),
-            5,
-            formulation="rigid",
-            window=6,
-        )
+        run(Wheel(speed=5.0, radius=0.1, start=0.015, load=500.0), 5, window=6)
     layer = zener_layer(1e-3)
     with pytest.raises(InputError, match="shear wave speed"):
         steady_rolling(layer, 100.0, 0.05, 0.05, 5e-4, (8, 8), load=1.0)

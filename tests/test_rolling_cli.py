@@ -2,43 +2,17 @@
 
 import numpy as np
 import pytest
+from rolling_cases import flat_strip_rolling, halfspace_tread
 
 from tyreroad.pipeline.cli import main
 from tyreroad.pipeline.config import parse_config
 
-CONFIG = """
-[tread]
-base = "halfspace"
-[grid]
-element_size = 1e-3
-elements = [70, 10]
-[greens]
-samples = 64
-[road.synthetic]
-recipe = "flat"
-size = [0.08, 0.012]
-resolution = 2.5e-4
-[contact]
-formulation = "rigid"
-[rolling]
-speed = 10.0
-radius = 0.3
-crown_radius = 0.1
-load = 20.0
-start = 0.02
-distance = 0.03
-frame_rate = 10000
-"""
-
-GREENS = """
-[tread]
-base = "halfspace"
-[grid]
-element_size = 1e-3
-elements = [10, 10]
-[greens]
-samples = 64
-"""
+# A wheel rolling 30 mm over a flat 70 x 10 mm strip (the paper's Zener half-space tread), and
+# the tread's greens.nc on 10 x 10 elements (tests/rolling_cases.py).
+CONFIG = flat_strip_rolling(
+    (70, 10), (0.08, 0.012), load=20.0, start=0.02, distance=0.03, frame_rate=10000, tread=True
+)
+GREENS = halfspace_tread((10, 10))
 
 
 @pytest.fixture(scope="module")

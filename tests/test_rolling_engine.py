@@ -3,70 +3,20 @@ of contact.solver.rolling.roll (engine=False): one suite runs both paths on the 
 
 import numpy as np
 import pytest
+from rolling_cases import DT, TIGHT, A
+from rolling_cases import assert_paths_agree as assert_agree
+from rolling_cases import both_paths as both
+from rolling_cases import rough_strip as case
 
-from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
+from tyreroad.contact.interface.laws import PowerLawSprings
 from tyreroad.contact.solver import rolling_engine
 from tyreroad.contact.solver.rolling import Wheel, roll
 from tyreroad.errors import SolverError
-from tyreroad.tread_model.love import element_influence
-from tyreroad.tread_model.timedomain import separable_zener_greens
 
-E, NU = 25e6, 0.48
-FS = 25600.0
-DT = 1.0 / FS
-A = 1e-3  # element size [m]
-# Solver tolerances of the agreement runs: springs Newton 1e-11 (relative, compression) and
-# load 1e-12 (relative): the two paths stop their iterations at different iterates, so they
-# agree to about these tolerances; the tests ask 1e-9, a hundred times looser.
-TIGHT = dict(tolerance=1e-11, load_tolerance=1e-12)
-AGREE = 1e-9
-
-
-def halfspace(ny: int, nx: int) -> np.ndarray:
-    """Love's static half-space element kernel [m N-1] on the offsets of an ny x nx grid."""
-    return element_influence(A * np.arange(-(nx - 1), nx), A * np.arange(-(ny - 1), ny), A, E, NU)
-
-
-def zener_kernel(static: np.ndarray, ng: int = 40, ratio: float = 3.0, tau: float = 1e-4):
-    """Standard-linear-solid tread: creep J(t) = 1/ratio + (1 - 1/ratio)(1 - e^(-t/tau)) times a
-    static kernel, g[j] dt = s((j+1) dt) - s(j dt) (causal; exact static sum)."""
-    return separable_zener_greens(static, DT, ng, ratio, tau)
-
-
-def case(formulation: str, representation: str = "table"):
-    """A rough 6 x 60 strip, kernel reach 4 columns and 40 steps: 120 steps at 8 m/s move the
-    window 37 columns (the periodic history grid of the compiled path wraps around), elements
-    enter and leave the contact all the time."""
-    rng = np.random.default_rng(4)
-    ny, nx = 6, 60
-    g = zener_kernel(halfspace(5, 5))
-    road = 4e-6 * rng.standard_normal((ny, nx))
-    law = None
-    if formulation == "springs":
-        law = SpringLaws.from_law(PowerLawSprings(3e8), ny * nx, 2e-5, 64, representation)
-    return g, road, law
-
-
-def both(g, road, wheel, steps, law, formulation, **kw):
-    compiled = roll(g, DT, road, A, wheel, steps, law, formulation, **TIGHT, **kw)
-    reference = roll(g, DT, road, A, wheel, steps, law, formulation, engine=False, **TIGHT, **kw)
-    return compiled, reference
-
-
-def assert_agree(compiled, reference):
-    """Force, approach and resistance to 1e-9 of their scales (the largest value of each series
-    in the reference), power likewise; active counts and force maps exactly / to 1e-9."""
-    for name in ("total_force", "approach", "resistance_force", "input_power", "spring_work"):
-        x, y = getattr(compiled, name), getattr(reference, name)
-        scale = max(float(np.max(np.abs(y))), 1e-300)
-        assert np.max(np.abs(x - y)) <= AGREE * scale, name
-    np.testing.assert_array_equal(compiled.active_elements, reference.active_elements)
-    np.testing.assert_array_equal(compiled.wheel_position, reference.wheel_position)
-    assert compiled.frame_force.shape == reference.frame_force.shape
-    fscale = float(np.max(reference.frame_force, initial=0.0))
-    np.testing.assert_allclose(compiled.frame_force, reference.frame_force, atol=AGREE * fscale)
-    np.testing.assert_array_equal(compiled.frame_offset, reference.frame_offset)
-    assert compiled.last_first_column == reference.last_first_column
+# The cases (a rough 6 x 60 strip, kernel reach 4 columns and 40 steps: 120 steps at 8 m/s move
+# the window 37 columns, so the periodic history grid of the compiled path wraps around), the
+# two runs and their agreement check (1e-9 of each series' scale) are in tests/rolling_cases.py,
+# shared with the footprint loop's tests.
 
 
 @pytest.mark.parametrize(

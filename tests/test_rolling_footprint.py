@@ -7,25 +7,13 @@ entering and leaving the contact and window moves every few steps."""
 
 import numpy as np
 import pytest
+from rolling_cases import DT, TIGHT, A, assert_paths_agree, both_paths, rough_strip
 
-from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
+from tyreroad.contact.interface.laws import PowerLawSprings
 from tyreroad.contact.solver import rolling_engine, rolling_footprint
 from tyreroad.contact.solver.operator import Compliance
 from tyreroad.contact.solver.rolling import Wheel, crop_kernel, roll
 from tyreroad.errors import SolverError
-from tyreroad.tread_model.love import element_influence
-from tyreroad.tread_model.timedomain import separable_zener_greens
-
-E, NU = 25e6, 0.48
-FS = 25600.0
-DT = 1.0 / FS
-A = 1e-3  # element size [m]
-# Solver tolerances of the agreement runs: springs Newton 1e-11 (relative, compression) and
-# load 1e-12 (relative): both paths converge to the unique solution of the same equations and
-# stop at different iterates, so they agree to about these tolerances; the tests ask 1e-9, a
-# hundred times looser (measured: ~1e-12).
-TIGHT = dict(tolerance=1e-11, load_tolerance=1e-12)
-AGREE = 1e-9
 
 
 @pytest.fixture
@@ -47,39 +35,20 @@ def small_limit(monkeypatch):
 
 
 def case(representation: str = "table", ng: int = 40):
-    """A rough 6 x 60 strip, kernel reach 4 columns, Zener tread (as test_rolling_engine)."""
-    rng = np.random.default_rng(4)
-    ny, nx = 6, 60
-    static = element_influence(A * np.arange(-4, 5), A * np.arange(-4, 5), A, E, NU)
-    g = separable_zener_greens(static, DT, ng, 3.0, 1e-4)
-    road = 4e-6 * rng.standard_normal((ny, nx))
-    law = SpringLaws.from_law(PowerLawSprings(3e8), ny * nx, 2e-5, 64, representation)
-    return g, road, law
+    """A rough 6 x 60 strip, kernel reach 4 columns, Zener tread, springs (as
+    test_rolling_engine: :func:`rolling_cases.rough_strip`)."""
+    return rough_strip("springs", representation, ng)
 
 
 def both(g, road, wheel, steps, law, **kw):
-    fast = roll(g, DT, road, A, wheel, steps, law, "springs", **TIGHT, **kw)
-    reference = roll(g, DT, road, A, wheel, steps, law, "springs", engine=False, **TIGHT, **kw)
-    return fast, reference
+    """The footprint path and the reference loop, springs (:func:`rolling_cases.both_paths`)."""
+    return both_paths(g, road, wheel, steps, law, "springs", **kw)
 
 
 def assert_agree(fast, reference):
-    """Force, approach, resistance, power and spring work to 1e-9 of their scales (the largest
-    value of each series in the reference); active counts, positions and frame offsets exactly,
-    force maps and the last forces to 1e-9 of the largest force."""
-    for name in ("total_force", "approach", "resistance_force", "input_power", "spring_work"):
-        x, y = getattr(fast, name), getattr(reference, name)
-        scale = max(float(np.max(np.abs(y))), 1e-300)
-        assert np.max(np.abs(x - y)) <= AGREE * scale, name
-    np.testing.assert_array_equal(fast.active_elements, reference.active_elements)
-    np.testing.assert_array_equal(fast.wheel_position, reference.wheel_position)
-    assert fast.frame_force.shape == reference.frame_force.shape
-    fscale = float(np.max(reference.frame_force, initial=0.0))
-    np.testing.assert_allclose(fast.frame_force, reference.frame_force, atol=AGREE * fscale)
-    np.testing.assert_array_equal(fast.frame_offset, reference.frame_offset)
-    lscale = float(np.max(reference.last_force))
-    np.testing.assert_allclose(fast.last_force, reference.last_force, atol=AGREE * lscale)
-    assert fast.last_first_column == reference.last_first_column
+    """:func:`rolling_cases.assert_paths_agree`, the last forces included (to 1e-9 of the
+    largest force)."""
+    assert_paths_agree(fast, reference, last_force=True)
 
 
 def test_footprint_rolling_under_load_agrees_with_the_reference(small_limit):

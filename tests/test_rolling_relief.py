@@ -6,7 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from test_rolling_engine import AGREE, DT, TIGHT, A, assert_agree, case
+from rolling_cases import AGREE, DT, TIGHT, A
+from rolling_cases import assert_paths_agree as assert_agree
+from rolling_cases import rough_strip as case
 
 from tyreroad.contact.config import RollingConfig
 from tyreroad.contact.solver.rolling import Wheel, roll, tread_relief

@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
+from rolling_cases import flat_strip_rolling
 
 from tyreroad.errors import ConfigError
 from tyreroad.pipeline.config import load_config, parse_config
@@ -18,32 +19,21 @@ SPEEDS = [10.0, 15.0, 20.0]
 
 # A rigid wheel on a flat 50 x 8 mm strip of 1 mm elements (the paper's Zener half-space tread),
 # rolling 12 mm: the contact window (28 columns) stays on the strip; seconds per case.
-CONFIG = """
-[tread]
-base = "halfspace"
-[grid]
-element_size = 1e-3
-elements = [50, 8]
-[greens]
-samples = 64
-[road.synthetic]
-recipe = "flat"
-size = [0.06, 0.012]
-resolution = 2.5e-4
-[contact]
-formulation = "rigid"
-approach_steps = 4
-[rolling]
-speed = 10.0
-radius = 0.3
-crown_radius = 0.1
-load = 20.0
-start = 0.015
-distance = 0.012
-frame_rate = 0
-[sweep]
+CONFIG = (
+    flat_strip_rolling(
+        (50, 8),
+        (0.06, 0.012),
+        load=20.0,
+        start=0.015,
+        distance=0.012,
+        frame_rate=0,
+        tread=True,
+        contact="approach_steps = 4",
+    )
+    + """[sweep]
 parameters = { "rolling.speed" = SPEEDS }
 """
+)
 
 
 def _config(tmp_path, speeds=SPEEDS):
