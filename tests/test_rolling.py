@@ -441,7 +441,7 @@ def halfspace_greens():
     """The rib on a Zener half-space with inertia, tau = 30 us, 64 samples (2.5 ms). Rayleigh
     waves (~80 m/s) leave the 14 mm grid within 0.2 ms, so every element's static sum is met to
     2e-6; a single wavenumber below ~1/(c_R T) is still ringing or building up at T (the loss
-    factor at omega = c_R k is ~2 omega tau, 0.02 at k = 10)."""
+    factor at omega = c_R k is ~2 omega tau, 0.05 at k = 10 rad/m)."""
     return rib_tread_greens("halfspace", HALFSPACE_TAU, 64)
 
 
@@ -479,28 +479,25 @@ def test_sampled_moving_frame_is_static_at_rest_on_a_halfspace_with_inertia(half
     # away, outside the greens grid, but the periodic FFT cell folded it back as a uniform
     # offset (+0.67 % on the approach before the remainder was folded into the last lag; 1.6 %
     # with the paper's tau = 6.2 us; these tolerances fail it).
-    # - at rest, sampled = continuous to 1e-5 (measured 2e-7: the table's interpolation, 1e-4 of
-    #   |H| per wavenumber, and the creep's c(T) = 1 - 2e-6);
-    # - sampled at rest against the static solve with the tread model's own g_static (Love's
-    #   rectangle + wavenumber quadrature, independent of the FFT kernel): approach 2e-4, force
-    #   map 5e-3 of its peak (the two static kernels differ by ~1e-4 of the self term: the FFT
-    #   cell's mean displacement, O((a/L)^2)); no resistance (the omega = 0 kernel is even);
-    # - the time stepping at 0.8 m/s (v dt = a/32, v 3 tau / a_c ~ 0.02) against the sampled
-    #   moving frame at that speed and the static solve: 1e-3 (measured -2.2e-4 and -2.8e-4: the
-    #   road grid, which grows with v; the old code was +6.5e-3 off), and its resistance is
-    #   small: below 1e-2 of a_c / R, the scale of a rolling resistance (measured 7.7e-3 of it,
-    #   the creep lag v 3 tau / a_c; 0.1 of it at 12.8 m/s).
+    # - at rest, against the static solve with the tread model's own g_static (Love's rectangle
+    #   on a half-space; the continuous kernel at rest is the same to 1e-15 within the greens
+    #   grid): approach and force map to 1e-5 (measured 2e-7 and 4e-7: the table's
+    #   interpolation, 1e-4 of |H| per wavenumber, and the creep's c(T) = 1 - 3e-7); no
+    #   resistance (the omega = 0 kernel is even);
+    # - the time stepping at 0.8 m/s (v dt = a/32, v 3 tau / a_c ~ 0.01) against the sampled
+    #   moving frame at that speed and the static solve: 1e-3 (measured +2.2e-4 and -2.8e-4: the
+    #   road grid, which grows with v; the old code was 6.5e-3 off), and its resistance is
+    #   small: below 1e-2 of a_c / R, the scale of a rolling resistance (measured 5.3e-3 of it,
+    #   the creep lag).
     g, g_static, sampling = halfspace_greens
     layer = TreadLayer(0.004, NU, 1100.0, "halfspace", ZenerModulus(E, 3 * E, HALFSPACE_TAU))
     a, shape, radius, load = 5e-4, (4, 40), 0.2, 24.0
     assert SampledCompliance(layer, sampling, 10.0, 1e4).unsettled > 0.5
     at_rest = dict(radius=radius, crown_radius=math.inf, element_size=a, shape=shape, load=load)
     static = steady_rolling(layer, 0.0, kernel=crop_kernel(g_static, *shape), **at_rest)
-    continuous = steady_rolling(layer, 0.0, **at_rest)
     sampled = steady_rolling(layer, 0.0, sampling=sampling, **at_rest)
-    assert sampled.approach == pytest.approx(continuous.approach, rel=1e-5)
-    assert sampled.approach == pytest.approx(static.approach, rel=2e-4)
-    assert np.max(np.abs(sampled.force - static.force)) < 5e-3 * np.max(static.force)
+    assert sampled.approach == pytest.approx(static.approach, rel=1e-5)
+    assert np.max(np.abs(sampled.force - static.force)) < 1e-5 * np.max(static.force)
     assert abs(sampled.coefficient) < 1e-12
     delta, mu = _rib_steady_state(g, 0.8, load)
     mf_delta, _ = _rib_moving_frame(layer, 0.8, sampling, load)

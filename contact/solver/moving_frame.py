@@ -236,7 +236,9 @@ class SampledCompliance:
     Raises
     ------
     InputError
-        A lossless tread (a loss factor below ``LOSSLESS`` somewhere in the band).
+        A lossless tread (a loss factor below ``LOSSLESS`` somewhere in the band), or a record
+        within which the tread's sampled creep misses its end value by more than
+        ``sampling.static_sum_tolerance`` (no greens.nc has such a record).
     """
 
     def __init__(
