@@ -7,13 +7,14 @@ entering and leaving the contact and window moves every few steps."""
 
 import numpy as np
 import pytest
-from rolling_cases import DT, TIGHT, A, assert_paths_agree, both_paths, rough_strip
+from rolling_cases import DT, NU, TIGHT, A, E, assert_paths_agree, both_paths, rough_strip
 
-from tyreroad.contact.interface.laws import PowerLawSprings
+from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
 from tyreroad.contact.solver import rolling_engine, rolling_footprint
 from tyreroad.contact.solver.operator import Compliance
 from tyreroad.contact.solver.rolling import Wheel, crop_kernel, roll
 from tyreroad.errors import SolverError
+from tyreroad.tread_model.love import element_influence
 
 
 @pytest.fixture
