@@ -594,6 +594,14 @@ def periodic_history(
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
+# Compile time: numba gives every compiled function called from another one its own LLVM module
+# with all of its callees linked in, optimised and turned into machine code again; a chain of
+# such calls recompiles the shared engine kernels once per level (the rolling loop's cold
+# compile was ~80 s of CPU). The intermediate solvers of the loop that have a single call site
+# (_shift_window, _solve_loaded, _solve_at, _tangent, _coupled_springs) are therefore inlined
+# into their caller (numba's ``inline="always"``, on numba's IR): their code is compiled once,
+# inside _roll, and no module of their own repeats the engine kernels below them (-10 % CPU of
+# the cold compile, measured side by side; same results to the bit).
 @numba.njit(cache=True)
 def _law_view(law, lo, hi):  # pragma: no cover - compiled
     """The laws of elements lo..hi-1 of the strip (column order): views, no copy."""
@@ -637,7 +645,7 @@ def _shift_array(x, s):  # pragma: no cover - compiled
         x[i] = 0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # into its one caller: see the section note
 def _shift_window(op, kept_t, state, w_prev, zeta_prev, s):  # pragma: no cover
     """Move the window by ``s`` elements (s ny: columns times rows): relabel the kept inverse
     (drop the elements that leave, keep A^-1 of the others, shift C's receiver rows and compute
@@ -730,7 +738,7 @@ def _kept_sum(op, kept_t, stiff, rigid, scratch):  # pragma: no cover - compiled
     return x.sum()
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # into its one caller: see the section note
 def _solve_at(rigid, law, op, kept_t, state, base, delta, tolerance, fresh, stats):
     # pragma: no cover - compiled
     """The step's contact at approach ``delta``: b = base + delta, then the engine's rigid or
@@ -755,7 +763,7 @@ def _solve_at(rigid, law, op, kept_t, state, base, delta, tolerance, fresh, stat
     return status
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # into its one caller: see the section note
 def _tangent(rigid, op, kept_t, state, scratch):  # pragma: no cover - compiled
     """dF/d delta of the solved step (0 without contact); NaN if the kept set cannot be
     brought to the contact set (a capacity failure)."""
@@ -767,7 +775,7 @@ def _tangent(rigid, op, kept_t, state, scratch):  # pragma: no cover - compiled
     return _kept_sum(op, kept_t, stiff, rigid, scratch)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # into its one caller: see the section note
 def _solve_loaded(rigid, mode, law, op, kept_t, state, base, guess, control, wheel_t,
                   scratch, restart, stats):  # fmt: skip  # pragma: no cover - compiled
     """The step under the loading: the approach prescribed, or the scalar Newton on delta of the
@@ -897,7 +905,7 @@ def _law_inverse(law, e, f):  # pragma: no cover - compiled
     return z0 + dz * min(max(t, 0.0), 1.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # into its one caller: see the section note
 def _coupled_springs(mode, law, op, state, base, delta, control, wheel_t, work, limit, stats):
     # pragma: no cover - compiled
     """The springs step and the load equation in one Newton (a bordered system): unknowns
