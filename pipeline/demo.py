@@ -377,6 +377,51 @@ def run_demo(
     configs = demo_configs(base)
     cache = resolve_directory(cache_dir, base.cache.directory, base.base_dir)
     results: dict[str, Any] = {}
+    warmup = None
+    if rolling and stages is stages_module.REGISTRY:
+        from tyreroad.pipeline.demo_rolling import start_kernel_warmup, wait_for_warmup
+
+        # the rolling loop compiles (cold: ~1 min of CPU) while the static stages run
+        warmup = start_kernel_warmup()
+    try:
+        results.update(_static_jobs(out, configs, cache, workers, stages, log))
+        results["rigid_config"] = configs["rigid"]
+        if validation and stages is stages_module.REGISTRY:  # the real road at its resolution
+            results.update(_validation(out, base, configs, cache, figures, log))
+        if rolling and stages is stages_module.REGISTRY:  # real greens.nc: the tread's reach
+            wait_for_warmup(warmup)
+            results["rolling"] = _rolling(out, base, results["rigid"], cache, figures, log)
+    finally:
+        if warmup is not None and warmup.poll() is None:
+            warmup.kill()
+            warmup.wait()
+    grid = configs["rigid"].grid
+    with xr.open_dataset(results["rigid"]["greens"]) as greens:  # verified by the cache
+        g_static = np.asarray(greens["g_static"].values, float)
+    k_flat = flat_block_stiffness(g_static, grid.nx, grid.ny)
+    if figures:
+        results["figures"] = _figures_once(out, results, configs, stages, log)
+    seconds = time.perf_counter() - start
+    text = report(results, k_flat, seconds)
+    write_text(out / "report.md", text)
+    summary = {
+        "seconds": round(seconds, 2),
+        "flat_contact_stiffness": k_flat,
+        "positions": {k: str(v) for k, v in positions().items()},
+        "failed": {**results["positions"]["failed"], **results["discretisation"]["failed"]},
+    }
+    if results.get("rolling") is not None:
+        summary["rolling"] = results["rolling"]["summary"]
+    write_text(out / "demo.json", json.dumps(summary, indent=1))
+    results["report"] = out / "report.md"
+    results["seconds"] = seconds
+    log(f"demo: {seconds:.1f} s; report {out / 'report.md'}")
+    return results
+
+
+def _static_jobs(out: Path, configs, cache: Path, workers: int, stages, log) -> dict:
+    """The three static jobs: positions A-D, rigid contact at A, the discretisation sweep."""
+    results: dict[str, Any] = {}
     with Workers(workers=workers) as pool:  # one cluster for both sweeps, started if needed
         log("== positions A-D (one greens.nc, four road windows)")
         results["positions"] = run_sweep(
@@ -407,32 +452,6 @@ def run_demo(
             stages=stages,
             log=log,
         )
-    results["rigid_config"] = configs["rigid"]
-    if validation and stages is stages_module.REGISTRY:  # the real road at its resolution
-        results.update(_validation(out, base, configs, cache, figures, log))
-    if rolling and stages is stages_module.REGISTRY:  # real greens.nc: the tread's reach
-        results["rolling"] = _rolling(out, base, results["rigid"], cache, figures, log)
-    grid = configs["rigid"].grid
-    with xr.open_dataset(results["rigid"]["greens"]) as greens:  # verified by the cache
-        g_static = np.asarray(greens["g_static"].values, float)
-    k_flat = flat_block_stiffness(g_static, grid.nx, grid.ny)
-    if figures:
-        results["figures"] = _figures_once(out, results, configs, stages, log)
-    seconds = time.perf_counter() - start
-    text = report(results, k_flat, seconds)
-    write_text(out / "report.md", text)
-    summary = {
-        "seconds": round(seconds, 2),
-        "flat_contact_stiffness": k_flat,
-        "positions": {k: str(v) for k, v in positions().items()},
-        "failed": {**results["positions"]["failed"], **results["discretisation"]["failed"]},
-    }
-    if results.get("rolling") is not None:
-        summary["rolling"] = results["rolling"]["summary"]
-    write_text(out / "demo.json", json.dumps(summary, indent=1))
-    results["report"] = out / "report.md"
-    results["seconds"] = seconds
-    log(f"demo: {seconds:.1f} s; report {out / 'report.md'}")
     return results
 
 

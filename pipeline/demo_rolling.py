@@ -33,6 +33,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -89,6 +92,70 @@ def rolling_config(base: Config) -> Config:
     data["rolling"] = dict(WHEEL)
     data.pop("sweep", None)
     return parse_config(data, base.base_dir)
+
+
+def start_kernel_warmup() -> subprocess.Popen | None:
+    """Compile the rolling loop's kernels into numba's on-disk cache in a background process.
+
+    In a fresh clone the compiled rolling loop (:mod:`tyreroad.contact.solver.rolling_engine`)
+    takes ~60-80 s of CPU to compile, all on the first call; the demo starts this process
+    before its static stages, so that on a free core the compilation overlaps them and the
+    rolling case then loads the kernels from the cache (:func:`wait_for_warmup`). Nothing is
+    started when the cache already holds the loop.
+
+    Returns
+    -------
+    subprocess.Popen or None
+        The process (:func:`warm_kernels`), or None.
+    """
+    from tyreroad.contact.solver import rolling_engine
+
+    with contextlib.suppress(AttributeError):  # numba's cache layout: a hint only
+        if os.path.exists(rolling_engine._roll._cache._cache_file._index_path):
+            return None
+    code = "from tyreroad.pipeline.demo_rolling import warm_kernels; warm_kernels()"
+    return subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+
+
+def wait_for_warmup(process: subprocess.Popen | None, timeout: float = 900.0) -> None:
+    """Wait for :func:`start_kernel_warmup`'s process (stopped after ``timeout`` [s]: the
+    rolling case then compiles the kernels itself, as it does when the process failed).
+
+    Parameters
+    ----------
+    process : subprocess.Popen or None
+        The warm-up process.
+    timeout : float
+        Longest wait [s].
+    """
+    if process is None:
+        return
+    try:
+        process.wait(timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+
+
+def warm_kernels() -> None:
+    """A few steps of a small compiled rolling run (springs, table laws, a prescribed approach:
+    the demo's case), which compiles the rolling loop for the argument types of every compiled
+    rolling run into numba's cache."""
+    from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
+    from tyreroad.contact.solver.rolling import Wheel, roll
+    from tyreroad.tread_model.love import element_influence
+    from tyreroad.tread_model.timedomain import separable_zener_greens
+
+    size, dt = 1e-3, 1.0 / 25600.0  # [m], [s]
+    offsets = size * np.arange(-4, 5)
+    static = element_influence(offsets, offsets, size, 25e6, 0.48)  # [m N-1]
+    g = separable_zener_greens(static, dt, 40, 3.0, 1e-4)
+    road = 4e-6 * np.random.default_rng(4).standard_normal((6, 40))  # [m]
+    law = SpringLaws.from_law(PowerLawSprings(3e8), road.size, 2e-5, 64, "table")
+    wheel = Wheel(speed=8.0, radius=0.05, crown_radius=0.02, start=0.008, approach=1e-4)
+    roll(g, dt, road, size, wheel, 4, law, "springs", window=12)
 
 
 def run_rolling_case(
