@@ -158,6 +158,7 @@ def test_demo_report_has_the_rolling_case_with_finite_numbers(tmp_path, monkeypa
     import math
     import re
 
+    from tyreroad.contact.solver import rolling_engine
     from tyreroad.ncio import write_dataset
     from tyreroad.pipeline import demo_rolling
     from tyreroad.pipeline.demo import report, run_demo
@@ -180,6 +181,15 @@ def test_demo_report_has_the_rolling_case_with_finite_numbers(tmp_path, monkeypa
     )
     s = case["summary"]
     assert all(math.isfinite(v) for v in s.values()), s
+    # the demo's background warm-up (start_kernel_warmup) is only worth its ~1 min of CPU if it
+    # compiles the very specialisation of the rolling loop that this case called: it must add
+    # no signature (a new one would be a second cold compile); with the loop in numba's cache
+    # no process starts
+    before = set(rolling_engine._roll.signatures)
+    assert before
+    demo_rolling.warm_kernels()
+    assert set(rolling_engine._roll.signatures) == before
+    assert demo_rolling.start_kernel_warmup() is None
     assert s["force_mean"] > 0 and s["force_std"] > 0.01 * s["force_mean"]
     assert 0 < s["peak_frequency"] < 0.5 * Config().greens.sampling_frequency  # below Nyquist
     assert (tmp_path / "demo" / "rolling" / "rolling.nc").exists()
