@@ -960,13 +960,16 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
         zeta[e] = base[e] + delta
     stats = np.zeros(2, np.int64)
     # the rest state carries the load itself (no wheel dynamics at rest)
-    ok, delta = _solve(law_w, conv, box, 1, min(mode, 1), base, delta, 0.0, target, force_tol,
-                       tolerance, state, stats, _REST_LIMIT, _scratch(m))  # fmt: skip
+    # np.int64 for the kernel index and the limit: literals would type as Literal[int](1) and
+    # Literal[int](400), a second specialisation of _solve (and its kernels) beside the loop's
+    ok, delta = _solve(law_w, conv, box, np.int64(1), min(mode, 1), base, delta, 0.0, target,
+                       force_tol, tolerance, state, stats, np.int64(_REST_LIMIT),
+                       _scratch(m))  # fmt: skip
     if not ok:
         return _FAILED
     if _on_edge(force, ny, np.isfinite(wheel_t[1])):
         return _EDGE
-    _product(conv, 1, force, w_prev)
+    _product(conv, np.int64(1), force, w_prev)
     zeta_prev[:] = zeta
     zeta_prev2[:] = zeta
     force_prev[:] = force
@@ -1038,13 +1041,14 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
         for e in range(m - entering, m):
             zeta[e] = base[e] + delta
         stats[:] = 0
-        ok, delta = _solve(law_w, conv, box, 0, mode, base, delta, extra, offset, force_tol,
-                           tolerance, state, stats, _NEWTON_LIMIT, scratch)  # fmt: skip
+        ok, delta = _solve(law_w, conv, box, np.int64(0), mode, base, delta, extra, offset,
+                           force_tol, tolerance, state, stats, np.int64(_NEWTON_LIMIT),
+                           scratch)  # fmt: skip
         if not ok:
             return _FAILED, n
         if _on_edge(force, ny, crowned):
             return _EDGE, n
-        _product(conv, 0, force, w_now)
+        _product(conv, np.int64(0), force, w_now)
         total = 0.0
         moment = 0.0
         power = 0.0
