@@ -755,7 +755,9 @@ def _solve_at(rigid, law, op, kept_t, state, base, delta, tolerance, fresh, stat
         if fresh:
             for e in range(m):
                 closed[e] = b[e] > 0.0
-        status, its, _ = _rigid_step(op, kept_t, state, b, 100)
+        # np.int64: a literal 100 would type as Literal[int](100), a second specialisation of
+        # the engine's _rigid_step (and its kernels) beside the engine's own int64 one
+        status, its, _ = _rigid_step(op, kept_t, state, b, np.int64(100))
     else:
         status, its, _ = _springs_step(law, op, kept_t, state, b, tolerance, 60)
     stats[0] += 1
