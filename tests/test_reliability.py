@@ -156,6 +156,12 @@ def good(tmp_path_factory) -> dict[str, Path]:
     assert main(["springs", str(cfg), "-o", str(paths["springs"])]) == 0
     argv = ["contact", str(cfg), "--greens", str(paths["greens"]), "--springs"]
     assert main([*argv, str(paths["springs"]), "-o", str(paths["contact"])]) == 0
+    # the time-stepping engine compiles here, outside the fuzz cases' SIGALRM guard: an alarm
+    # inside a cold numba compile (tens of seconds under load) leaves the dispatcher without
+    # its compiled object ("no compiled object yet") for every later call in the process
+    timed = write(folder / "timed.toml", TINY + 'method = "time"\n')
+    argv = ["contact", str(timed), "--greens", str(paths["greens"]), "--springs"]
+    assert main([*argv, str(paths["springs"]), "-o", str(folder / "timed.nc")]) == 0
     paths["config"] = cfg
     paths["roll_config"] = write(folder / "roll.toml", ROLL_BASE)
     paths["rolling"] = folder / "rolling.nc"
