@@ -207,6 +207,23 @@ def test_run_killed_while_writing(setup, tmp_path):
     _outputs_valid(setup / "out")
 
 
+def test_temporaries_of_a_killed_run_are_removed_by_the_next(setup):
+    # What a SIGKILL can leave in --out: the temporary of an atomic write (ncio.atomic_output:
+    # ".<name>.<random>.tmp") and of a placed hard link (place_file: ".<name>.<pid>.link.tmp").
+    # The next run deletes them before it does any work; hidden files of the user's stay.
+    _run(setup)
+    out = setup / "out"
+    ours = [".manifest.json.qea_icdf.tmp", ".contact.nc.4242.link.tmp", ".greens.nc.a1b2c3.tmp"]
+    theirs = [".notes", ".keep.tmp.bak"]
+    for name in ours + theirs:
+        (out / name).write_bytes(b"partial")
+    result = _run(setup)
+    assert set(_status(result).values()) == {"cached"}  # a warm rerun cleans too
+    hidden = sorted(p.name for p in out.iterdir() if p.name.startswith("."))
+    assert hidden == sorted(theirs)
+    _outputs_valid(out)
+
+
 def test_no_cache_writes_straight_to_out(setup):
     result = _run(setup, use_cache=False)
     assert _status(result) == dict.fromkeys(("greens", "springs", "contact"), "computed")

@@ -1339,18 +1339,28 @@ def _run_command(cfg: Path, out: Path, cache: Path) -> list[str]:
             "--cache-dir", str(cache), "--no-figures"]  # fmt: skip
 
 
-def _assert_consistent(out: Path, keys: dict[str, str]) -> None:
-    """Every dataset in ``out`` is readable and the current config's (manifest key); no
-    temporaries."""
+def _assert_consistent(out: Path, keys: dict[str, str], killed: bool) -> None:
+    """Every dataset in ``out`` is readable and the current config's (manifest key).
+
+    A SIGKILL between creating a temporary and renaming it leaves that temporary (no process can
+    clean up after SIGKILL); the contract (``tyreroad.pipeline.outdir``) is that it is one of
+    tyreroad's own temporaries, never read as a result, and deleted by the next run before it
+    does any work. So after a kill only such temporaries may be there, after a completed run none.
+    """
     import json
 
     from tyreroad.errors import DatasetError
     from tyreroad.ncio import open_dataset
+    from tyreroad.pipeline.outdir import _TEMPORARY
 
     if not out.exists():
         return
     hidden = [p.name for p in out.iterdir() if p.name.startswith(".")]
-    assert not hidden, f"temporaries left in --out: {hidden}"
+    if killed:
+        foreign = [name for name in hidden if not _TEMPORARY.fullmatch(name)]
+        assert not foreign, f"hidden files that are not tyreroad's temporaries: {foreign}"
+    else:
+        assert not hidden, f"temporaries left in --out by a completed run: {hidden}"
     manifest = json.loads((out / "manifest.json").read_text()) if any(out.glob("*.nc")) else {}
     for path in out.glob("*.nc"):
         try:
@@ -1384,11 +1394,11 @@ def test_run_killed_at_random_moments(tmp_path):
         time.sleep(rng.uniform(0.3, 1.7))  # import, cache lookups, stages, placing files
         proc.kill()
         proc.wait(timeout=30)
-        _assert_consistent(out, keys[name])
+        _assert_consistent(out, keys[name], killed=True)
     elapsed = time.monotonic() - start
     final = subprocess.run(_run_command(paths["A"], out, cache), capture_output=True, timeout=120)
     assert final.returncode == 0, final.stderr
-    _assert_consistent(out, keys["A"])
+    _assert_consistent(out, keys["A"], killed=False)  # it also removed any left by a kill
     fresh = subprocess.run(
         _run_command(paths["A"], tmp_path / "fresh", tmp_path / "fresh-cache"),
         capture_output=True,
