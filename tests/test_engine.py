@@ -161,7 +161,8 @@ def test_engine_results_do_not_depend_on_the_number_of_threads():
     script = _THREADS_SCRIPT.format(tests=os.path.dirname(__file__))
     for threads in ("1", "2"):
         env = dict(os.environ)
-        for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        for name in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                     "TYREROAD_ENGINE_THREADS"):  # fmt: skip
             env[name] = threads
         done = subprocess.run(
             [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
@@ -169,6 +170,59 @@ def test_engine_results_do_not_depend_on_the_number_of_threads():
         digests.append(done.stdout.strip().splitlines()[-1])
     assert digests[0] == digests[1]
     assert len(digests[0]) == len(hashlib.sha256().hexdigest())
+
+
+def test_engine_threads_give_the_same_bits_in_one_process():
+    # one and two threads (the second gathers the older blocks' delay-line terms during each
+    # block and takes half of the flush's chunks) on a run whose contact set changes, the
+    # history in chunks of 100 spectral points (the flush is split), Ng = 32 in blocks of 4
+    # (many flushes): every force, compression and summary value is the same float (the same
+    # operations in the same order; in one process the FFTW plans are the same)
+    n = 16
+    g = zener(halfspace(n))
+    z1 = rough(n, 4e-5, seed=7)
+    approach = harmonic(6e-5, 3e-5, 300.0, 240, DT)
+    outputs = []
+    for threads in (1, 2, 1):
+        eng = engine_mod.Engine(g, DT, z1, (n, n), law_of("table", n * n), block=4,
+                                history_chunk=100, threads=threads)  # fmt: skip
+        assert eng._history()[12].size > 3
+        fields = [np.zeros((240, n * n)) for _ in range(3)]
+        summary = np.zeros((240, 4))
+        assert eng.run(approach, np.ones(240, bool), *fields, summary) == 240
+        outputs.append(b"".join(a.tobytes() for a in (*fields, summary)))
+    assert np.ptp(summary[:, 1]) > 0  # the contact set changes during the run
+    assert engine_mod._WORKER  # the two-thread run used the worker
+    assert outputs[0] == outputs[1] == outputs[2]
+
+
+@pytest.mark.parametrize("parts", [1, 3])
+def test_history_gathered_early_equals_the_flush_alone(parts):
+    # the delay line's older terms gathered during a block (_history_partial, what the worker
+    # thread does) and then the flush, against the flush computing them itself: the same bits
+    # of w_old at every step (the same sums in the same order); one part (K = 1): nothing to
+    # gather, the flush starts the sum
+    rng = np.random.default_rng(5)
+    block, shape = 4, (4, 5)
+    g = rng.standard_normal((block * parts, 7, 9))
+    g = 0.5 * (g + g[:, ::-1, ::-1])
+    engines = [engine_mod.Engine(g, 1e-3, np.zeros(20), shape, None, "rigid", block=block,
+                                 history_chunk=13) for _ in range(2)]  # fmt: skip
+    hists = [e._history() for e in engines]
+    rest = rng.standard_normal(20)
+    for hist in hists:
+        engine_mod.fill_history(hist, rest)
+    w = np.empty((2, 20))
+    for step in range(6 * block):
+        if step % block == 1:
+            engine_mod._history_partial(hists[1])
+        for i, hist in enumerate(hists):
+            engine_mod._history_w(hist, w[i])
+        assert w[0].tobytes() == w[1].tobytes()
+        f = rng.standard_normal(20)
+        for hist in hists:
+            engine_mod._history_push(hist, f)
+    assert hists[1][9][4] == 0 and hists[1][9][2] == 6  # every gathered part was used
 
 
 @pytest.mark.parametrize(

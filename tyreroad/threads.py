@@ -23,6 +23,17 @@ def blas_threads() -> int:
         return 1
 
 
+def engine_threads() -> int:
+    """Threads of the compiled time-stepping engine's runs
+    (:class:`tyreroad.contact.solver.engine.Engine`): ``TYREROAD_ENGINE_THREADS`` if set, else
+    1 (results do not depend on it; see the engine's module docstring for what a second
+    thread does and when it pays)."""
+    try:
+        return max(1, int(os.environ.get("TYREROAD_ENGINE_THREADS", "1")))
+    except ValueError:
+        return 1
+
+
 def pinned(threads: int | None = None):
     """Context manager limiting the BLAS/OpenMP thread pools to ``threads`` (default
     :func:`blas_threads`); does nothing when threadpoolctl is absent (then set

@@ -51,7 +51,7 @@ from tyreroad.contact.solver.engine import _EXACT_LIMIT, ANDERSON_DEPTH, Engine
 from tyreroad.contact.solver.history import partitioned_cost
 from tyreroad.contact.solver.loading import harmonic, ramp_approaches
 from tyreroad.contact.solver.operator import Compliance
-from tyreroad.threads import pinned
+from tyreroad.threads import engine_threads, pinned
 from tyreroad.tread_model.love import element_influence
 from tyreroad.tread_model.timedomain import separable_zener_greens
 
@@ -261,45 +261,56 @@ def _problem(ny: int, nx: int, z1: np.ndarray, preload: float):
     return g, law, settings, state
 
 
-def _time_engine(g, law, settings, state, z1, shape, delta, runs: int) -> dict:
+def _time_engine(g, law, settings, state, z1, shape, delta, runs: int, threads=(None,)) -> dict:
     """Median steps/s of ``runs`` runs of the engine over ``delta`` (each from the same rest
-    state; 16 warm-up steps first), with iterations, loaded elements and memory."""
-    rates, cpu_rates, iterations, loaded = [], [], [], []
+    state; 16 warm-up steps first), with iterations, loaded elements and memory; with several
+    ``threads`` settings (:class:`Engine` ``threads``; None: its default) their runs alternate
+    and the others' medians come as ``threads_<n>_steps_per_second`` (wall) and
+    ``threads_<n>_cpu_steps_per_second`` (the CPU time of all the process's threads)."""
+    rates, cpu_rates, iterations, loaded = {}, {}, [], []
     tracemalloc.start()
     t = time.perf_counter()
     engine = Engine(g, DT, z1, shape, law, predictor=settings.predictor)
     setup = time.perf_counter() - t
     for _ in range(runs):
-        engine = None  # the last run's state goes before the next is built (peak memory)
-        engine = Engine(
-            g,
-            DT,
-            z1,
-            shape,
-            law,
-            predictor=settings.predictor,
-            initial=(state.force, state.compression),
-        )
-        m = z1.size
-        empty = [np.zeros((0, m))] * 3
-        warm = np.zeros((16, 4))
-        engine.run(delta[:16], np.zeros(16, bool), *empty, warm)
-        summary = np.zeros((delta.size - 16, 4))
-        t, cpu = time.perf_counter(), time.process_time()
-        done = engine.run(delta[16:], np.zeros(delta.size - 16, bool), *empty, summary)
-        seconds = time.perf_counter() - t
-        cpu_rates.append((delta.size - 16) / (time.process_time() - cpu))
-        if done < delta.size - 16:
-            raise RuntimeError(f"bench case failed at step {done}")
-        rates.append((delta.size - 16) / seconds)
-        iterations.append(float(summary[:, 2].mean()))
-        loaded.append(float(summary[:, 1].mean()))
+        for count in threads:
+            engine = None  # the last run's state goes before the next is built (peak memory)
+            engine = Engine(
+                g,
+                DT,
+                z1,
+                shape,
+                law,
+                predictor=settings.predictor,
+                initial=(state.force, state.compression),
+                threads=count,
+            )
+            m = z1.size
+            empty = [np.zeros((0, m))] * 3
+            warm = np.zeros((16, 4))
+            engine.run(delta[:16], np.zeros(16, bool), *empty, warm)
+            summary = np.zeros((delta.size - 16, 4))
+            t, cpu = time.perf_counter(), time.process_time()
+            done = engine.run(delta[16:], np.zeros(delta.size - 16, bool), *empty, summary)
+            seconds = time.perf_counter() - t
+            cpu_rates.setdefault(count, []).append((delta.size - 16) / (time.process_time() - cpu))
+            if done < delta.size - 16:
+                raise RuntimeError(f"bench case failed at step {done}")
+            rates.setdefault(count, []).append((delta.size - 16) / seconds)
+            if count == threads[0]:
+                iterations.append(float(summary[:, 2].mean()))
+                loaded.append(float(summary[:, 1].mean()))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
+    first = threads[0]
+    others = {}
+    for count in threads[1:]:
+        others[f"threads_{count}_steps_per_second"] = float(np.median(rates[count]))
+        others[f"threads_{count}_cpu_steps_per_second"] = float(np.median(cpu_rates[count]))
     return {
-        "steps_per_second": float(np.median(rates)),
-        "steps_per_second_runs": rates,
-        "cpu_steps_per_second": float(np.median(cpu_rates)),
+        "steps_per_second": float(np.median(rates[first])),
+        "steps_per_second_runs": rates[first],
+        "cpu_steps_per_second": float(np.median(cpu_rates[first])),
         "iterations": float(np.median(iterations)),
         "loaded": float(np.median(loaded)),
         "setup_seconds": setup,
@@ -307,6 +318,8 @@ def _time_engine(g, law, settings, state, z1, shape, delta, runs: int) -> dict:
         "block": engine.block,
         "refreshes": engine.refreshes,
         "working_set": engine.ws_size if engine.working_set else None,
+        "threads": engine_threads() if first is None else first,
+        "others": others,
     }
 
 
@@ -326,19 +339,21 @@ def _time_reference(g, law, settings, z1, shape, preload, delta, runs: int) -> t
     return float(np.median(rates)), float(np.median(cpu_rates))
 
 
-def _case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs=5, reference_runs=3):
+def _case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs=5, reference_runs=3,
+          threads=(None,)):  # fmt: skip
     # one BLAS thread: the engine runs on one core, and the reference's BLAS products wait
     # for their threads on a shared machine (~20x slower under load, tyreroad.threads)
     with pinned(1):
         return _run_case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs,
-                         reference_runs)  # fmt: skip
+                         reference_runs, threads)  # fmt: skip
 
 
-def _run_case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs, reference_runs):
+def _run_case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs, reference_runs,
+              threads):  # fmt: skip
     shape = (ny, nx)
     g, law, settings, state = _problem(ny, nx, z1, preload)
     delta = harmonic(preload, amplitude, 500.0, steps + 16, DT)
-    fast = _time_engine(g, law, settings, state, z1, shape, delta, runs)
+    fast = _time_engine(g, law, settings, state, z1, shape, delta, runs, threads)
     reference, reference_cpu = _time_reference(
         g, law, settings, z1, shape, preload, delta[: reference_steps + 4], reference_runs
     )
@@ -384,6 +399,8 @@ def _run_case(ny, nx, z1, preload, amplitude, steps, reference_steps, runs, refe
         "history_partition": fast["block"],
         "working_set_elements": fast["working_set"] or ny * nx,
         "steps": steps,
+        "threads": fast["threads"],
+        **fast["others"],
     }
 
 
@@ -425,16 +442,19 @@ _SMOKE_STEPS = {"steps": 32, "reference_steps": 8, "runs": 1, "reference_runs": 
 
 
 def time_footprint(steps: int = 256) -> dict:
-    """150 x 100 rough window in partial contact (footprint scale).
+    """150 x 100 rough window in partial contact (footprint scale), with the engine's default
+    threads and, alternated with it, the other of 1 and 2 (``threads_<n>_steps_per_second``:
+    a second thread gathers the delay line and shares the flush, a gain in wall time only
+    when a core is free).
 
     Parameters
     ----------
     steps : int
         Timed steps per run.
     """
-    return _case(
-        100, 150, _rough(100, 150, seed=3), 6e-5, 5e-6, steps, 16, runs=3, reference_runs=1
-    )
+    first = engine_threads()
+    return _case(100, 150, _rough(100, 150, seed=3), 6e-5, 5e-6, steps, 16, runs=3,
+                 reference_runs=1, threads=(first, 2 if first == 1 else 1))  # fmt: skip
 
 
 CASES: list[BenchCase] = [

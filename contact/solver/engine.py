@@ -190,6 +190,7 @@ twin of a readable function of the reference path named in its docstring.
 
 from __future__ import annotations
 
+import concurrent.futures
 import ctypes
 import ctypes.util
 import glob
@@ -205,8 +206,11 @@ import scipy.fft
 from tyreroad.contact.interface.laws import SpringLaws, evaluate_all
 from tyreroad.contact.solver._kernels import _converged
 from tyreroad.contact.solver.history import check_kernel, default_partition
+from tyreroad.threads import engine_threads
 
 _EPS = float(np.finfo(float).eps)
+# fastmath without reassociation: vectorised, contracted, but every sum in its written order
+_NO_REASSOC = {"nnan", "ninf", "nsz", "arcp", "contract", "afn"}
 STATUS_CONVERGED, STATUS_FAILED = 0, 1
 
 
@@ -262,6 +266,11 @@ class Engine:
     history_chunk : int or None
         Spectral points per chunk of the history (default :func:`history_chunk`; the chunks
         are independent, see the module docstring's Threads).
+    threads : int or None
+        Threads of a run (default :func:`tyreroad.threads.engine_threads`): with 2 or more,
+        the older blocks' part of each block's far history (:func:`_history_partial`) is
+        gathered on a second thread during the block's steps. The results do not depend on
+        it (the same operations in the same order).
     """
 
     def __init__(
@@ -280,6 +289,7 @@ class Engine:
         dense_limit: int = 4096,
         working_set: bool | None = None,
         history_chunk: int | None = None,
+        threads: int | None = None,
     ):
         g = np.asarray(g, dtype=float)
         ng, ny, nx = check_kernel(g, shape)
@@ -354,7 +364,8 @@ class Engine:
         )  # fmt: skip
         del kernel_hat
         self.plans = self._hist[7]
-        self.counters = self._hist[9]  # steps, forces in the running block, block index
+        self.counters = self._hist[9]  # steps, forces in the running block, block index, ...
+        self.threads = engine_threads() if threads is None else max(1, int(threads))
 
         # kept inverse on the contact set (of the working set's problem when there is one)
         self.dense_limit = int(dense_limit)
@@ -520,7 +531,6 @@ class Engine:
 
     def _run_chunk(self, approach, record, force_out, compression_out, stiffness_out, summary,
                    start, stop) -> int:  # fmt: skip
-        rec_row = int(np.count_nonzero(record[:start]))
         self.kstate[4] = 0
         if self.working_set:
             ws = (True, self.ws_index, self.ws_member, self.ws_state, self._ws_law,
@@ -528,32 +538,52 @@ class Engine:
         else:
             ws = (False, self.ws_index, self.ws_member, self.ws_state, self._law,
                   self._operator(), self._state())  # fmt: skip
-        return int(
-            _run(
-                start,
-                stop,
-                np.ascontiguousarray(approach, float),
-                np.ascontiguousarray(record, np.bool_),
-                rec_row,
-                summary,
-                force_out,
-                compression_out,
-                stiffness_out,
-                self.formulation == "rigid",
-                self._law,
-                self.z1,
-                self.top,
-                self.tolerance,
-                self.max_iterations,
-                self._history(),
-                self._operator(),
-                self._kept(),
-                self._state(),
-                self._predictor(),
-                ws,
-                self.accel,
-            )
-        )
+        approach = np.ascontiguousarray(approach, float)
+        record = np.ascontiguousarray(record, np.bool_)
+
+        def run(begin: int, threaded: bool) -> int:
+            rec_row = int(np.count_nonzero(record[:begin]))
+            return int(
+                _run(begin, stop, approach, record, rec_row, summary, force_out,
+                     compression_out, stiffness_out, self.formulation == "rigid", self._law,
+                     self.z1, self.top, self.tolerance, self.max_iterations, self._history(),
+                     self._operator(), self._kept(), self._state(), self._predictor(), ws,
+                     self.accel, threaded)
+            )  # fmt: skip
+
+        if self.threads < 2:
+            return run(start, False)
+        # the compiled loop returns at every full block: the older blocks' part of the next
+        # far history was gathered meanwhile on the worker thread; then the flush adds the
+        # block's own term (the same operations as one thread, in the same order)
+        hist, counters = self._hist, self.counters
+        length = hist[3].shape[1] // 2
+        gathering = None
+        try:
+            while True:
+                if gathering is None and counters[4] == 0:
+                    gathering = _worker().submit(_history_partial, hist)
+                done = run(start, True)
+                if counters[1] != length:
+                    return done  # the run's end, or a failed step
+                if gathering is not None:
+                    gathering.result()
+                    gathering = None
+                # the flush's chunks (FFTs and the block's own term) shared by the threads
+                half = (hist[12].size - 1) // 2
+                if half and _SPLIT_FLUSH:
+                    other = _worker().submit(_flush_chunks, hist, half, hist[12].size - 1)
+                    _flush_chunks(hist, 0, half)
+                    other.result()
+                else:
+                    _flush_chunks(hist, 0, hist[12].size - 1)
+                _flush_done(hist)
+                if done >= stop:
+                    return done
+                start = done
+        finally:
+            if gathering is not None:  # its part stays valid (the flag is set) for later
+                gathering.result()
 
     def grow(self) -> bool:
         """Double the kept inverse's capacity (up to ``dense_limit``) if the last failed step
@@ -735,6 +765,17 @@ class _Plans:
         return self._keep(plan)
 
 
+_WORKER: list = []
+_SPLIT_FLUSH = True
+
+
+def _worker() -> concurrent.futures.ThreadPoolExecutor:
+    """The process's worker thread of the engines' runs with threads (made at first use)."""
+    if not _WORKER:
+        _WORKER.append(concurrent.futures.ThreadPoolExecutor(1, "tyreroad-engine"))
+    return _WORKER[0]
+
+
 def _destroy(plans: list[int]) -> None:
     for plan in plans:
         _FFTW.fftw_destroy_plan(plan)
@@ -851,14 +892,20 @@ def build_history(
     parts, _, points = q.shape
     length2 = 2 * int(block)
     fdl = pyfftw.zeros_aligned((parts + 1, length2, points), dtype="complex128")
-    work = pyfftw.zeros_aligned((length2, points), dtype="complex128")
+    # two far buffers: the running block reads one while the next block's far part gathers
+    # in the other (:func:`_history_partial`, possibly on another thread)
+    work = pyfftw.zeros_aligned((2, length2, points), dtype="complex128")
     size = history_chunk(points) if chunk is None else max(1, int(chunk))
     chunks = np.append(np.arange(0, points, size), points).astype(np.int64)
     bounds = list(zip(chunks[:-1], chunks[1:], strict=True))
-    handles = [r2c, c2r] + [plans.many_1d(work, +1, lo, hi) for lo, hi in bounds]
+    handles = [r2c, c2r]
+    for buffer in range(2):
+        handles += [plans.many_1d(work[buffer], +1, lo, hi) for lo, hi in bounds]
     for slot in range(parts + 1):
         handles += [plans.many_1d(fdl[slot], -1, lo, hi) for lo, hi in bounds]
-    counters = np.zeros(3, dtype=np.int64)  # steps, forces in the running block, block index
+    # steps, forces in the running block, block index, far buffer of the running block,
+    # the other buffer already holds the older blocks' part of the next far part (1) or not
+    counters = np.zeros(5, dtype=np.int64)
     spec_flat = spec.reshape(points)
     hist = (near_real, near, q, fdl, work, real, spec_flat, np.array(handles, dtype=np.uint64),
             _EXECUTE, counters, int(ny), int(nx), chunks)  # fmt: skip
@@ -936,7 +983,7 @@ def _partitioned_history_w(hist, out):  # pragma: no cover - compiled
     length = fdl.shape[1] // 2
     count = counters[1]
     raw = fdl[_slot(counters[2], fdl.shape[0])]  # rows 0..count-1: this block's spectra
-    far = work[length + count]
+    far = work[counters[3], length + count]
     for c in range(chunks.size - 1):
         _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
     execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
@@ -951,32 +998,37 @@ def _slot(block, slots):  # pragma: no cover - compiled
     return ((block % slots) + slots) % slots
 
 
-@numba.njit(cache=True, fastmath=True)
-def _delay_bin(acc, fdl, q, n, block, lo, hi):  # pragma: no cover - compiled
-    """``acc = sum_{m=1..K} A_{block+1-m}[n] Q_m[n]`` at the points lo..hi-1 (every bin of a
-    complex Q; bins 0 and L of a Hermitian one, the others go in pairs, :func:`_delay_pair`)."""
+@numba.njit(cache=True, fastmath=_NO_REASSOC)
+def _delay_bin(acc, fdl, q, n, block, lo, hi, first, last, init):  # pragma: no cover
+    """``acc (+)= sum_{m=last..first} A_{block+1-m}[n] Q_m[n]`` at the points lo..hi-1 (from
+    zero if ``init``; every bin of a complex Q, bins 0 and L of a Hermitian one, the others go
+    in pairs, :func:`_delay_pair`). The terms are added from the oldest block (m = last) to
+    the newest, in that order whoever calls (no reassociation): the same bits whether the
+    older terms were gathered during the block (:func:`_history_partial`) or at the flush."""
     slots = fdl.shape[0]
     out = acc[lo:hi]
-    for p in range(out.size):
-        out[p] = 0.0
-    for m in range(1, q.shape[0] + 1):
+    if init:
+        for p in range(out.size):
+            out[p] = 0.0
+    for m in range(last, first - 1, -1):
         a = fdl[_slot(block + 1 - m, slots), n, lo:hi]
         qq = q[m - 1, n, lo:hi]
         for p in range(out.size):
             out[p] += a[p] * qq[p]
 
 
-@numba.njit(cache=True, fastmath=True)
-def _delay_pair(acc, mirror, fdl, q, n, block, lo, hi):  # pragma: no cover - compiled
+@numba.njit(cache=True, fastmath=_NO_REASSOC)
+def _delay_pair(acc, mirror, fdl, q, n, block, lo, hi, first, last, init):  # pragma: no cover
     """:func:`_delay_bin` for the bins n and 2L - n of a Hermitian Q at once: each
     ``Q_m[n]`` read once for both (the same products and sums as two calls)."""
     slots, length2, _ = fdl.shape
     out = acc[lo:hi]
     out_m = mirror[lo:hi]
-    for p in range(out.size):
-        out[p] = 0.0
-        out_m[p] = 0.0
-    for m in range(1, q.shape[0] + 1):
+    if init:
+        for p in range(out.size):
+            out[p] = 0.0
+            out_m[p] = 0.0
+    for m in range(last, first - 1, -1):
         slot = _slot(block + 1 - m, slots)
         a = fdl[slot, n, lo:hi]
         a_m = fdl[slot, length2 - n, lo:hi]
@@ -987,47 +1039,93 @@ def _delay_pair(acc, mirror, fdl, q, n, block, lo, hi):  # pragma: no cover - co
 
 
 @numba.njit(cache=True)
-def _flush_chunk(hist, c):  # pragma: no cover - compiled
+def _delay_line(hist, c, first, last, init):  # pragma: no cover - compiled
+    """The delay-line terms m = last..first of the next block's far part (into the far
+    buffer the running block does not read; from zero if ``init``) at the points of chunk c."""
+    _, _, q, fdl, work, _, _, _, _, counters, _, _, chunks = hist
+    length2 = fdl.shape[1]
+    length = length2 // 2
+    lo, hi = chunks[c], chunks[c + 1]
+    block = counters[2]
+    out = work[1 - counters[3]]
+    hermitian = q.shape[1] != length2  # real kernel spectra: bins 0..L of Q kept
+    for n in range(q.shape[1]):
+        if hermitian and 0 < n < length:  # bin 2L - n: one read of Q_m[n], conjugated
+            _delay_pair(out[n], out[length2 - n], fdl, q, n, block, lo, hi, first, last, init)
+        else:
+            _delay_bin(out[n], fdl, q, n, block, lo, hi, first, last, init)
+
+
+@numba.njit(cache=True, nogil=True)
+def _history_partial(hist):  # pragma: no cover - compiled
+    """The older blocks' part of the next block's far part, ``sum_{m=2..K} A_{b+1-m} Q_m``
+    (b the running block), into the other far buffer: 7/8 of the delay line for K = 8, which
+    depends only on finished blocks and can run during the block's steps (on a second thread,
+    :class:`Engine` ``threads``: it reads finished delay-line slots and writes a buffer that
+    the running block does not touch). :func:`_history_flush` then adds the running block's
+    own term ``A_b Q_1``; without it the flush computes this part itself, in the same order."""
+    _, _, q, _, _, _, _, _, _, counters, _, _, chunks = hist
+    if q.shape[0] >= 2:  # (one part: nothing to gather, the flush starts the sum)
+        for c in range(chunks.size - 1):
+            _delay_line(hist, c, 2, q.shape[0], True)
+        counters[4] = 1
+
+
+@numba.njit(cache=True)
+def _flush_chunk(hist, c, gathered):  # pragma: no cover - compiled
     """The flush of :func:`_history_flush` at the points of chunk c: the running block's time
-    FFT (A_block), the delay line into ``work``, the inverse time FFT."""
+    FFT (A_block), the delay line into the other far buffer (its older terms unless
+    ``gathered`` by :func:`_history_partial`), the inverse time FFT."""
     _, _, q, fdl, work, _, _, plans, execute, counters, _, _, chunks = hist
     slots, length2, _ = fdl.shape
     length = length2 // 2
     nchunks = chunks.size - 1
     lo, hi = chunks[c], chunks[c + 1]
-    block = counters[2]
-    slot = _slot(block, slots)
+    slot = _slot(counters[2], slots)
     raw = fdl[slot]
     for t in range(length, length2):
         raw[t, lo:hi] = 0.0
-    execute(plans[2 + nchunks + slot * nchunks + c])  # forward time FFT in place: A_block
-    hermitian = q.shape[1] != length2  # real kernel spectra: bins 0..L of Q kept
-    for n in range(q.shape[1]):
-        if hermitian and 0 < n < length:  # bin 2L - n: one read of Q_m[n], conjugated
-            _delay_pair(work[n], work[length2 - n], fdl, q, n, block, lo, hi)
-        else:
-            _delay_bin(work[n], fdl, q, n, block, lo, hi)
-    execute(plans[2 + c])  # inverse time FFT in place (1/2L folded into Q)
+    execute(plans[2 + 2 * nchunks + slot * nchunks + c])  # forward time FFT in place: A_block
+    if gathered:  # the older terms are there: add the running block's
+        _delay_line(hist, c, 1, 1, False)
+    else:
+        _delay_line(hist, c, 1, q.shape[0], True)
+    execute(plans[2 + (1 - counters[3]) * nchunks + c])  # inverse time FFT (1/2L in Q)
+
+
+@numba.njit(cache=True, nogil=True)
+def _flush_chunks(hist, lo, hi):  # pragma: no cover - compiled
+    """:func:`_flush_chunk` of the chunks lo..hi-1 (independent: two threads may take two
+    ranges at once, :meth:`Engine._run_chunk`); :func:`_flush_done` follows."""
+    gathered = hist[9][4] == 1
+    for c in range(lo, hi):
+        _flush_chunk(hist, c, gathered)
 
 
 @numba.njit(cache=True)
 def _history_flush(hist):  # pragma: no cover - compiled
     """The running block is complete: its time FFT into the delay line, then the far part of
-    the next block ``IFFT(sum_m A_{b+1-m} Q_m)`` into ``work`` (rows L..2L-1 are used), chunk
-    by chunk of spectral points."""
-    counters, chunks = hist[9], hist[12]
-    for c in range(chunks.size - 1):  # independent: a prange would split them over cores
-        _flush_chunk(hist, c)
-    counters[1] = 0
-    counters[2] += 1
+    the next block ``IFFT(sum_m A_{b+1-m} Q_m)`` into the other far buffer (rows L..2L-1 are
+    used), chunk by chunk of spectral points; that buffer becomes the running one."""
+    _flush_chunks(hist, 0, hist[12].size - 1)
+    _flush_done(hist)
 
 
 @numba.njit(cache=True)
-def _partitioned_history_push(hist, force):  # pragma: no cover - compiled
-    """Record the solved forces [N] (M,) of the step just finished; a finished block goes into
-    the delay line (:meth:`~tyreroad.contact.solver.history.PartitionedHistory.push`)."""
+def _flush_done(hist):  # pragma: no cover - compiled
+    """After the flush of every chunk: the next block runs, on the other far buffer."""
+    counters = hist[9]
+    counters[1] = 0
+    counters[2] += 1
+    counters[3] = 1 - counters[3]
+    counters[4] = 0
+
+
+@numba.njit(cache=True)
+def _history_record(hist, force):  # pragma: no cover - compiled
+    """Record the solved forces [N] (M,) of the step just finished into the running block
+    (their spatial spectrum); the flush of a full block is left to the caller."""
     _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx, _ = hist
-    length = fdl.shape[1] // 2
     real[:, :] = 0.0
     for iy in range(ny):
         for ix in range(nx):
@@ -1039,7 +1137,14 @@ def _partitioned_history_push(hist, force):  # pragma: no cover - compiled
         row[p] = spec[p]
     counters[1] = count + 1
     counters[0] += 1
-    if count + 1 == length:
+
+
+@numba.njit(cache=True)
+def _partitioned_history_push(hist, force):  # pragma: no cover - compiled
+    """Record the solved forces [N] (M,) of the step just finished; a finished block goes into
+    the delay line (:meth:`~tyreroad.contact.solver.history.PartitionedHistory.push`)."""
+    _history_record(hist, force)
+    if hist[9][1] == hist[3].shape[1] // 2:
         _history_flush(hist)
 
 
@@ -1074,6 +1179,8 @@ def _history_fill(hist, force):  # pragma: no cover - compiled
     work[:] = 0.0
     counters[0] = 0
     counters[2] = -parts
+    counters[3] = 0
+    counters[4] = 0
     for _ in range(parts):
         raw = fdl[_slot(counters[2], slots)]
         for t in range(length):
@@ -2025,7 +2132,7 @@ def _working_set_step(
     return status, its, res
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _run(
     start,
     stop,
@@ -2049,10 +2156,14 @@ def _run(
     pred,
     ws,
     accel,
+    defer_flush=False,
 ):  # pragma: no cover - compiled
     """The time loop: for each step history, free compression b, predictor, solve, record,
     push. Returns the index of the first failed step (or len(approach)); with a working set
-    (``ws``), also the step whose candidates left it (``ws_state[0]`` set)."""
+    (``ws``), also the step whose candidates left it (``ws_state[0]`` set); with
+    ``defer_flush``, also the step after one that filled a block (its flush is the caller's:
+    :meth:`Engine._run_chunk` with threads). Runs without the GIL (the worker thread gathers
+    delay-line terms meanwhile)."""
     force, zeta, stiff, closed, interval, b = state
     recent, weights, pstate, adaptive = pred
     ws_on, ws_index, ws_member, ws_state, law_s, op_s, state_s = ws
@@ -2109,9 +2220,14 @@ def _run(
                 compression_out[rec_row] = zeta
                 stiffness_out[rec_row] = stiff
             rec_row += 1
-        _history_push(hist, force)
         if ws_on:
             _predictor_push_at(pred, zeta, ws_index)
         else:
             _predictor_push(recent, weights, pstate, adaptive, zeta)
+        if defer_flush:
+            _history_record(hist, force)
+            if hist[9][1] == hist[3].shape[1] // 2:
+                return n + 1
+        else:
+            _history_push(hist, force)
     return stop
