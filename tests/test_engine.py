@@ -332,6 +332,18 @@ def test_working_set_equals_the_whole_grid():
     assert eng.ws_state[1] >= 1 and 0 < eng.ws_size < n * n
     for whole, part in zip(fields[0][:2], fields[1][:2], strict=True):
         assert np.allclose(part, whole, rtol=0, atol=1e-9 * np.abs(whole).max())
+    # recording every 7th step only: outside the working set the compressions are then
+    # computed on those steps and the last (G1 >= 0 here); they must be the whole grid's
+    record = np.arange(steps) % 7 == 3
+    sparse = engine_mod.Engine(g, DT, z1, (n, n), law, initial=(state.force, state.compression),
+                               working_set=True)  # fmt: skip
+    assert sparse.g1_nonnegative
+    out = [np.zeros((int(record.sum()), n * n)) for _ in range(3)]
+    assert sparse.run(delta, record, *out, np.zeros((steps, 4))) == steps
+    for whole, part in zip(fields[0][:2], out[:2], strict=True):
+        assert np.allclose(part, whole[record], rtol=0, atol=1e-9 * np.abs(whole).max())
+    last = fields[0][1][-1]
+    assert np.allclose(sparse.compression, last, rtol=0, atol=1e-9 * np.abs(last).max())
     touching = fields[0][0] > 0
     assert np.any(touching[1:] & ~touching[:-1]) and np.any(~touching[1:] & touching[:-1])
 

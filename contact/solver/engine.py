@@ -315,6 +315,8 @@ class Engine:
         flipped = self.g1_kernel[::-1, ::-1]
         asym = np.max(np.abs(self.g1_kernel - flipped))
         self.symmetric = bool(asym <= 1e-13 * np.max(np.abs(self.g1_kernel)))
+        # no element outside a working set can touch (its compressions are then output only)
+        self.g1_nonnegative = bool(np.min(self.g1_kernel) >= 0.0)
         if m <= 1024:
             dy = self.iy[None, :] - self.iy[:, None] + ny - 1
             dx = self.ix[None, :] - self.ix[:, None] + nx - 1
@@ -548,7 +550,7 @@ class Engine:
                      compression_out, stiffness_out, self.formulation == "rigid", self._law,
                      self.z1, self.top, self.tolerance, self.max_iterations, self._history(),
                      self._operator(), self._kept(), self._state(), self._predictor(), ws,
-                     self.accel, threaded)
+                     self.accel, threaded, self.working_set and self.g1_nonnegative)
             )  # fmt: skip
 
         if self.threads < 2:
@@ -770,10 +772,11 @@ _SPLIT_FLUSH = True
 
 
 def _worker() -> concurrent.futures.ThreadPoolExecutor:
-    """The process's worker thread of the engines' runs with threads (made at first use)."""
-    if not _WORKER:
-        _WORKER.append(concurrent.futures.ThreadPoolExecutor(1, "tyreroad-engine"))
-    return _WORKER[0]
+    """The process's worker thread of the engines' runs with threads (made at first use, and
+    again in a forked child, which inherits the pool but not its thread)."""
+    if not _WORKER or _WORKER[0][0] != os.getpid():
+        _WORKER[:] = [(os.getpid(), concurrent.futures.ThreadPoolExecutor(1, "tyreroad-engine"))]
+    return _WORKER[0][1]
 
 
 def _destroy(plans: list[int]) -> None:
@@ -2094,12 +2097,15 @@ def _working_set_step(
     max_iterations,
     gf,
     accel,
+    outside=True,
 ):  # pragma: no cover - compiled
     """The springs step on the working set S (``index``): every element with b > 0 must be in
     S (an element outside it cannot be compressed when G1 >= 0; checked after the solve all
-    the same); the step of :func:`_springs_step` on S with the dense block ``G1_SS``, then the
-    compressions outside S exactly, ``zeta = b - G1 F`` (one product on the whole grid).
-    Sets ``ws_state[0]`` and fails if an element outside S would be in contact."""
+    the same); the step of :func:`_springs_step` on S with the dense block ``G1_SS``, then,
+    if ``outside``, the compressions outside S exactly, ``zeta = b - G1 F`` (one product on
+    the whole grid). Sets ``ws_state[0]`` and fails if an element outside S would be in
+    contact. Without ``outside`` (G1 >= 0: ``zeta <= b <= 0`` there, only an output) the
+    compressions outside S keep their last computed values."""
     force, zeta, stiff, closed, interval, b = state
     force_s, zeta_s, stiff_s, closed_s, interval_s, b_s = state_s
     m = b.size
@@ -2119,6 +2125,10 @@ def _working_set_step(
     for q in range(index.size):
         force[index[q]] = force_s[q]
         stiff[index[q]] = stiff_s[q]
+    if not outside:
+        for q in range(index.size):
+            zeta[index[q]] = zeta_s[q]
+        return status, its, res
     _apply(op, force, gf)
     for e in range(m):
         if not member[e]:
@@ -2157,12 +2167,15 @@ def _run(
     ws,
     accel,
     defer_flush=False,
+    lazy_outside=False,
 ):  # pragma: no cover - compiled
     """The time loop: for each step history, free compression b, predictor, solve, record,
     push. Returns the index of the first failed step (or len(approach)); with a working set
     (``ws``), also the step whose candidates left it (``ws_state[0]`` set); with
     ``defer_flush``, also the step after one that filled a block (its flush is the caller's:
-    :meth:`Engine._run_chunk` with threads). Runs without the GIL (the worker thread gathers
+    :meth:`Engine._run_chunk` with threads). With ``lazy_outside`` (a working set and G1 >= 0)
+    the compressions outside the working set are computed only on recorded steps and the last
+    step (:func:`_working_set_step`). Runs without the GIL (the worker thread gathers
     delay-line terms meanwhile)."""
     force, zeta, stiff, closed, interval, b = state
     recent, weights, pstate, adaptive = pred
@@ -2196,6 +2209,7 @@ def _run(
                 max_iterations,
                 gf,
                 accel,
+                not lazy_outside or record[n] or n == stop - 1,
             )
         else:
             _predict(recent, weights, pstate, adaptive, b, zeta)
