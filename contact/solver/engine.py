@@ -23,7 +23,12 @@ History (eqs. 14, 29)
     :class:`~tyreroad.contact.solver.history.PartitionedHistory`). Per step and spectral point
     this costs ~(L - 1) / 2 direct multiply-adds, 2K delay-line multiply-adds and two FFTs of
     2L points over L steps: it grows with Ng only through K, and the far ring holds L steps,
-    not Ng + L (:func:`~tyreroad.contact.solver.history.partitioned_cost`). A symmetric kernel
+    not Ng + L (:func:`~tyreroad.contact.solver.history.partitioned_cost`). The far part of
+    the next block gathers in a second far buffer (the running block reads the first): its
+    older terms ``sum_{m>=2}`` (7/8 of the delay line for K = 8) depend on finished blocks
+    only and may be summed during the block (:func:`_history_partial`, on a second thread,
+    see Threads); the flush then adds the finished block's own term; the terms are added from
+    the oldest block to the newest in either case (the same bits). A symmetric kernel
     (real spectra) keeps half of Q (Hermitian in time) and real direct-part spectra. The
     transforms are FFTW plans (the library pyfftw ships), made once and executed from compiled
     code through ctypes. Everything stays float64 (the 1e-9 agreement with the reference).
@@ -73,8 +78,12 @@ Working set (springs, grids of more than 4096 elements by default)
     -b_max / 2``, those in contact): dense ``G1_SS`` (|S| ~ 100-300 at the footprint against
     M = 15,000), the laws of S, a kept inverse over S. After the solve one product on the
     whole grid gives ``zeta = b - G1 F`` outside S exactly; if any of them (or any ``b > 0``
-    outside S) would touch, S is rebuilt in Python and the step solved again. The kept inverse
-    of the whole grid (n x M, 61 MB at the footprint) is then never made.
+    outside S) would touch, S is rebuilt in Python and the step solved again. With G1 >= 0
+    (checked once: the half-space kernels) none can touch (``zeta <= b <= 0`` there), so
+    that product, an output only, runs on recorded steps and the last step of a run (0.6 ms
+    of a ~3.3 ms footprint step); in between the compressions outside S keep their last
+    values (the predictor reads S only). The kept inverse of the whole grid (n x M, 61 MB at
+    the footprint) is then never made.
 
 Rigid step
     Primal-dual active set (Hintermueller, Ito & Kunisch 2002,
@@ -86,19 +95,35 @@ Rigid step
 Predictor: the extrapolation of the last compressions, fixed quadratic or adaptive of order up to
 5 (:class:`tyreroad.contact.solver.drivers.Predictor`, the same weights and order choice).
 
-Threads: the engine runs on one core. At 20 x 20 a step is ~100-250 us of small FFTs and
-products on a few hundred elements, too short to split over two cores with profit (a fork/join
-costs ~5-10 us per product). On grids with P >= 16,384 spectral points (footprint 150 x 100:
-P = 30,200) the history runs in chunks of 2,048 points, each with its own FFTW plans for the
-time transforms: the direct part and the whole flush (time FFT, delay line, inverse FFT) of a
-chunk are independent of the others, and the chunks depend on the grid only. A numba
-``prange`` over them was measured (same bits on 1 and 2 threads) and left out: on the shared
-2-core machine at load 5-8 two threads did not pay (footprint 40-134 against 111-159 steps/s
-wall, CPU time up: OpenMP threads spin while they wait for a core), and numba's cache of
-parallel functions is not safe when several processes compile it at once (segfaults,
-numba/numba#10128; dask sweeps start such processes). On free cores a split of the chunks would
-share out the history's memory traffic (~70 % of a footprint step). Results therefore do not
-depend on the number of threads (tested).
+Threads (:class:`Engine` ``threads``, default ``TYREROAD_ENGINE_THREADS`` or 1,
+:func:`tyreroad.threads.engine_threads`): no OpenMP. With 2, a Python worker thread
+(``concurrent.futures``) gathers the older blocks' delay-line terms (:func:`_history_partial`,
+compiled without the GIL, as is the time loop :func:`_run`) while the main thread runs the
+block's steps; the loop returns to Python once per block (~30 us), and the flush's chunks
+(time FFTs, the finished block's term) are then shared by both threads. The two touch disjoint
+memory (finished delay-line slots and the other far buffer against the running block's slot
+and far buffer), every point's arithmetic is the same as on one thread, in the same order:
+the same bits on 1 and 2 threads (tested in one process; across processes FFTW_MEASURE may
+choose other 2-D plans, a difference of ~1e-14 of the forces with any thread count). At the
+footprint (150 x 100, P = 30,200, chunks of 2,048 points) the flush is 47 ms per 32 steps on
+one thread, 35 ms of it the older terms (DRAM-bound: ~374 MB of A and Q per flush at
+~10 GB/s), which two threads did in 27 ms (load 2). Measured in one process, alternated
+with one thread (below): on free cores 1.5-1.75x in wall time, but at load >= 2 the runs
+are bimodal (the worker waits for a core): two threads 244-710 steps/s wall against 380-410
+for one, the CPU time the same. So the default stays 1 on the shared machine; set
+``TYREROAD_ENGINE_THREADS=2`` on free cores. At 20 x 20 (one chunk of 840 points, a flush of
+~0.7 ms per 32 steps) the gathering would move ~0.5 ms per block off the main thread, but
+the return to Python per block and the hand-over cost more: 6,354 / 6,189 against
+6,816 / 6,465 steps/s CPU / wall (medians of 7 alternated runs, load 2.1; partial contact
+10,468 / 10,449 against 11,528 / 11,455), so a history of one chunk runs on one thread
+whatever the setting. A numba ``prange``
+over the chunks was measured before and left out: OpenMP threads spin while they wait for a
+core (footprint 40-134 against 111-159 steps/s wall at load 5-8, CPU time up), and numba's
+cache of parallel functions is not safe when several processes compile it at once
+(segfaults, numba/numba#10128; dask sweeps start such processes). The direct part (the
+running block's own lags, ~0.55 ms a footprint step) did not gain from two threads measured
+in isolation (0.55 against 0.56 ms: bandwidth-bound); pipelining it (the older lags of the
+next step summed during the solve) would need a return to Python per step: not built.
 
 Profile (where a step's time goes: timers inside the compiled loop, wall clock with the
 2-core machine at load ~9, so wall ~2x CPU time; the proportions are what count):
@@ -128,6 +153,21 @@ Profile (where a step's time goes: timers inside the compiled loop, wall clock w
   20 x 20 partial ~100 us: history 12 + 44 (isolated 38), exact-Newton directions 26 (3.35
   iterations), line search 16, predictor 7. 150 x 100: history 2.7 ms of ~3.7 ms in
   isolation, the flush 47 ms per 32 steps (11 ms of it the time FFTs of 30,200 columns).
+
+- then (the delay line's older terms gathered into a second far buffer, the outside
+  compressions of a working set only when output; CPU time of parts in isolation at the
+  footprint state, load ~3): a footprint step ~3.3 ms: history w (direct part of 16 lags and
+  the c2r) 0.75 ms, the push (r2c and the copy into the delay line) 0.46, the flush 47 ms per
+  32 steps (1.48 ms a step; 35 ms of it the older terms), the full-grid product for the
+  compressions outside the working set 0.61 ms (now on recorded steps only), the working-set
+  Newton and predictor the rest.
+
+Speed of this version against the code before (a copy of it imported in the same process,
+runs alternated, medians of 5 (footprint, 256 steps) or 7 (20 x 20, 4,096 steps), load
+2.0-2.5): footprint 380 / 373 steps/s CPU / wall against 332 / 329 (3.00 Newton iterations a
+step both; the saving is the outside product), with two threads 377 / 380 (wall runs 285,
+357, 380, 412, 669: bimodal, a free core or not); 20 x 20 all active 6,816 / 6,465 against
+6,905 / 6,887, partial 11,528 / 11,455 against 11,161 / 10,602 (the same work: noise).
 
 Speed (CPU-time steps/s, medians of 7 (20 x 20) or 3 (150 x 100) runs alternated in one
 process with the code before, load 8.4-9.0): all active 5,785 against 4,604 (iterations 2.73
@@ -172,14 +212,19 @@ bytes streamed), and what was measured:
   least-squares extrapolation over 8-12 past steps (3.5-4.3 iterations), Anderson depths 2, 4,
   6, 8 (2.83, 2.67, 2.85, 3.02 iterations; 4 is within the noise of 3 in time). An exact Newton
   at 400 loaded elements (a Cholesky per iteration, 21 Mflop) costs ~5 steps' budget.
-- So the targets (10,000 / 15,000 / 500) are not reached: per all-active step the first
-  residual (law + FFT pair) ~18 us, 2.7 iterations of ~28 us and the history's ~40 us (quiet
-  machine) leave ~125 us; partial ~100 us, half of it history; the footprint's history (~3.5
-  ms of ~4.3) streams ~23 MB per step from memory (the delay line's A and Q ~11.6 MB, the
-  direct part ~11.3 MB, at ~7 GB/s measured while others ran). What would reach them: the
-  history's streamed bytes split over free cores (the chunks are independent), an exact
-  recursive history per spatial frequency (a kernel that is a sum of a few exponentials in
-  time), or a direction that makes one iteration suffice at 400 loaded elements.
+- So the targets (10,000 / 15,000 / 500) are not reached on one core: per all-active step
+  the first residual (law + FFT pair) ~18 us, 2.7 iterations of ~28 us and the history's
+  ~40 us (quiet machine) leave ~125 us; partial ~100 us, half of it history; the footprint's
+  history (~2.7 ms of ~3.3) streams ~23 MB per step from memory (the delay line's A and Q
+  ~11.6 MB, the direct part ~11.3 MB, at ~10 GB/s on one core). Two threads take the
+  delay line's older terms (~1.1 ms a step) off the main thread: measured 465 against 315
+  steps/s wall (medians of 5, load 1.8-2.0, before the outside-product change), single runs
+  of 505, 669 and 710 when a core was free, and no gain or a loss when none was: the
+  target is reached only with a core to spare. What else would reach them: the
+  direct part pipelined onto the second thread (~0.5 ms a footprint step, a return to
+  Python per step), an exact recursive history per spatial frequency (a kernel that is a sum
+  of a few exponentials in time), or a direction that makes one iteration suffice at 400
+  loaded elements.
 
 Module layout: public API (:class:`Engine`, :func:`engine_supports`), then FFTW bindings, then
 the Python-side builders of the kernels' argument tuples (:func:`build_history`,
@@ -267,10 +312,11 @@ class Engine:
         Spectral points per chunk of the history (default :func:`history_chunk`; the chunks
         are independent, see the module docstring's Threads).
     threads : int or None
-        Threads of a run (default :func:`tyreroad.threads.engine_threads`): with 2 or more,
-        the older blocks' part of each block's far history (:func:`_history_partial`) is
-        gathered on a second thread during the block's steps. The results do not depend on
-        it (the same operations in the same order).
+        Threads of a run (default :func:`tyreroad.threads.engine_threads`): with 2 or more
+        and a history in several chunks (large grids), the older blocks' part of each
+        block's far history (:func:`_history_partial`) is gathered on a second thread during
+        the block's steps. The results do not depend on it (the same operations in the same
+        order).
     """
 
     def __init__(
@@ -553,7 +599,10 @@ class Engine:
                      self.accel, threaded, self.working_set and self.g1_nonnegative)
             )  # fmt: skip
 
-        if self.threads < 2:
+        if self.threads < 2 or self._hist[12].size < 3:
+            # one chunk (grids below 16,384 spectral points): the return to Python per block
+            # and the hand-over cost more than the gathering saves (20 x 20: 6,354 against
+            # 6,816 steps/s CPU time, medians of 7 alternated runs, load 2.1)
             return run(start, False)
         # the compiled loop returns at every full block: the older blocks' part of the next
         # far history was gathered meanwhile on the worker thread; then the flush adds the
