@@ -162,6 +162,11 @@ Profile (where a step's time goes: timers inside the compiled loop, wall clock w
   compressions outside the working set 0.61 ms (now on recorded steps only), the working-set
   Newton and predictor the rest.
 
+The direct part sums four lags a pass (the running sum in registers, the same additions in
+the same order, bit-identical): 12.0 against 14.9 us for w with 16 lags at 20 x 20 (in
+isolation), equal at the footprint; all active 6,889 / 5,071 against 6,731 / 4,887 steps/s
+CPU / wall against the code before (7 alternated runs in one process, load 1.7-2.2).
+
 Speed of this version against the code before (a copy of it imported in the same process,
 runs alternated, medians of 5 (footprint, 256 steps) or 7 (20 x 20, 4,096 steps), load
 2.0-2.5): footprint 380 / 373 steps/s CPU / wall against 332 / 329 (3.00 Newton iterations a
@@ -996,7 +1001,7 @@ def fill_history(hist: tuple, force: np.ndarray) -> None:
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
-@numba.njit(cache=True, fastmath=True)
+@numba.njit(cache=True, fastmath=_NO_REASSOC)
 def _near_sum(spec, far, raw, near_real, near, count, lo, hi):  # pragma: no cover - compiled
     """``spec = far + sum_{i=1..count} h[i] raw[count - i]`` at the spectral points lo..hi-1:
     the running block's own lags, a real kernel (one float64 per point times the real and
@@ -1007,13 +1012,37 @@ def _near_sum(spec, far, raw, near_real, near, count, lo, hi):  # pragma: no cov
         f = far[lo:hi].view(np.float64)
         for t in range(s.size):
             s[t] = f[t]
-        for i in range(1, count + 1):
+        # four lags a pass (the sum kept in registers; the same additions in the same order
+        # as one pass per lag, bit-identical): 6.3 against 9.7 us for 16 lags at 840 points,
+        # equal at the footprint's chunks of 2,048 (bandwidth-bound there)
+        i = 1
+        while i + 3 <= count:
+            k1, k2 = near_real[i, lo:hi], near_real[i + 1, lo:hi]
+            k3, k4 = near_real[i + 2, lo:hi], near_real[i + 3, lo:hi]
+            b1 = raw[count - i, lo:hi].view(np.float64)
+            b2 = raw[count - i - 1, lo:hi].view(np.float64)
+            b3 = raw[count - i - 2, lo:hi].view(np.float64)
+            b4 = raw[count - i - 3, lo:hi].view(np.float64)
+            for p in range(k1.size):
+                re, im = s[2 * p], s[2 * p + 1]
+                re += k1[p] * b1[2 * p]
+                im += k1[p] * b1[2 * p + 1]
+                re += k2[p] * b2[2 * p]
+                im += k2[p] * b2[2 * p + 1]
+                re += k3[p] * b3[2 * p]
+                im += k3[p] * b3[2 * p + 1]
+                re += k4[p] * b4[2 * p]
+                im += k4[p] * b4[2 * p + 1]
+                s[2 * p], s[2 * p + 1] = re, im
+            i += 4
+        while i <= count:
             kern_r = near_real[i, lo:hi]
             buf = raw[count - i, lo:hi].view(np.float64)
             for p in range(kern_r.size):
                 k = kern_r[p]
                 s[2 * p] += k * buf[2 * p]
                 s[2 * p + 1] += k * buf[2 * p + 1]
+            i += 1
     else:
         s = spec[lo:hi]
         f = far[lo:hi]
