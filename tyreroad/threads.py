@@ -5,7 +5,9 @@ other work shares, a dense 400 x 400 Cholesky factorisation then waits for its t
 takes ~20x longer than on one thread (measured: 44 ms against 2 ms on the 2-core machine of
 the bench, under load). :func:`pinned` limits BLAS and OpenMP pools with threadpoolctl
 (Sklearn developers, BSD); the FFTs of the full-resolution solver take their thread count from
-``TYREROAD_FFT_THREADS`` (default 1, :func:`tyreroad.contact.solver.fullres.fft_threads`).
+``TYREROAD_FFT_THREADS`` (default 1, :func:`tyreroad.contact.solver.fullres.fft_threads`);
+the compiled time-stepping engine its worker thread from ``TYREROAD_ENGINE_THREADS`` (default 1,
+:func:`engine_threads`: a second thread pays in wall time only on a free core).
 """
 
 from __future__ import annotations
