@@ -116,14 +116,14 @@ for one, the CPU time the same. So the default stays 1 on the shared machine; se
 the return to Python per block and the hand-over cost more: 6,354 / 6,189 against
 6,816 / 6,465 steps/s CPU / wall (medians of 7 alternated runs, load 2.1; partial contact
 10,468 / 10,449 against 11,528 / 11,455), so a history of one chunk runs on one thread
-whatever the setting. A numba ``prange``
-over the chunks was measured before and left out: OpenMP threads spin while they wait for a
-core (footprint 40-134 against 111-159 steps/s wall at load 5-8, CPU time up), and numba's
-cache of parallel functions is not safe when several processes compile it at once
-(segfaults, numba/numba#10128; dask sweeps start such processes). The direct part (the
-running block's own lags, ~0.55 ms a footprint step) did not gain from two threads measured
-in isolation (0.55 against 0.56 ms: bandwidth-bound); pipelining it (the older lags of the
-next step summed during the solve) would need a return to Python per step: not built.
+whatever the setting. A numba ``prange`` over the chunks was measured before and left out:
+OpenMP threads spin while they wait for a core (footprint 40-134 against 111-159 steps/s
+wall at load 5-8, CPU time up), and numba's cache of parallel functions is not safe when
+several processes compile it at once (segfaults, numba/numba#10128; dask sweeps start such
+processes). The direct part (the running block's own lags, ~0.55 ms a footprint step) did
+not gain from two threads in isolation (16 lags: 0.51-0.58 ms on two against 0.51-0.77 on
+one, 5 rounds at load 2: bandwidth-bound); pipelining it (the older lags of the next step
+summed during the solve) would need a return to Python per step: not built.
 
 Profile (where a step's time goes: timers inside the compiled loop, wall clock with the
 2-core machine at load ~9, so wall ~2x CPU time; the proportions are what count):
