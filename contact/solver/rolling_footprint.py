@@ -124,7 +124,15 @@ import numpy as np
 import pyfftw
 import scipy.fft
 
-from tyreroad.contact.interface.laws import SpringLaw, SpringLaws, _bisect, evaluate_all, law_value
+from tyreroad.contact.interface.laws import (
+    SpringLaw,
+    SpringLaws,
+    _bisect,
+    _interpolate,
+    _walk,
+    evaluate_all,
+    law_value,
+)
 from tyreroad.contact.solver import rolling_engine
 from tyreroad.contact.solver._kernels import _converged
 from tyreroad.contact.solver.engine import (
@@ -704,6 +712,61 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
 
 
 @numba.njit(cache=True)
+def _trial(law, conv, which, zeta, dz, alpha, force, stiff, g0, base, delta, z_t, f_t, k_t,
+           interval, gf, r):  # fmt: skip  # pragma: no cover - compiled
+    """The line search's trial point ``zeta + alpha dz`` at the approach ``delta`` [m]: its
+    compressions ``z_t``, laws ``f_t``, ``k_t`` and residual ``r`` (one full-window product);
+    returns (|r|_2^2, sum F). An element whose force the linear model ``F + alpha k dz``
+    misses by more than 10 % (entering the contact, or a strongly curved law) takes the
+    compression of :func:`_own_share`: its own force acts back through g0 (module docstring).
+    One pass evaluates each law once (the law of the test is the trial's law) with the warm
+    table walk: before, a bisection for the test and a second sweep (measured ~2.5 ms a step
+    of the ~12 at footprint scale, the two sweeps together with the product)."""
+    kind, comp, f_tab, k_tab, coef, end, f_end, k_end = law
+    for e in range(zeta.size):
+        z_e = zeta[e] + alpha * dz[e]
+        f_e, k_e = 0.0, 0.0
+        for attempt in range(2):
+            # law_value's body inline (the sweeps' way: a call per element, or a helper taking
+            # the law's arrays, measured 4-8x slower: reference counting of the arrays), the
+            # table interval walked from the last one (the bisection's interval, to the bit)
+            f_e, k_e = 0.0, 0.0
+            if z_e <= 0.0:
+                break
+            if z_e > end[e]:
+                f_e, k_e = f_end[e] + k_end[e] * (z_e - end[e]), k_end[e]
+            elif kind == 1:  # polynomial: Horner in s = z / end
+                s = z_e / end[e]
+                for n in range(coef.shape[1] - 1, -1, -1):
+                    k_e = k_e * s + coef[e, n]
+                    f_e = f_e * s + coef[e, n] / (n + 1)
+                f_e = f_e * s * end[e]
+            else:
+                lo = _walk(comp, e, z_e, interval[e])
+                interval[e] = lo
+                f_e, k_e = _interpolate(z_e, comp[e, lo], comp[e, lo + 1], f_tab[e, lo],
+                                        k_tab[e, lo], k_tab[e, lo + 1])  # fmt: skip
+            if attempt == 1:
+                break
+            f_lin = force[e] + alpha * stiff[e] * dz[e]
+            if abs(f_e - f_lin) <= 0.1 * abs(f_lin) + 1e-300:
+                break
+            target = z_e + g0 * f_lin
+            z_e = _own_share(law, e, target, g0) if target > 0.0 else 0.0
+        z_t[e] = z_e
+        f_t[e] = f_e
+        k_t[e] = k_e
+    _product(conv, which, f_t, gf)
+    norm = 0.0
+    total = 0.0
+    for e in range(zeta.size):
+        r[e] = z_t[e] - base[e] - delta + gf[e]
+        norm += r[e] * r[e]
+        total += f_t[e]
+    return norm, total
+
+
+@numba.njit(cache=True)
 def _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r):
     # pragma: no cover - compiled
     """Laws at zeta, ``r = zeta - (base + delta) + G F``; returns (|r|_2^2, sum F)."""
@@ -853,20 +916,9 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         alpha = 1.0
         accepted = False
         for _ in range(40):
-            for e in range(m):
-                z_e = zeta[e] + alpha * dz[e]
-                # an element whose force the linear model misses (entering the contact, or a
-                # strongly curved law): its own force acts back through g0 (module docstring)
-                if z_e > 0.0:
-                    f_e, k_e = law_value(law, e, z_e, _bisect(law[1], e, z_e))
-                    f_lin = force[e] + alpha * stiff[e] * dz[e]
-                    if abs(f_e - f_lin) > 0.1 * abs(f_lin) + 1e-300:
-                        target = z_e + g0 * f_lin
-                        z_e = _own_share(law, e, target, g0) if target > 0.0 else 0.0
-                z_t[e] = z_e
             delta_t = delta + alpha * d_delta
-            norm_t, total_t = _residual(law, conv, which, z_t, base, delta_t, f_t, k_t,
-                                        interval, gf, r_t)  # fmt: skip
+            norm_t, total_t = _trial(law, conv, which, zeta, dz, alpha, force, stiff, g0, base,
+                                     delta_t, z_t, f_t, k_t, interval, gf, r_t)  # fmt: skip
             stats[1] += 1
             s_t = 0.0 if mode == 0 else total_t + extra * delta_t - offset
             merit_t = norm_t + weight * s_t * s_t
