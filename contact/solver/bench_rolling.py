@@ -450,8 +450,8 @@ def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
     # per Newton iteration a residual and a direction on the window (and the line search's
     # extra residuals, rare), the rest the conjugate gradients' products on the box
     newton = float(np.mean(diagnostics["newton_iterations"][256:]))
-    floor = footprint_floor(ny, window, 19, g.shape[0], travel, 2 * newton + 1, conv[0].shape,
-                            products - 2 * newton - 1, box[0].shape)  # fmt: skip
+    floor = footprint_floor(ny, window, 19, g.shape[0], travel, 2 * newton + 1, conv[0][0].shape,
+                            products - 2 * newton - 1, box[0][0].shape)  # fmt: skip
     ref_rate = float(np.median([x["steps_per_second"] for x in ref]))
     ref_cpu = float(np.median([x["cpu_steps_per_second"] for x in ref]))
     out.update(

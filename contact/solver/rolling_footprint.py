@@ -172,6 +172,8 @@ _NEWTON_LIMIT = 60  # joint Newton iterations per step
 # springs' approach): ~11 iterations at footprint scale (~60 damped ones before the projected CG)
 _REST_LIMIT = 400
 _CG_LIMIT = 400  # conjugate-gradient iterations per linear solve
+_NEAR = 1  # reach of the Gauss-Seidel preconditioner's near field [elements] (2: slower)
+_COUPLINGS = (2 * _NEAR + 1) ** 2 - 1
 # per-step diagnostics of the last run (for the bench's operation count): Newton iterations
 # and FFT products of each step
 last_diagnostics: dict[str, np.ndarray] = {}
@@ -436,14 +438,18 @@ def box_columns(window: int) -> int:
 
 
 def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tuple, list]:
-    """The FFT products ``G x`` of centred-offset kernels on the window (column order).
+    """The FFT products ``G x`` of centred-offset kernels on the window (column order), one
+    product grid per kernel.
 
-    The grid is ``fast(window + Lx) x fast(ny + Ly)`` (L the kernels' largest reach held
-    within the window's offsets): the circular convolution of a kernel of reach L on a grid of
-    n + L points equals the linear one on the first n, so the product is exact (rounding
-    ~1e-16 of ``|G| |x|``). Kernel offsets (oy, ox) sit at ``(ox mod px, oy mod py)`` of the
-    transposed grid (element ``ix * ny + iy`` at ``real[ix, iy]``), scaled by the FFTW
-    normalisation.
+    Kernel k's grid is ``fast(window + Lx) x fast(ny + Ly)`` (L its reach held within the
+    window's offsets): the circular convolution of a kernel of reach L on a grid of n + L
+    points equals the linear one on the first n, so the product is exact (rounding ~1e-16 of
+    ``|G| |x|``). Kernel offsets (oy, ox) sit at ``(ox mod px, oy mod py)`` of the transposed
+    grid (element ``ix * ny + iy`` at ``real[ix, iy]``), scaled by the FFTW normalisation.
+    Each kernel has its own grid: the rest state's static compliance reaches the whole
+    window (a 240 x 160 grid at 120 x 80 elements, reach 80 x 120), the steps' ``G1`` 19
+    elements (144 x 100); one grid for both (their largest reach, the code before) ran every
+    product of the time loop on the static kernel's grid, 2.7x the points (measured).
 
     Parameters
     ----------
@@ -457,51 +463,51 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
     Returns
     -------
     (tuple, list)
-        ``(real, spec, spectra (K, px, py // 2 + 1), plans, execute, ny, window, self terms
-        (K,), near field (K, 3, 3))`` for the compiled kernels, and the objects that must
-        outlive it.
+        Per kernel ``(real, spec, spectrum (px, py // 2 + 1), plans, execute, ny, window, self
+        term, near field (2 R + 1, 2 R + 1))`` for the compiled kernels (``[k]`` the grid of
+        kernel k), and the objects that must outlive them.
     """
-    reach_y = max(min((k.shape[0] + 1) // 2, ny) - 1 for k in kernels)
-    reach_x = max(min((k.shape[1] + 1) // 2, window) - 1 for k in kernels)
-    px = scipy.fft.next_fast_len(window + reach_x, real=True)
-    py = scipy.fft.next_fast_len(ny + reach_y, real=True)
-    real = pyfftw.empty_aligned((px, py), dtype="float64")
-    spec = pyfftw.empty_aligned((px, py // 2 + 1), dtype="complex128")
-    plans = _Plans()
-    handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)], dtype=np.uint64)
-    spectra = np.empty((len(kernels), px, py // 2 + 1), dtype=complex)
-    selfs = np.empty(len(kernels))
-    near = np.zeros((len(kernels), 3, 3))  # offsets -1..1 (receiver minus source), row, column
-    for i, kernel in enumerate(kernels):
+    grids = []
+    keep = []
+    for kernel in kernels:
         my, mx = (kernel.shape[0] + 1) // 2, (kernel.shape[1] + 1) // 2
         cy, cx = min(my, ny), min(mx, window)
+        px = scipy.fft.next_fast_len(window + cx - 1, real=True)
+        py = scipy.fft.next_fast_len(ny + cy - 1, real=True)
+        real = pyfftw.empty_aligned((px, py), dtype="float64")
+        spec = pyfftw.empty_aligned((px, py // 2 + 1), dtype="complex128")
+        plans = _Plans()
+        handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)], dtype=np.uint64)
         part = kernel[my - cy : my + cy - 1, mx - cx : mx + cx - 1]
         grid = np.zeros((px, py))
         oy = np.arange(-(cy - 1), cy) % py
         ox = np.arange(-(cx - 1), cx) % px
         grid[ox[:, None], oy[None, :]] = part.T
-        spectra[i] = scipy.fft.rfft2(grid) / (px * py)
-        selfs[i] = kernel[my - 1, mx - 1]
-        ry, rx = min(1, cy - 1), min(1, cx - 1)
-        near[i, 1 - ry : 2 + ry, 1 - rx : 2 + rx] = kernel[
+        spectrum = scipy.fft.rfft2(grid) / (px * py)
+        side = 2 * _NEAR + 1
+        near = np.zeros((side, side))  # offsets -R..R (receiver minus source), row, column
+        ry, rx = min(_NEAR, cy - 1), min(_NEAR, cx - 1)
+        near[_NEAR - ry : _NEAR + 1 + ry, _NEAR - rx : _NEAR + 1 + rx] = kernel[
             my - 1 - ry : my + ry, mx - 1 - rx : mx + rx
         ]
-    conv = (real, spec, spectra, handles, _EXECUTE, int(ny), int(window), selfs, near)
-    return conv, [plans, real, spec]
+        self_term = float(kernel[my - 1, mx - 1])
+        grids.append((real, spec, spectrum, handles, _EXECUTE, int(ny), int(window), self_term,
+                      near))  # fmt: skip
+        keep += [plans, real, spec]
+    return tuple(grids), keep
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
 @numba.njit(cache=True)
 def _product(conv, which, x, out):  # pragma: no cover - compiled
     """out = G x [m] on the window (column order) for forces x [N]: one FFT pair with kernel
-    ``which`` (0: G1, 1: static)."""
-    real, spec, spectra, plans, execute, ny, window, selfs, near = conv
+    ``which`` (0: G1, 1: static) on that kernel's grid ``conv[which]``."""
+    real, spec, kh, plans, execute, ny, window, self_term, near = conv[which]
     real[:, :] = 0.0
     for ix in range(window):
         for iy in range(ny):
             real[ix, iy] = x[ix * ny + iy]
     execute(plans[0])
-    kh = spectra[which]
     rows, cols = spec.shape
     for p in range(rows):
         for q in range(cols):
@@ -520,7 +526,7 @@ def _member_product(conv, box, which, members, offset, v, full, gfull):
     the window's."""
     grid = box if offset >= 0 else conv
     shift = max(offset, 0)
-    size = grid[5] * grid[6]
+    size = grid[which][5] * grid[which][6]
     full[:size] = 0.0
     for i in range(members.size):
         full[members[i] - shift] = v[i]
@@ -532,8 +538,8 @@ def _neighbours(conv, which, members, pos, nb, nbv):  # pragma: no cover - compi
     """The members among each member's 8 nearest elements (``nb``: member index or -1) and
     their couplings G[i, j] (``nbv``) on the window of ``pos.size`` elements (column order;
     ``pos`` a work array)."""
-    ny = conv[5]
-    near = conv[8][which]
+    ny = conv[which][5]
+    near = conv[which][8]
     cols = pos.size // ny
     pos[:] = -1
     for i in range(members.size):
@@ -542,8 +548,8 @@ def _neighbours(conv, which, members, pos, nb, nbv):  # pragma: no cover - compi
         e = members[i]
         ix, iy = e // ny, e % ny
         k = 0
-        for dx in range(-1, 2):
-            for dy in range(-1, 2):
+        for dx in range(-_NEAR, _NEAR + 1):
+            for dy in range(-_NEAR, _NEAR + 1):
                 if dx == 0 and dy == 0:
                     continue
                 nb[i, k] = -1
@@ -552,7 +558,7 @@ def _neighbours(conv, which, members, pos, nb, nbv):  # pragma: no cover - compi
                     j = pos[jx * ny + jy]
                     if j >= 0:
                         nb[i, k] = j
-                        nbv[i, k] = near[1 - dy, 1 - dx]  # receiver i minus source j
+                        nbv[i, k] = near[_NEAR - dy, _NEAR - dx]  # receiver i minus source j
                 k += 1
 
 
@@ -565,14 +571,14 @@ def _sgs(diag, nb, nbv, r, z, y):  # pragma: no cover - compiled
     n = diag.size
     for i in range(n):
         t = r[i]
-        for k in range(8):
+        for k in range(nb.shape[1]):
             j = nb[i, k]
             if 0 <= j < i:
                 t -= nbv[i, k] * y[j]
         y[i] = t / diag[i]
     for i in range(n - 1, -1, -1):
         t = diag[i] * y[i]
-        for k in range(8):
+        for k in range(nb.shape[1]):
             j = nb[i, k]
             if j > i:
                 t -= nbv[i, k] * z[j]
@@ -608,7 +614,7 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     nb = nb_all[:n]
     nbv = nbv_all[:n]
     _neighbours(conv, which, members, pos, nb, nbv)
-    g0 = conv[7][which]
+    g0 = conv[which][7]
     for i in range(n):
         diag[i] = invk[i] + g0
         b[i] = rhs[i]
@@ -808,8 +814,8 @@ def _own_share(law, e, target, g0):  # pragma: no cover - compiled
 def _scratch(m):  # pragma: no cover - compiled
     """Work arrays of :func:`_solve` for a window of m elements, allocated once per compiled
     call (fresh arrays per step measured ~20 % of the time in the kernel's page clearing)."""
-    return (np.empty((21, m)), np.empty((2, m), np.int64), np.empty((m, 8), np.int64),
-            np.empty((m, 8)))  # fmt: skip
+    return (np.empty((21, m)), np.empty((2, m), np.int64), np.empty((m, _COUPLINGS), np.int64),
+            np.empty((m, _COUPLINGS)))  # fmt: skip
 
 
 @numba.njit(cache=True)
@@ -819,10 +825,12 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
     ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
     offset`` (load: extra 0, offset the load; Newmark: ``extra = 4 m / dt^2``). Returns
     (converged, delta); ``stats`` gains the iterations and FFT products. ``limit``: Newton
-    iterations; ``scratch``: :func:`_scratch` (work arrays kept across calls)."""
+    iterations; ``scratch``: :func:`_scratch` (work arrays kept across calls; on return
+    ``scratch[0][1]`` holds ``G F`` of the last state, the product of its residual)."""
     force, zeta, stiff, interval = state[0], state[1], state[2], state[3]
     m = zeta.size
-    g0 = conv[7][which]
+    g0 = conv[which][7]
+    box_rows, box_cols = box[which][5], box[which][6]
     floats, ints, nb, nbv = scratch
     r, gf, dz, z_t, f_t, k_t, r_t = floats[0], floats[1], floats[2], floats[3], floats[4], \
         floats[5], floats[6]  # fmt: skip
@@ -863,11 +871,11 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         mem = members[:n]
         # the box grid on the contact's columns when it holds them
         at = -1
-        if n > 0 and box[6] < m // box[5]:
-            lo_col = mem[0] // box[5]
-            hi_col = mem[n - 1] // box[5]
-            if hi_col - lo_col < box[6]:
-                at = min(lo_col, m // box[5] - box[6]) * box[5]
+        if n > 0 and box_cols < m // box_rows:
+            lo_col = mem[0] // box_rows
+            hi_col = mem[n - 1] // box_rows
+            if hi_col - lo_col < box_cols:
+                at = min(lo_col, m // box_rows - box_cols) * box_rows
         # u = K dzeta_a and d delta from the linearisation (module docstring), inexactly: the
         # relative residual eta of Eisenstat and Walker (1996, doi:10.1137/0917003, choice 2)
         # from the decrease of |k r|, and never past a third of what the convergence test
@@ -1014,14 +1022,15 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
     # the rest state carries the load itself (no wheel dynamics at rest)
     # np.int64 for the kernel index and the limit: literals would type as Literal[int](1) and
     # Literal[int](400), a second specialisation of _solve (and its kernels) beside the loop's
+    scratch = _scratch(m)
     ok, delta = _solve(law_w, conv, box, np.int64(1), min(mode, 1), base, delta, 0.0, target,
                        force_tol, tolerance, state, stats, np.int64(_REST_LIMIT),
-                       _scratch(m))  # fmt: skip
+                       scratch)  # fmt: skip
     if not ok:
         return _FAILED
     if _on_edge(force, ny, np.isfinite(wheel_t[1])):
         return _EDGE
-    _product(conv, np.int64(1), force, w_prev)
+    w_prev[:] = scratch[0][1]  # G F of the solution: _solve's last product
     zeta_prev[:] = zeta
     zeta_prev2[:] = zeta
     force_prev[:] = force
@@ -1040,7 +1049,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
     m = zeta.size
     window = m // ny
     saved = np.empty(m)
-    g0 = conv[7][0]
+    g0 = conv[0][7]
     scratch = _scratch(m)
     px = hist[10]
     radius, crown, mass, dt = wheel_t[0], wheel_t[1], wheel_t[3], wheel_t[4]
@@ -1100,7 +1109,8 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
             return _FAILED, n
         if _on_edge(force, ny, crowned):
             return _EDGE, n
-        _product(conv, np.int64(0), force, w_now)
+        # G1 F of the solution: _solve's last product (the residual's), no product of its own
+        w_now[:] = scratch[0][1]
         total = 0.0
         moment = 0.0
         power = 0.0
