@@ -434,7 +434,7 @@ def box_columns(window: int) -> int:
     window : int
         Columns of the candidate window.
     """
-    return window // 2 + 8
+    return window // 2 + 1
 
 
 def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tuple, list]:
@@ -569,18 +569,22 @@ def _sgs(diag, nb, nbv, r, z, y):  # pragma: no cover - compiled
     definite for D > 0, so a preconditioner for conjugate gradients). At footprint scale it
     needs ~35 iterations where Jacobi needs ~54 (1e-12, ~1,700 elements in contact)."""
     n = diag.size
+    # the first half of each member's couplings (offsets dx < 0, or dx = 0 and dy < 0:
+    # :func:`_neighbours`' order) are to members before it (column order), the second half
+    # to members after it: each sweep reads its half only (no index comparisons)
+    half = nb.shape[1] // 2
     for i in range(n):
         t = r[i]
-        for k in range(nb.shape[1]):
+        for k in range(half):
             j = nb[i, k]
-            if 0 <= j < i:
+            if j >= 0:
                 t -= nbv[i, k] * y[j]
         y[i] = t / diag[i]
     for i in range(n - 1, -1, -1):
         t = diag[i] * y[i]
-        for k in range(nb.shape[1]):
+        for k in range(half, 2 * half):
             j = nb[i, k]
-            if j > i:
+            if j >= 0:
                 t -= nbv[i, k] * z[j]
         z[i] = t / diag[i]
 
@@ -615,9 +619,11 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     nbv = nbv_all[:n]
     _neighbours(conv, which, members, pos, nb, nbv)
     g0 = conv[which][7]
+    kk = work[8, :n]
     for i in range(n):
         diag[i] = invk[i] + g0
         b[i] = rhs[i]
+        kk[i] = 1.0 / invk[i]  # the members' stiffness
     products = 0
     ones_w = 0.0
     for i in range(n):
@@ -667,28 +673,32 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
                 step += z[i]
             step /= ones_w
             d += step
-            for i in range(n):
-                z[i] -= step * w[i]
-                r[i] -= step
         elif kind == 2:
+            step = 0.0
             total = 0.0
             for i in range(n):
                 total += x[i]
             d = (-s - total) / extra
+        else:
+            step = 0.0
+        # one pass: the projection (kind 1), the norms of the stopping test (max |k res|
+        # through the members' stiffness, no division), r^T z
         r_inf = 0.0
         f_inf = 0.0
+        rg_new = 0.0
         for i in range(n):
+            if kind == 1:
+                z[i] -= step * w[i]
+                r[i] -= step
             r_inf = max(r_inf, abs(r[i]))
-            f_inf = max(f_inf, abs(r[i]) / invk[i])
+            f_inf = max(f_inf, abs(r[i]) * kk[i])
+            rg_new += r[i] * z[i]
         if f_first < 0.0:
             f_first = f_inf
         if f_inf <= tol * f_first or (r_inf <= r_cap and f_inf <= f_cap):
             return products, d, ones_w
         if it == _CG_LIMIT:
             break
-        rg_new = 0.0
-        for i in range(n):
-            rg_new += r[i] * z[i]
         if it == 0:
             for i in range(n):
                 p[i] = -z[i]
@@ -814,7 +824,7 @@ def _own_share(law, e, target, g0):  # pragma: no cover - compiled
 def _scratch(m):  # pragma: no cover - compiled
     """Work arrays of :func:`_solve` for a window of m elements, allocated once per compiled
     call (fresh arrays per step measured ~20 % of the time in the kernel's page clearing)."""
-    return (np.empty((21, m)), np.empty((2, m), np.int64), np.empty((m, _COUPLINGS), np.int64),
+    return (np.empty((22, m)), np.empty((2, m), np.int64), np.empty((m, _COUPLINGS), np.int64),
             np.empty((m, _COUPLINGS)))  # fmt: skip
 
 
@@ -836,7 +846,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         floats[5], floats[6]  # fmt: skip
     full, gfull, invk, rhs, u, b = floats[7], floats[8], floats[9], floats[10], floats[11], \
         floats[12]  # fmt: skip
-    work = floats[13:21]
+    work = floats[13:22]
     members, pos = ints[0], ints[1]
     norm, total = _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r)
     stats[1] += 1
