@@ -182,7 +182,7 @@ def test_projected_conjugate_gradients_solve_the_bordered_newton_system(kind):
     s, c = 0.3, 2e5  # load residual [N], wheel-mass coefficient [N/m]
     extra = c if kind == 2 else 0.0
     full, gfull = np.empty(m), np.empty(m)
-    work = np.empty((8, m))
+    work = np.empty((9, m))  # _pcg's nine work vectors
     x = np.zeros(members.size)
     done, d, _ = rolling_footprint._pcg(
         conv, conv, -1, 0, members, invk, rhs, x, kind, extra, s, 1e-13, 0.0, 0.0, full,

@@ -607,7 +607,8 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     first value in the stiffness-weighted maximum norm ``max |k res|`` (what the Newton's
     convergence test weighs), or below both caps (``max |res| <= r_cap``, ``max |k res| <=
     f_cap``). Returns (FFT products (negative: iteration limit), d, ``1^T M^-1 1`` (the
-    preconditioner's estimate of ``1^T A^-1 1``))."""
+    preconditioner's estimate of ``1^T A^-1 1``)). ``work``: at least (9, members) floats.
+    """
     n = members.size
     shift = max(offset, 0)
     r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
