@@ -186,7 +186,7 @@ def test_projected_conjugate_gradients_solve_the_bordered_newton_system(kind):
     x = np.zeros(members.size)
     done, d, _ = rolling_footprint._pcg(
         conv, conv, -1, 0, members, invk, rhs, x, kind, extra, s, 1e-13, 0.0, 0.0, full,
-        gfull, work, np.empty(m, np.int64), np.empty((m, 8), np.int64), np.empty((m, 8)),
+        gfull, work, np.empty(m, np.int64), np.empty((m, 8), np.int32), np.empty(8),
     )  # fmt: skip
     assert done > 0
     compliance = Compliance(crop_kernel(kernel, ny, window), (ny, window))

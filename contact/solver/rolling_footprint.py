@@ -534,13 +534,20 @@ def _member_product(conv, box, which, members, offset, v, full, gfull):
 
 
 @numba.njit(cache=True)
-def _neighbours(conv, which, members, pos, nb, nbv):  # pragma: no cover - compiled
+def _neighbours(conv, which, members, pos, nb, coupling):  # pragma: no cover - compiled
     """The members among each member's 8 nearest elements (``nb``: member index or -1) and
-    their couplings G[i, j] (``nbv``) on the window of ``pos.size`` elements (column order;
+    the couplings G[i, j] of those offsets (``coupling[k]``: the kernel is translation
+    invariant, one value an offset) on the window of ``pos.size`` elements (column order;
     ``pos`` a work array)."""
     ny = conv[which][5]
     near = conv[which][8]
     cols = pos.size // ny
+    k = 0
+    for dx in range(-_NEAR, _NEAR + 1):
+        for dy in range(-_NEAR, _NEAR + 1):
+            if dx != 0 or dy != 0:
+                coupling[k] = near[_NEAR - dy, _NEAR - dx]  # receiver i minus source j
+                k += 1
     pos[:] = -1
     for i in range(members.size):
         pos[members[i]] = i
@@ -558,12 +565,11 @@ def _neighbours(conv, which, members, pos, nb, nbv):  # pragma: no cover - compi
                     j = pos[jx * ny + jy]
                     if j >= 0:
                         nb[i, k] = j
-                        nbv[i, k] = near[_NEAR - dy, _NEAR - dx]  # receiver i minus source j
                 k += 1
 
 
 @numba.njit(cache=True)
-def _sgs(diag, nb, nbv, r, z, y):  # pragma: no cover - compiled
+def _sgs(diag, nb, coupling, r, z, y):  # pragma: no cover - compiled
     """z = M^-1 r, M = (D + L) D^-1 (D + L^T): symmetric Gauss-Seidel on the near-field part
     of A (the diagonal D and the couplings to the 8 nearest members; symmetric positive
     definite for D > 0, so a preconditioner for conjugate gradients). At footprint scale it
@@ -578,20 +584,20 @@ def _sgs(diag, nb, nbv, r, z, y):  # pragma: no cover - compiled
         for k in range(half):
             j = nb[i, k]
             if j >= 0:
-                t -= nbv[i, k] * y[j]
+                t -= coupling[k] * y[j]
         y[i] = t / diag[i]
     for i in range(n - 1, -1, -1):
         t = diag[i] * y[i]
         for k in range(half, 2 * half):
             j = nb[i, k]
             if j >= 0:
-                t -= nbv[i, k] * z[j]
+                t -= coupling[k] * z[j]
         z[i] = t / diag[i]
 
 
 @numba.njit(cache=True)
 def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_cap,
-         full, gfull, work, pos, nb_all, nbv_all):  # fmt: skip  # pragma: no cover - compiled
+         full, gfull, work, pos, nb_all, coupling):  # fmt: skip  # pragma: no cover - compiled
     """u = x with ``(diag(invk) + G[members, members]) u = rhs + d 1`` by preconditioned
     conjugate gradients (the symmetric Gauss-Seidel of the near field, :func:`_sgs`;
     products on the box grid at ``offset`` >= 0 or the window's, :func:`_member_product`):
@@ -617,8 +623,7 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     w = work[6, :n]
     b = work[7, :n]
     nb = nb_all[:n]
-    nbv = nbv_all[:n]
-    _neighbours(conv, which, members, pos, nb, nbv)
+    _neighbours(conv, which, members, pos, nb, coupling)
     g0 = conv[which][7]
     kk = work[8, :n]
     for i in range(n):
@@ -629,7 +634,7 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     ones_w = 0.0
     for i in range(n):
         q[i] = 1.0
-    _sgs(diag, nb, nbv, q, w, sweep)
+    _sgs(diag, nb, coupling, q, w, sweep)
     for i in range(n):
         ones_w += w[i]
     if kind == 1:
@@ -663,7 +668,7 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     f_first = -1.0
     rg = 0.0
     for it in range(_CG_LIMIT + 1):
-        _sgs(diag, nb, nbv, r, z, sweep)
+        _sgs(diag, nb, coupling, r, z, sweep)
         if kind == 1:
             # the projection onto 1^T u = 0 in the preconditioner's metric, and the residual
             # update of Gould et al. (r -= step 1: r becomes the residual of the A equations
@@ -825,8 +830,8 @@ def _own_share(law, e, target, g0):  # pragma: no cover - compiled
 def _scratch(m):  # pragma: no cover - compiled
     """Work arrays of :func:`_solve` for a window of m elements, allocated once per compiled
     call (fresh arrays per step measured ~20 % of the time in the kernel's page clearing)."""
-    return (np.empty((22, m)), np.empty((2, m), np.int64), np.empty((m, _COUPLINGS), np.int64),
-            np.empty((m, _COUPLINGS)))  # fmt: skip
+    return (np.empty((22, m)), np.empty((2, m), np.int64), np.empty((m, _COUPLINGS), np.int32),
+            np.empty(_COUPLINGS))  # fmt: skip
 
 
 @numba.njit(cache=True)
@@ -842,7 +847,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
     m = zeta.size
     g0 = conv[which][7]
     box_rows, box_cols = box[which][5], box[which][6]
-    floats, ints, nb, nbv = scratch
+    floats, ints, nb, coupling = scratch
     r, gf, dz, z_t, f_t, k_t, r_t = floats[0], floats[1], floats[2], floats[3], floats[4], \
         floats[5], floats[6]  # fmt: skip
     full, gfull, invk, rhs, u, b = floats[7], floats[8], floats[9], floats[10], floats[11], \
@@ -904,7 +909,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         if n > 0:
             done, d_delta, ones_w = _pcg(conv, box, at, which, mem, invk[:n], rhs[:n], u[:n], kind,
                                  extra, s, eta, r_cap, f_cap, full, gfull, work, pos, nb,
-                                 nbv)  # fmt: skip
+                                 coupling)  # fmt: skip
             if done < 0:
                 return False, delta
             stats[1] += done
