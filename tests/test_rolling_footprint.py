@@ -116,6 +116,31 @@ def test_window_products_are_the_dense_products():
         np.testing.assert_allclose(out.reshape(window, ny).T.ravel(), dense, atol=1e-13 * scale)
 
 
+def test_window_products_size_each_kernel_s_grid_by_its_own_reach():
+    # the time loop's G1 and the rest state's static kernel in one call: each kernel gets the
+    # grid of its own reach (the short one must not pay for the long one: before, both ran on
+    # the longer kernel's grid) and each product is still the dense linear convolution
+    # (rounding ~1e-16 of |G| |x|, asked 1e-13)
+    import scipy.fft
+
+    rng = np.random.default_rng(2)
+    ny, window = 7, 11
+    short, long = rng.random((3, 5)), rng.random((13, 21))
+    conv, keep = rolling_footprint.window_products([short, long], ny, window)
+    fast = scipy.fft.next_fast_len
+    assert conv[0][0].shape == (fast(window + 2, real=True), fast(ny + 1, real=True))
+    assert conv[1][0].shape == (fast(window + 10, real=True), fast(ny + 6, real=True))
+    assert conv[0][0].size < conv[1][0].size
+    x = rng.random((ny, window))
+    for which, kernel in enumerate((short, long)):
+        out = np.empty(ny * window)
+        rolling_footprint._product(conv, which, np.ascontiguousarray(x.T).ravel(), out)
+        dense = Compliance(crop_kernel(kernel, ny, window), (ny, window)).matvec(x.ravel())
+        scale = np.abs(kernel).max() * np.abs(x).sum()
+        np.testing.assert_allclose(out.reshape(window, ny).T.ravel(), dense, atol=1e-13 * scale)
+        assert conv[which][7] == kernel[kernel.shape[0] // 2, kernel.shape[1] // 2]
+
+
 def test_dispatch_takes_only_footprint_springs_cases(small_limit, monkeypatch):
     # at or below the limit, rigid, an analytic law, the dense history and an asymmetric kernel
     # stay on the other paths
