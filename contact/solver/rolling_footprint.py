@@ -28,8 +28,10 @@ Products
     (offsets beyond it are zero, as for the whole strip), computed exactly by one FFT pair on a
     grid of ``fast(window + Lx) x fast(ny + Ly)`` points (circular wrap-around never reaches a
     receiver of the window): 144 x 100 at 120 x 80 elements, against the 240 x 160 of the
-    engine's ``2 n - 1`` padding. Every residual of every iteration is the full-window product:
-    elements outside the contact are checked exactly.
+    engine's ``2 n - 1`` padding; the rest state's static compliance, reaching the whole
+    window, has its own grid (240 x 160), so that the time loop's products never pay for it.
+    Every residual of every iteration is the full-window product: elements outside the
+    contact are checked exactly.
 
 Working set and the Newton step
     The Newton (semismooth: loaded elements, k > 0, enter the linear solve; the others follow
@@ -87,24 +89,44 @@ Predictor
 
 Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~1,700 of
 9,600 elements in contact under 3.5 kN on a chippings road)
-    69.7 steps/s CPU, 32.9 wall (medians of 5 runs alternated in one shell with the code before,
-    load average 8-12), against 36.8 / 17.4 for the code before (1.9x): 4.29 joint Newton
-    iterations and 50.1 FFT products a step (before: 6.45 and 111.4), a counted floor of 336-340
-    steps/s as run (44 MFlop and 62-64 MB a step, the machine rates measured under load; before
-    154-194: 84 MFlop, 108-110 MB; the history alone 900-980), so 0.21 of the floor in CPU time.
-    Of the products, ~9.6 a step are the Newton's full-window residuals and directions, the rest
-    its conjugate gradients on the box (the tangent solves ``A^-1 1`` of the code before, ~23
-    products a step, are gone: the projected CG). The target of 200 steps/s is not reached: the
-    convergence test asks the force through every spring to 1e-10 of the largest (``|k r| <= tol
-    |F|_inf``, the reference's tolerance, kept), ~10 decades from the predictor's residual, and
-    the near-field Gauss-Seidel CG costs ~4 products a decade; measured offline on a contact set
-    of the run, a circulant (FFT-diagonal) preconditioner of ``G1 + mean(1/k)`` on the box cuts
-    the CG iterations to 1e-10 from 29 to 23, not enough to pay for its own FFT pair per
-    iteration. Further levers: a coarse-space (deflation) correction of the smooth far field, a
+    Profile of the code before (timers reading the process clock, libc ``clock()``, inside the
+    compiled loop; one whole run, load 1-2): ~12.4 ms a step, of which the conjugate
+    gradients' ~40 box products 4.3-4.6 ms (0.11-0.12 ms each, where the bench's floor counted
+    a 90 x 100 grid, 0.05 ms measured alone), the line search's trial points 2.5 ms (each law
+    evaluated twice, a bisection for the 10 % test and a sweep, and a full-window product), the
+    Newton's ``G1 u`` 1.0 ms, the history 1.4 ms (the engine's kernels), the Gauss-Seidel sweeps
+    0.7 ms, the neighbour lists 0.3 ms. The products' cause: one FFT grid for both kernels,
+    sized by the larger reach, the rest state's static kernel (80 x 120 offsets): every product
+    of the time loop ran on 240 x 160 (window) and 135 x 160 (box) points, 2.7x and 2.4x the
+    grids of ``G1``'s reach. Changed since: a grid per kernel (:func:`window_products`), the
+    box of ``window // 2 + 1`` columns (80 x 100; the rolling contact spanned <= 56 columns in
+    every solve of the run), the trial point in one pass (:func:`_trial`), the step's
+    displacement ``G1 F`` from the solve's last product, the sweeps reading half the couplings
+    each and one coupling value an offset, the CG's norms, projection and ``r^T z`` in one
+    pass. The iterations are unchanged (4.29 Newton iterations and 50.1 FFT products a step),
+    the forces equal to ~1e-15 (FFT rounding of the other grid sizes). Measured, 6 whole runs
+    alternated with the code before in one shell (load average 3.1-3.7): 171.5 steps/s CPU,
+    119 wall (medians) against 83.5 / 57.7 (2.05x CPU; the strip's 456 steps 4.9 s against
+    9.0). Profile now (load ~3): ~6 ms a step, the box products 1.5 ms, the sweeps 0.8, the
+    CG's vector passes 0.6, the neighbour lists 0.3, the trial points 0.8, ``G1 u`` 0.4, the
+    history 1.0 (now the largest single part; the engine's kernels).
+    Measured and rejected: a wider near field for the Gauss-Seidel (5 x 5 couplings: 46.1
+    products a step instead of 50.1, but the sweeps cost more: 79 against 91 steps/s CPU in
+    alternated runs; 7 x 7: 44.4 products, 55 steps/s); other Eisenstat-Walker bounds (first
+    iteration 0.03 or 0.3, later ones 1e-3 or 3e-2: 49.8-52.4 products, no gain); neighbour
+    lists kept while the working set stays (no gain distinguishable at load 4). Earlier,
+    offline on a contact set of the run: a circulant (FFT-diagonal) preconditioner of ``G1 +
+    mean(1/k)`` on the box cuts the CG iterations to 1e-10 from 29 to 23, not enough to pay
+    for its own FFT pair per iteration.
+    The target of 200 steps/s is met or missed by the machine's load (see the bench); what is
+    left is mostly the conjugate gradients: the convergence test asks the force through every
+    spring to 1e-10 of the largest (``|k r| <= tol |F|_inf``, the reference's tolerance, kept),
+    ~10 decades from the predictor's residual, at ~4 products a decade with the near-field
+    Gauss-Seidel. Levers not done: a coarse-space (deflation) correction of the smooth far
+    field (its Galerkin matrix on a changing, patchy contact set is the cost to solve), a
     better predictor of the elements entering the contact (the first Newton iteration gains
-    ~10x), and the CPU time outside the products: an FFT pair measured 0.06-0.13 ms (~5 ms a
-    step), the history 1.7 ms, of ~14 ms a step; the rest (law evaluations, near-field sweeps,
-    the line search's trial points) is not in the counted floor.
+    ~10x), full-window products on a grid of the forces' span plus twice the reach (~100 x 100
+    instead of 144 x 100, ~10 products a step), and the history.
 
 The rest state at X(0) is solved by the same step with the static compliance (no history), from
 the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
