@@ -38,11 +38,12 @@ a step, floor as run 336-340 steps/s (44 MFlop and 62-64 MB a step; the history 
 elements in contact, 0.24 steps/s, 1 GB peak.) Then (:mod:`~.rolling_footprint`'s profile: the
 time loop's products had run on the static kernel's grid, 240 x 160, not the 144 x 100 the floor
 counted): a product grid per kernel, a box of 80 x 100, the line search's laws once, lighter
-sweeps: 171.5 / 119 steps/s CPU / wall against 83.5 / 57.7 for the code before (medians of 6
-whole runs alternated in one shell, load average 3.1-3.7; 2.05x), the same 4.29 Newton
-iterations and 50.1 products a step; the bench at load 3.6: 180 CPU, 133 wall, floor as run 378
-(41 MFlop, 58 MB a step), 0.48 of it in CPU time; peak traced memory 252 MiB; the target 200
-steps/s not reached in CPU time at that load.
+sweeps: 178.6 / 178.6 steps/s CPU / wall against 87.5 / 87.0 for the code before (medians of 5
+whole runs alternated in one shell, load average 0.6-1.1; 2.04x), 171.5 / 119 against 83.5 /
+57.7 at load 3.1-3.7; the same 4.29 Newton iterations and 50.1 products a step; the bench at
+load 1.0: 159 steps/s (158-162, wall equal to CPU), 3.5-3.6 s for the strip, floor as run 378
+(41 MFlop, 58 MB a step), 0.42 of it; at load 3.6: 180 CPU, 133 wall; peak traced memory 252
+MiB (356 before); the target 200 steps/s not reached.
 Moving-frame curve of 20 speeds: 5.1 s against 52.5 s for the code before (alternated in one
 process, medians of 5, load average 5.5-8; coefficients equal to 7e-15): the LU solves on one
 BLAS thread (two threads spinning on a loaded machine made each ~30x slower), the load and the

@@ -104,10 +104,13 @@ Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~
     displacement ``G1 F`` from the solve's last product, the sweeps reading half the couplings
     each and one coupling value an offset, the CG's norms, projection and ``r^T z`` in one
     pass. The iterations are unchanged (4.29 Newton iterations and 50.1 FFT products a step),
-    the forces equal to ~1e-15 (FFT rounding of the other grid sizes). Measured, 6 whole runs
-    alternated with the code before in one shell (load average 3.1-3.7): 171.5 steps/s CPU,
-    119 wall (medians) against 83.5 / 57.7 (2.05x CPU; the strip's 456 steps 4.9 s against
-    9.0). Profile now (load ~3): ~6 ms a step, the box products 1.5 ms, the sweeps 0.8, the
+    the forces equal to ~1e-15 (FFT rounding of the other grid sizes). Measured, whole runs
+    alternated with the code before in one shell: 178.6 steps/s CPU, 178.6 wall (medians of 5,
+    load average 0.6-1.1) against 87.5 / 87.0 (2.04x; the strip's 456 steps 3.2 s against 6.0);
+    171.5 / 119 against 83.5 / 57.7 (medians of 6, load 3.1-3.7). A rejected predictor: the
+    quadratic extrapolation of the force (``3 F1 - 3 F2 + F3``): 4.62 Newton iterations and
+    52.2 products a step against 4.29 and 50.1. Profile now (load ~3): ~6 ms a step, the box
+    products 1.5 ms, the sweeps 0.8, the
     CG's vector passes 0.6, the neighbour lists 0.3, the trial points 0.8, ``G1 u`` 0.4, the
     history 1.0 (now the largest single part; the engine's kernels).
     Measured and rejected: a wider near field for the Gauss-Seidel (5 x 5 couplings: 46.1
@@ -118,8 +121,9 @@ Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~
     offline on a contact set of the run: a circulant (FFT-diagonal) preconditioner of ``G1 +
     mean(1/k)`` on the box cuts the CG iterations to 1e-10 from 29 to 23, not enough to pay
     for its own FFT pair per iteration.
-    The target of 200 steps/s is met or missed by the machine's load (see the bench); what is
-    left is mostly the conjugate gradients: the convergence test asks the force through every
+    The target of 200 steps/s is not reached (the bench: 159 steps/s at load 1, 180 CPU at
+    load 3.6; floor as run 378, 0.42-0.48 of it); what is left is mostly the conjugate
+    gradients: the convergence test asks the force through every
     spring to 1e-10 of the largest (``|k r| <= tol |F|_inf``, the reference's tolerance, kept),
     ~10 decades from the predictor's residual, at ~4 products a decade with the near-field
     Gauss-Seidel. Levers not done: a coarse-space (deflation) correction of the smooth far
