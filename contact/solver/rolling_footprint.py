@@ -122,7 +122,8 @@ Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~
     mean(1/k)`` on the box cuts the CG iterations to 1e-10 from 29 to 23, not enough to pay
     for its own FFT pair per iteration.
     The target of 200 steps/s is not reached (the bench: 159 steps/s at load 1, 180 CPU at
-    load 3.6; floor as run 378, 0.42-0.48 of it); what is left is mostly the conjugate
+    load 3.6, floor as run 378; on the engine's newer history kernels 184 at load 2.6, floor
+    375, 0.49 of it); what is left is mostly the conjugate
     gradients: the convergence test asks the force through every
     spring to 1e-10 of the largest (``|k r| <= tol |F|_inf``, the reference's tolerance, kept),
     ~10 decades from the predictor's residual, at ~4 products a decade with the near-field
