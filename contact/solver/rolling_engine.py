@@ -107,13 +107,10 @@ from collections.abc import Callable
 
 import numba
 import numpy as np
-import pyfftw
-import scipy.fft
 
 from tyreroad.contact.interface.laws import SpringLaw, SpringLaws, evaluate_all
 from tyreroad.contact.solver._kernels import _converged
 from tyreroad.contact.solver.engine import (
-    _RIGID_LAW,
     STATUS_CONVERGED,
     Engine,
     _apply,
@@ -124,33 +121,45 @@ from tyreroad.contact.solver.engine import (
     _history_push,
     _history_w,
     _norm2,
-    _Plans,
     _refresh_springs,
     _remove,
     _rigid_step,
     _row,
     _springs_step,
     _sync_springs,
-    build_history,
     engine_supports,
 )
-from tyreroad.contact.solver.history import default_partition
 from tyreroad.contact.solver.newton import StepSolution
+from tyreroad.contact.solver.rolling_window import (  # noqa: F401 - the loops' shared names
+    APPROACH,
+    LOAD,
+    NEWMARK,
+    OUTPUT_COLUMNS,
+    _law_view,
+    _shift_array,
+    _to_columns,
+    _to_rows,
+    _transposed_law,
+    _without_rubber,
+    output_arrays,
+    periodic_history,
+    rolling_fields,
+    window_setup,
+)
 from tyreroad.errors import SolverError
 from tyreroad.threads import pinned
 
 # status codes of the compiled loop
 _DONE, _FAILED, _LOAD_FAILED, _EDGE = 0, 1, 2, 3
-# loading modes
-_APPROACH, _LOAD, _NEWMARK = 0, 1, 2
+# loading modes (rolling_window's)
+_APPROACH, _LOAD, _NEWMARK = APPROACH, LOAD, NEWMARK
 # largest candidate window [elements] run compiled (see compiled_rolling_supports)
 WINDOW_LIMIT = 2048
 # largest contact set [elements] the coupled Newton of a loaded springs step factorises afresh
 # (a Cholesky of n^3 / 3 flops per iteration: ~0.4 ms at 192); beyond it the nested solve
 _COUPLED_LIMIT = 192
 # columns of the per-step output table
-_OUT = ("approach", "total_force", "resistance_force", "input_power", "active_elements",
-        "spring_work")  # fmt: skip
+_OUT = OUTPUT_COLUMNS
 
 
 # --- public API ---------------------------------------------------------------------------------
@@ -296,16 +305,15 @@ def roll_compiled(
         window), ``frame_offset``), ``last_force`` (ny, window) and ``last_first_column``.
     """
     g = np.asarray(g, float)
-    ny, nx = road.shape
-    m = ny * window
-    a = float(element_size)
     rigid = formulation == "rigid"
-    xe = (np.arange(nx) + 0.5) * a
-    ye = (np.arange(ny) + 0.5) * a
-    z1 = np.asarray(road, float)
-    top = float(np.max(z1))
-    columns = np.ascontiguousarray(columns, np.int64)
-    positions = np.ascontiguousarray(positions, float)
+    win = window_setup(
+        road, element_size, window, columns, positions, None if rigid else law, dt, radius,
+        crown_radius, centre_y, wheel_mass, load, approach, tolerance, load_tolerance, relief,
+        no_rubber,
+    )  # fmt: skip
+    ny, m, xe, ye, z1_t = win.ny, win.elements, win.xe, win.ye, win.heights
+    columns, positions, law_t = win.columns, win.positions, win.laws
+    mode, wheel_t = win.mode, win.wheel
 
     # the window's operator, kept inverse and state: an Engine on the transposed window grid
     # with the instantaneous kernel only (its history is not used)
@@ -317,16 +325,6 @@ def roll_compiled(
     hist, hist_keep = periodic_history(g[:lags], dt, ny, window, travel)
     px = hist[10]  # the periodic columns P
     tail = rest_kernel(g, dt, ny)
-
-    # the strip's laws stored column by column (the window's laws are then a slice)
-    law_t = _RIGID_LAW if rigid else _transposed_law(law.arrays(), ny, nx)
-    if no_rubber is not None and np.any(no_rubber):
-        if rigid:
-            raise ValueError("elements without rubber need the springs formulation")
-        law_t = _without_rubber(law_t, np.ascontiguousarray(np.asarray(no_rubber, bool).T).ravel())
-    # the relief is constant in time over a road cell: it joins the road's heights
-    lowered = z1 - top - (0.0 if relief is None else np.asarray(relief, float))
-    z1_t = np.ascontiguousarray(lowered.T).ravel()
 
     # the rest state (taken as having acted forever): its history is the separate term of
     # rest_kernel; the periodic history starts empty
@@ -343,24 +341,13 @@ def roll_compiled(
     w_prev = _to_columns(np.asarray(rest_displacement).ravel(), ny, window)
     zeta_prev = zeta.copy()
 
-    if approach is not None:
-        mode, target = _APPROACH, float(approach)
-    else:
-        mode = _NEWMARK if wheel_mass > 0 else _LOAD
-        target = float(load)
     # delta_{N-1}, delta_{N-2}, wheel velocity, acceleration
     control = np.array([rest_approach, rest_approach, 0.0, 0.0])
     # current first column; solves and iterations (or active-set passes) so far
     # and coupled solves, coupled iterations
     # (the last: the coupled Newton's largest contact set, read here so that a test may lower it)
     where = np.array([first0, 0, 0, 0, 0, _COUPLED_LIMIT], np.int64)
-    wheel_t = np.array(
-        [float(radius), float(crown_radius), float(centre_y), float(wheel_mass), dt, target,
-         float(load_tolerance) * (target if mode != _APPROACH else 1.0), float(tolerance)]
-    )  # fmt: skip
-    table = np.zeros((steps, len(_OUT)))
-    n_frames = steps // frame_every if frame_every else 0
-    frames = np.zeros((n_frames, m))
+    table, frames = output_arrays(win, steps, len(_OUT), frame_every)
     scratch = (np.zeros(px * ny), np.zeros(px * ny), np.zeros(m), np.zeros(m), np.zeros(m),
                zeta.copy())  # fmt: skip
 
@@ -398,57 +385,10 @@ def roll_compiled(
                 "run the reference path (roll(..., engine=False))",
             )
 
-    frame_steps = frame_every * np.arange(1, n_frames + 1)
-    return {
-        "time": dt * np.arange(1, steps + 1),
-        "wheel_position": positions[1:].copy(),
-        **{k: table[:, i].copy() for i, k in enumerate(_OUT)},
-        "frame_time": frame_steps * dt,
-        "frame_force": np.array([_to_rows(f, ny, window) for f in frames]).reshape(
-            n_frames, ny, window
-        ),
-        "frame_offset": np.array(
-            [xe[columns[s] + window // 2] - positions[s] for s in frame_steps], dtype=float
-        ),
-        "last_force": _to_rows(eng.force, ny, window),
-        "last_first_column": int(columns[steps]),
-    }
+    return rolling_fields(win, dt, steps, table, frames, frame_every, eng.force)
 
 
 # --- Python-side builders -----------------------------------------------------------------------
-def _to_columns(values: np.ndarray, ny: int, window: int) -> np.ndarray:
-    """Natural window order (iy * window + ix) -> column order (ix * ny + iy)."""
-    return np.ascontiguousarray(np.reshape(values, (ny, window)).T).ravel()
-
-
-def _to_rows(values: np.ndarray, ny: int, window: int) -> np.ndarray:
-    """Column order (ix * ny + iy) -> a (ny, window) map."""
-    return np.ascontiguousarray(np.reshape(values, (window, ny)).T)
-
-
-def _transposed_law(arrays: tuple, ny: int, nx: int) -> tuple:
-    """The law tuple of :meth:`SpringLaws.arrays` with its element rows in column order."""
-
-    def reorder(x):
-        x = np.asarray(x)
-        return np.ascontiguousarray(
-            x.reshape((ny, nx) + x.shape[1:]).swapaxes(0, 1).reshape(x.shape)
-        )
-
-    return (arrays[0],) + tuple(reorder(x) for x in arrays[1:])
-
-
-def _without_rubber(law_t: tuple, mask: np.ndarray) -> tuple:
-    """The law tuple with zero force and stiffness for the elements of ``mask`` (column
-    order): no rubber, no force at any compression."""
-    kind, comp, force, stiff, coef, end, f_end, k_end = law_t
-    force, stiff, coef = force.copy(), stiff.copy(), coef.copy()
-    f_end, k_end = f_end.copy(), k_end.copy()
-    for values in (force, stiff, coef, f_end, k_end):
-        values[mask] = 0.0
-    return kind, comp, force, stiff, coef, end, f_end, k_end
-
-
 def lag_cut(columns: np.ndarray, window: int, reach: int, ng: int) -> tuple[int, int]:
     """The lags of the Green's functions that can reach the window, and how far back their
     forces lie: ``(J, D)``.
@@ -528,71 +468,6 @@ def rest_kernel(g: np.ndarray, dt: float, ny: int) -> np.ndarray:
     return np.ascontiguousarray(dt * np.cumsum(kernel[::-1], axis=0)[::-1])
 
 
-def periodic_history(
-    g: np.ndarray, dt: float, ny: int, window: int, travel: int, block: int | None = None
-) -> tuple[tuple, list]:
-    """The engine's partitioned history (:func:`~tyreroad.contact.solver.engine.build_history`)
-    on a grid periodic in x (column order).
-
-    The grid has ``P = fast length >= max(window + L + travel, 2 L + 1)`` columns (periodic)
-    by ``2 ny - 1`` padded rows; road column c is grid column ``c mod P`` (see the module
-    docstring for why this is exact). The kernel offsets (ox, oy) of ``g`` (rows cropped to the
-    ``ny`` of the strip) sit at ``(ox mod P, oy mod py)``, scaled by ``dt`` and the FFTW
-    normalisation, as in the engine. The partitioned scheme keeps the periodic grid exact: it
-    is a linear convolution over lags 1..Ng-1 only (lags past Ng in its last partition are
-    zero), so a force still reaches only the receivers of the next Ng - 1 steps, the span the
-    grid's period was chosen for.
-
-    Parameters
-    ----------
-    g : ndarray (Ng, 2 my - 1, 2 mx - 1)
-        Green's functions [m N-1 s-1], L = mx - 1 the column reach.
-    dt : float
-        Time step [s].
-    ny : int
-        Rows of the strip.
-    window : int
-        Columns of the candidate window.
-    travel : int
-        Columns D the window moves in Ng steps (at most).
-    block : int, optional
-        Partition length of the partitioned convolution [steps] (default
-        :func:`~tyreroad.contact.solver.history.default_partition`).
-
-    Returns
-    -------
-    (tuple, list)
-        The history tuple for ``_history_w`` / ``_history_push`` (its ``ny`` field the periodic
-        columns P, its ``nx`` field the rows ny: element ``c * ny + iy``), and the objects that
-        must outlive it (plans, aligned buffers).
-    """
-    ng = g.shape[0]
-    my, mx = (g.shape[1] + 1) // 2, (g.shape[2] + 1) // 2
-    reach = mx - 1
-    cy = min(my, ny)
-    kernel = g[:, my - cy : my + cy - 1, :]  # rows cropped to the strip's offsets
-    px = scipy.fft.next_fast_len(max(window + reach + travel, 2 * reach + 1), real=True)
-    py = scipy.fft.next_fast_len(ny + cy - 1, real=True)  # row offsets |oy| < cy: no aliasing
-    pyr = py // 2 + 1
-    real = pyfftw.empty_aligned((px, py), dtype="float64")
-    spec = pyfftw.empty_aligned((px, pyr), dtype="complex128")
-    plans = _Plans()
-    r2c = plans.r2c_2d(real, spec)
-    c2r = plans.c2r_2d(spec, real)
-    scale = 1.0 / (px * py)
-    ox = np.arange(-reach, reach + 1) % px
-    oy = np.arange(-(cy - 1), cy) % py
-    kernel_hat = np.empty((ng, px, pyr), dtype=complex)
-    grid = np.zeros((px, py))
-    for j in range(ng):
-        grid[:] = 0.0
-        grid[ox[:, None], oy[None, :]] = kernel[j].T
-        kernel_hat[j] = scipy.fft.rfft2(grid) * (dt * scale)
-    return build_history(
-        kernel_hat, real, spec, plans, r2c, c2r, px, ny, int(block or default_partition(ng))
-    )
-
-
 # --- compiled kernels ---------------------------------------------------------------------------
 # Compile time: numba gives every compiled function called from another one its own LLVM module
 # with all of its callees linked in, optimised and turned into machine code again; a chain of
@@ -602,14 +477,6 @@ def periodic_history(
 # into their caller (numba's ``inline="always"``, on numba's IR): their code is compiled once,
 # inside _roll, and no module of their own repeats the engine kernels below them (-10 % CPU of
 # the cold compile, measured side by side; same results to the bit).
-@numba.njit(cache=True)
-def _law_view(law, lo, hi):  # pragma: no cover - compiled
-    """The laws of elements lo..hi-1 of the strip (column order): views, no copy."""
-    kind, comp, force, stiff, coef, end, f_end, k_end = law
-    return (kind, comp[lo:hi], force[lo:hi], stiff[lo:hi], coef[lo:hi], end[lo:hi],
-            f_end[lo:hi], k_end[lo:hi])  # fmt: skip
-
-
 @numba.njit(cache=True)
 def _rest_history(rest_t, n, first, ny, out):  # pragma: no cover - compiled
     """Add the rest state's history at step n to ``out`` (the window at column ``first``,
@@ -632,17 +499,6 @@ def _rest_history(rest_t, n, first, ny, out):  # pragma: no cover - compiled
             col = kern[:, dx + reach]
             for iy in range(max(0, sy - cy + 1), min(ny, sy + cy)):
                 out[ix * ny + iy] += f * col[iy - sy + cy - 1]
-
-
-@numba.njit(cache=True)
-def _shift_array(x, s):  # pragma: no cover - compiled
-    """x[:-s] = x[s:], zero at the end (a window moved by s entries)."""
-    m = x.size
-    s = min(s, m)
-    for i in range(m - s):
-        x[i] = x[i + s]
-    for i in range(m - s, m):
-        x[i] = 0
 
 
 @numba.njit(cache=True, inline="always")  # into its one caller: see the section note

@@ -143,7 +143,6 @@ builders, then the compiled kernels (section ``compiled kernels``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numba
@@ -167,15 +166,17 @@ from tyreroad.contact.solver.engine import (
     _history_push,
     _history_w,
     _Plans,
-    fill_history,
 )
-from tyreroad.contact.solver.rolling_engine import (
+from tyreroad.contact.solver.rolling_window import (
     _law_view,
     _shift_array,
     _to_rows,
-    _transposed_law,
-    _without_rubber,
+    fill_rest_history,
+    history_travel,
+    output_arrays,
     periodic_history,
+    rolling_fields,
+    window_setup,
 )
 from tyreroad.errors import SolverError
 from tyreroad.threads import pinned
@@ -336,38 +337,20 @@ def roll_footprint(
         :data:`last_diagnostics`.
     """
     g = np.asarray(g, float)
-    ny, nx = road.shape
-    m = ny * window
-    a = float(element_size)
-    xe = (np.arange(nx) + 0.5) * a
-    ye = (np.arange(ny) + 0.5) * a
-    z1 = np.asarray(road, float)
-    top = float(np.max(z1))
-    columns = np.ascontiguousarray(columns, np.int64)
-    positions = np.ascontiguousarray(positions, float)
+    win = window_setup(
+        road, element_size, window, columns, positions, law, dt, radius, crown_radius,
+        centre_y, wheel_mass, load, approach, tolerance, load_tolerance, relief, no_rubber,
+    )  # fmt: skip
+    ny, m, xe, ye, z1_t = win.ny, win.elements, win.xe, win.ye, win.heights
+    columns, positions, law_t = win.columns, win.positions, win.laws
+    mode, wheel_t = win.mode, win.wheel
 
     kernels = [dt * g[0], np.asarray(static_kernel, float)]
     conv, keep = window_products(kernels, ny, window)
     columns_box = box_columns(window)
     box, box_keep = window_products(kernels, ny, min(columns_box, window))
-    hist, hist_keep = periodic_history(g, dt, ny, window, _travel(positions, a, g.shape[0]))
-    px = hist[10]  # the periodic columns P
-    law_t = _transposed_law(law.arrays(), ny, nx)
-    if no_rubber is not None and np.any(no_rubber):
-        law_t = _without_rubber(law_t, np.ascontiguousarray(np.asarray(no_rubber, bool).T).ravel())
-    lowered = z1 - top - (0.0 if relief is None else np.asarray(relief, float))
-    z1_t = np.ascontiguousarray(lowered.T).ravel()
-
-    if approach is not None:
-        mode, target = _APPROACH, float(approach)
-    else:
-        mode = _NEWMARK if wheel_mass > 0 else _LOAD
-        target = float(load)
-    force_tol = float(load_tolerance) * (target if mode != _APPROACH else 1.0)
-    wheel_t = np.array(
-        [float(radius), float(crown_radius), float(centre_y), float(wheel_mass), dt, target,
-         force_tol, float(tolerance)]
-    )  # fmt: skip
+    travel = history_travel(positions, float(element_size), g.shape[0])
+    hist, hist_keep = periodic_history(g, dt, ny, window, travel)
     # per-element state of the window (column order): force, compression, stiffness, table
     # interval, the last two steps' compressions, the last displacement, the last step's force
     state = (np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m, np.int64), np.zeros(m),
@@ -375,9 +358,7 @@ def roll_footprint(
     # delta_{N-1}, delta_{N-2}, wheel velocity, acceleration
     control = np.zeros(4)
     where = np.array([int(columns[0])], np.int64)
-    table = np.zeros((steps, len(_OUT)))
-    n_frames = steps // frame_every if frame_every else 0
-    frames = np.zeros((n_frames, m))
+    table, frames = output_arrays(win, steps, len(_OUT), frame_every)
 
     with pinned():
         status = _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law_t, conv, box,
@@ -390,11 +371,7 @@ def roll_footprint(
                 "check the load (can the window carry it?) or run the reference path "
                 "(roll(..., engine=False))",
             )
-        # the rest state, taken as having acted forever, on the periodic history grid
-        first0 = int(columns[0])
-        grid = np.zeros((px, ny))
-        grid[(first0 + np.arange(window)) % px] = state[0].reshape(window, ny)
-        fill_history(hist, grid.ravel())
+        fill_rest_history(hist, win, state[0])  # the rest state, taken as having acted forever
         n = 1
         while n <= steps:
             stop = min(steps, n + chunk - 1)
@@ -417,38 +394,13 @@ def roll_footprint(
             )
     del keep, box_keep, hist_keep
 
-    frame_steps = frame_every * np.arange(1, n_frames + 1)
-    out = {
-        "time": dt * np.arange(1, steps + 1),
-        "wheel_position": positions[1:].copy(),
-        **{k: table[:, i].copy() for i, k in enumerate(_OUT[:6])},
-        "frame_time": frame_steps * dt,
-        "frame_force": np.array([_to_rows(f, ny, window) for f in frames]).reshape(
-            n_frames, ny, window
-        ),
-        "frame_offset": np.array(
-            [xe[columns[s] + window // 2] - positions[s] for s in frame_steps], dtype=float
-        ),
-        "last_force": _to_rows(state[0], ny, window),
-        "last_first_column": int(columns[steps]),
-    }
+    out = rolling_fields(win, dt, steps, table, frames, frame_every, state[0])
     last_diagnostics.clear()
     last_diagnostics.update({k: table[:, i].copy() for i, k in enumerate(_OUT) if i >= 6})
     return out
 
 
 # --- Python-side builders -----------------------------------------------------------------------
-def _travel(positions: np.ndarray, a: float, ng: int) -> int:
-    """Columns D the window's first column moves in Ng steps (the largest over the run), from
-    the wheel positions: at most ceil(Ng v dt / a) + 1, plus 1 for the rounding of the first
-    column. The periodic history keeps all Ng lags (the rest state fills it), so its period
-    needs ``window + L + D`` columns."""
-    if positions.size < 2:
-        return 1
-    per_step = float(np.max(np.diff(positions)))
-    return int(math.ceil(ng * per_step / a)) + 2
-
-
 def box_columns(window: int) -> int:
     """Columns of the conjugate gradients' product grid: the elements in contact lie within
     about half the window (its default is twice the rest contact length plus 4), so the
