@@ -656,18 +656,35 @@ def roll(
     check_inside(0, first0)
     if engine and not whole_strip:
         from tyreroad.contact.solver import rolling_footprint as footprint
+        from tyreroad.contact.solver import rolling_rigid
 
-        if footprint.footprint_supports(law_all, formulation, history_kind, ny * window, g[0]):
+        static_window = crop_kernel(static_kernel, ny, window)
+        springs_footprint = footprint.footprint_supports(
+            law_all, formulation, history_kind, ny * window, g[0]
+        )
+        rigid_footprint = rolling_rigid.rigid_footprint_supports(
+            formulation, history_kind, ny * window, g[0], static_window
+        )
+        if springs_footprint or rigid_footprint:
             columns = np.array([first_column(n) for n in range(steps + 1)])
             for n in range(1, steps + 1):
                 check_inside(n, int(columns[n]))
-            fields = footprint.roll_footprint(
-                g, crop_kernel(static_kernel, ny, window), dt, z1, a, steps, law_all, window,
-                frame_every, columns, np.array([position(n) for n in range(steps + 1)]),
-                centre_y, wheel.radius, wheel.crown_radius, wheel.load, wheel.approach,
-                wheel.wheel_mass, lambda force, t: _check_edges(force, wheel, False, t),
-                tolerance, load_tolerance, progress, relief=relief, no_rubber=no_rubber,
-            )  # fmt: skip
+            positions = np.array([position(n) for n in range(steps + 1)])
+            on_edge = lambda force, t: _check_edges(force, wheel, False, t)  # noqa: E731
+            if springs_footprint:
+                fields = footprint.roll_footprint(
+                    g, static_window, dt, z1, a, steps, law_all, window, frame_every, columns,
+                    positions, centre_y, wheel.radius, wheel.crown_radius, wheel.load,
+                    wheel.approach, wheel.wheel_mass, on_edge, tolerance, load_tolerance,
+                    progress, relief=relief, no_rubber=no_rubber,
+                )  # fmt: skip
+            else:
+                fields = rolling_rigid.roll_rigid_footprint(
+                    g, static_window, dt, z1, a, steps, window, frame_every, columns, positions,
+                    centre_y, wheel.radius, wheel.crown_radius, wheel.load, wheel.approach,
+                    wheel.wheel_mass, on_edge, tolerance, load_tolerance, progress,
+                    relief=relief,
+                )  # fmt: skip
             return RollingResult(
                 **fields, window_x=(np.arange(window) - window // 2) * a, y=ye - centre_y,
                 dt=dt, speed=v, radius=wheel.radius, crown_radius=wheel.crown_radius,

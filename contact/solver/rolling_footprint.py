@@ -168,7 +168,9 @@ from tyreroad.contact.solver.engine import (
     _Plans,
 )
 from tyreroad.contact.solver.rolling_window import (
+    _gap,
     _law_view,
+    _on_edge,
     _shift_array,
     _to_rows,
     fill_rest_history,
@@ -942,35 +944,6 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         r[:] = r_t
         norm, total, delta = norm_t, total_t, delta_t
     return False, delta
-
-
-@numba.njit(cache=True)
-def _gap(first, x_wheel, xe, ye, z1_t, wheel_t, base):  # pragma: no cover - compiled
-    """base_e = z1_e - z2_ref - (x_e - X)^2 / (2 R) - (y_e - Y)^2 / (2 R_y) on the window at
-    ``first`` (without the history term)."""
-    ny = ye.size
-    window = base.size // ny
-    radius, crown, centre_y = wheel_t[0], wheel_t[1], wheel_t[2]
-    for ix in range(window):
-        c = first + ix
-        along = (xe[c] - x_wheel) ** 2 / (2.0 * radius)
-        for iy in range(ny):
-            across = (ye[iy] - centre_y) ** 2 / (2.0 * crown) if np.isfinite(crown) else 0.0
-            base[ix * ny + iy] = z1_t[c * ny + iy] - along - across
-
-
-@numba.njit(cache=True)
-def _on_edge(force, ny, crowned):  # pragma: no cover - compiled
-    """Whether the contact reaches the window's first or last column (or, crowned, a side)."""
-    m = force.size
-    for iy in range(ny):
-        if force[iy] > 0.0 or force[m - ny + iy] > 0.0:
-            return True
-    if crowned:
-        for ix in range(m // ny):
-            if force[ix * ny] > 0.0 or force[ix * ny + ny - 1] > 0.0:
-                return True
-    return False
 
 
 @numba.njit(cache=True)

@@ -450,3 +450,105 @@ def _shift_array(x, s):  # pragma: no cover - compiled
         x[i] = x[i + s]
     for i in range(m - s, m):
         x[i] = 0
+
+
+@numba.njit(cache=True)
+def _gap(first, x_wheel, xe, ye, z1_t, wheel_t, base):  # pragma: no cover - compiled
+    """base_e = z1_e - z2_ref - (x_e - X)^2 / (2 R) - (y_e - Y)^2 / (2 R_y) [m] on the window
+    at ``first`` (without the history term; ``z1_t`` the set-up's heights, relief included)."""
+    ny = ye.size
+    window = base.size // ny
+    radius, crown, centre_y = wheel_t[0], wheel_t[1], wheel_t[2]
+    for ix in range(window):
+        c = first + ix
+        along = (xe[c] - x_wheel) ** 2 / (2.0 * radius)
+        for iy in range(ny):
+            across = (ye[iy] - centre_y) ** 2 / (2.0 * crown) if np.isfinite(crown) else 0.0
+            base[ix * ny + iy] = z1_t[c * ny + iy] - along - across
+
+
+@numba.njit(cache=True)
+def _on_edge(force, ny, crowned):  # pragma: no cover - compiled
+    """Whether the contact reaches the window's first or last column (or, crowned, a side)."""
+    m = force.size
+    for iy in range(ny):
+        if force[iy] > 0.0 or force[m - ny + iy] > 0.0:
+            return True
+    if crowned:
+        for ix in range(m // ny):
+            if force[ix * ny] > 0.0 or force[ix * ny + ny - 1] > 0.0:
+                return True
+    return False
+
+
+@numba.njit(cache=True)
+def _gather_history(hist_out, px, first, ny, w_old):  # pragma: no cover - compiled
+    """w_old [m] on the window at ``first`` from the periodic history's output (road column c
+    at grid column ``c mod px``)."""
+    window = w_old.size // ny
+    for ix in range(window):
+        slot = ((first + ix) % px) * ny
+        for iy in range(ny):
+            w_old[ix * ny + iy] = hist_out[slot + iy]
+
+
+@numba.njit(cache=True)
+def _scatter_forces(force, px, first, ny, grid):  # pragma: no cover - compiled
+    """The window's forces [N] onto the periodic history grid (zero elsewhere), for
+    ``_history_push``."""
+    window = force.size // ny
+    grid[:] = 0.0
+    for ix in range(window):
+        slot = ((first + ix) % px) * ny
+        for iy in range(ny):
+            grid[slot + iy] = force[ix * ny + iy]
+
+
+@numba.njit(cache=True)
+def _record_step(force, w_now, w_old, w_prev, zeta, zeta_prev, springs, ny, xe, first, x_wheel,
+                 wheel_t, delta, row):  # fmt: skip  # pragma: no cover - compiled
+    """The step's outputs into ``row`` (:data:`OUTPUT_COLUMNS`: approach [m], total force [N],
+    resistance ``sum F (x_e - X) / R`` [N], input power ``sum F (w - w_prev) / dt`` [W],
+    active elements, spring work ``sum F (zeta - zeta_prev)`` [J], 0 without springs);
+    ``w_now`` enters as ``G1 F`` and leaves as the displacement ``G1 F + w_old`` [m]. Returns
+    the total force [N]."""
+    window = force.size // ny
+    total = 0.0
+    moment = 0.0
+    power = 0.0
+    spring = 0.0
+    active = 0
+    for ix in range(window):
+        arm = xe[first + ix] - x_wheel
+        for iy in range(ny):
+            e = ix * ny + iy
+            f = force[e]
+            w_now[e] += w_old[e]
+            total += f
+            moment += f * arm
+            power += f * (w_now[e] - w_prev[e])
+            if springs:
+                spring += f * (zeta[e] - zeta_prev[e])
+            if f > 0.0:
+                active += 1
+    row[0] = delta
+    row[1] = total
+    row[2] = moment / wheel_t[0]
+    row[3] = power / wheel_t[4]
+    row[4] = active
+    row[5] = spring
+    return total
+
+
+@numba.njit(cache=True)
+def _advance_wheel(mode, control, wheel_t, total, delta):  # pragma: no cover - compiled
+    """After a step: the Newmark update of the wheel's velocity and acceleration (``mode`` 2;
+    ``a = (load - sum F) / m``, average acceleration) and the last two approaches in
+    ``control`` (delta_{N-1}, delta_{N-2}, velocity [m s-1], acceleration [m s-2])."""
+    if mode == 2:
+        mass, dt = wheel_t[3], wheel_t[4]
+        a_new = (wheel_t[5] - total) / mass
+        control[2] += 0.5 * dt * (control[3] + a_new)
+        control[3] = a_new
+    control[1] = control[0]
+    control[0] = delta
