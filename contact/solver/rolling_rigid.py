@@ -271,7 +271,8 @@ def roll_rigid_footprint(
     args = (win.columns, win.positions, win.xe, win.ye, win.heights, win.wheel, conv)
 
     with pinned():
-        status = _rest(win.mode, *args, state, control)
+        status, _ = _roll(0, 1, win.mode, *args, state, control, where, hist, table, frames,
+                          frame_every)  # fmt: skip
         if status == _EDGE:
             on_edge(_to_rows(state[0], ny, window), 0.0)
         if status != _DONE:
@@ -308,7 +309,11 @@ def roll_rigid_footprint(
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
-@numba.njit(cache=True)
+# Compile time: numba links every compiled callee into its caller's module and compiles it
+# again there (see rolling_engine's section note); the kernels of the step (_operator,
+# _constrained_cg, _solve) are inlined into their one caller on numba's IR instead, and the
+# rest state is step 0 of _roll, so the loop compiles as one module.
+@numba.njit(cache=True, inline="always")
 def _operator(conv, which, rho, x, out):  # pragma: no cover - compiled
     """out = (G + rho 1 1^T) x [m] for forces x [N] (column order): one FFT pair with kernel
     ``which`` (0: G1, 1: static) and the Newmark rank-one term (rho = 1 / c; 0: none)."""
@@ -319,7 +324,7 @@ def _operator(conv, which, rho, x, out):  # pragma: no cover - compiled
             out[e] += extra
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # into its one caller: see the section note
 def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u, work, stats):
     # pragma: no cover - compiled
     """Polonsky & Keer's constrained conjugate gradients (module docstring) from the start
@@ -448,7 +453,7 @@ def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u
     return False, shift
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # into its one caller: see the section note
 def _solve(mode, conv, which, base, delta, wheel_t, control, limit, force, u, work, stats):
     # pragma: no cover - compiled
     """The step's rigid contact on the window under the loading ``mode`` (module docstring):
@@ -462,14 +467,12 @@ def _solve(mode, conv, which, base, delta, wheel_t, control, limit, force, u, wo
     for e in range(m):
         scale = max(scale, abs(base[e] + delta))
     scale = max(scale, 1e-300)
-    if mode == 1:
-        for e in range(m):
-            b[e] = base[e]
-        ok, shift = _constrained_cg(conv, which, 1, b, 0.0, load, tolerance, scale, limit,
-                                    force, u, work, stats)  # fmt: skip
-        return ok, shift
+    # force control (the load), or displacement control at a fixed or (Newmark) eliminated
+    # approach: b = base + delta, or base + offset / c with the operator G1 + 1 1^T / c
+    kind = 1 if mode == 1 else 0
     rho = 0.0
-    fixed = delta
+    fixed = 0.0 if mode == 1 else delta
+    offset = 0.0
     if mode == 2:
         c = 4.0 * mass / dt**2
         offset = load + mass * (4.0 / dt**2 * (control[0] + dt * control[2]) + control[3])
@@ -477,8 +480,10 @@ def _solve(mode, conv, which, base, delta, wheel_t, control, limit, force, u, wo
         fixed = offset / c
     for e in range(m):
         b[e] = base[e] + fixed
-    ok, _ = _constrained_cg(conv, which, 0, b, rho, 0.0, tolerance, scale, limit, force, u,
-                            work, stats)  # fmt: skip
+    ok, shift = _constrained_cg(conv, which, kind, b, rho, load, tolerance, scale, limit, force,
+                                u, work, stats)  # fmt: skip
+    if mode == 1:
+        return ok, shift
     if mode == 2:
         total = np.sum(force)
         for e in range(m):
@@ -494,46 +499,10 @@ def _work(m):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, conv, state, control):
-    # pragma: no cover - compiled
-    """The rest state at X(0) with the static compliance (its forces and displacement; the
-    caller fills the history with it) under the load itself (also with a wheel mass: no
-    wheel dynamics at rest) or at the prescribed approach. Returns a status."""
-    force, force_prev, w_prev = state
-    ny = ye.size
-    m = force.size
-    base = np.empty(m)
-    _gap(columns[0], positions[0], xe, ye, z1_t, wheel_t, base)
-    top = np.max(base)
-    lift = 1e-3 * (top - np.min(base))
-    g0 = conv[7][1]
-    delta = wheel_t[5] if mode == 0 else -top
-    # fullres's local start: the free penetration (or, under a load, a little above first
-    # touch) over the self-compliance
-    for e in range(m):
-        p = base[e] + delta if mode == 0 else base[e] - top + lift
-        force[e] = max(p, 0.0) / g0
-    if mode != 0 and np.sum(force) == 0.0:
-        force[np.argmax(base)] = 1.0
-    stats = np.zeros(2, np.int64)
-    u = np.empty(m)
-    ok, delta = _solve(min(mode, 1), conv, np.int64(1), base, delta, wheel_t, control,
-                       np.int64(_REST_LIMIT), force, u, _work(m), stats)  # fmt: skip
-    if not ok:
-        return _FAILED
-    if _on_edge(force, ny, np.isfinite(wheel_t[1])):
-        return _EDGE
-    w_prev[:] = u
-    force_prev[:] = force
-    control[0] = delta
-    control[1] = delta
-    return _DONE
-
-
-@numba.njit(cache=True)
 def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, conv, state, control,
           where, hist, table, frames, frame_every):  # fmt: skip  # pragma: no cover
-    """The rolling time loop over steps start..stop-1 (1-based): move the window, history,
+    """The rolling time loop over steps start..stop-1 (1-based; step 0 is the rest state at
+    X(0), run alone, after which the caller fills the history): move the window, history,
     gap, constrained CG, edge check, outputs, push. Returns (status, step)."""
     force, force_prev, w_prev = state
     ny = ye.size
@@ -551,28 +520,50 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, conv, st
     stats = np.zeros(2, np.int64)
     for n in range(start, stop):
         first = columns[n]
-        if first != where[0]:
-            s = (first - where[0]) * ny
-            for x in (force, force_prev, w_prev):
-                _shift_array(x, s)
-            where[0] = first
-        _history_w(hist, hist_out)
-        _gather_history(hist_out, px, first, ny, w_old)
-        _gap(first, positions[n], xe, ye, z1_t, wheel_t, base)
-        # start (module docstring): the forces extrapolated in road coordinates
-        for e in range(m):
-            base[e] -= w_old[e]
-            f1 = force[e]
-            saved[e] = f1
-            force[e] = max(2.0 * f1 - force_prev[e], 0.0)
-        delta = load if mode == 0 else 2.0 * control[0] - control[1]
         stats[:] = 0
-        ok, delta = _solve(mode, conv, np.int64(0), base, delta, wheel_t, control,
-                           np.int64(_CG_LIMIT), force, w_now, work, stats)  # fmt: skip
+        if n == 0:
+            # the rest state at X(0) (module docstring): static compliance, under the load
+            # itself also with a wheel mass, from fullres's local start
+            _gap(first, positions[0], xe, ye, z1_t, wheel_t, base)
+            top = np.max(base)
+            lift = 1e-3 * (top - np.min(base))
+            g0 = conv[7][1]
+            delta = load if mode == 0 else -top
+            for e in range(m):
+                p = base[e] + delta if mode == 0 else base[e] - top + lift
+                force[e] = max(p, 0.0) / g0
+            if mode != 0 and np.sum(force) == 0.0:
+                force[np.argmax(base)] = 1.0
+            which, kind, limit = np.int64(1), min(mode, 1), np.int64(_REST_LIMIT)
+        else:
+            if first != where[0]:
+                s = (first - where[0]) * ny
+                for x in (force, force_prev, w_prev):
+                    _shift_array(x, s)
+                where[0] = first
+            _history_w(hist, hist_out)
+            _gather_history(hist_out, px, first, ny, w_old)
+            _gap(first, positions[n], xe, ye, z1_t, wheel_t, base)
+            # start (module docstring): the forces extrapolated in road coordinates
+            for e in range(m):
+                base[e] -= w_old[e]
+                f1 = force[e]
+                saved[e] = f1
+                force[e] = max(2.0 * f1 - force_prev[e], 0.0)
+            delta = load if mode == 0 else 2.0 * control[0] - control[1]
+            which, kind, limit = np.int64(0), mode, np.int64(_CG_LIMIT)
+        ok, delta = _solve(kind, conv, which, base, delta, wheel_t, control, limit, force, w_now,
+                           work, stats)  # fmt: skip
         if not ok:
             return _FAILED, n
         if _on_edge(force, ny, crowned):
             return _EDGE, n
+        if n == 0:  # the rest state: the caller fills the history with it
+            w_prev[:] = w_now
+            force_prev[:] = force
+            control[0] = delta
+            control[1] = delta
+            continue
         row = table[n - 1]
         total = _record_step(force, w_now, w_old, w_prev, force, force, False, ny, xe, first,
                              positions[n], wheel_t, delta, row)  # fmt: skip
