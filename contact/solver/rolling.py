@@ -548,10 +548,11 @@ def roll(
         Run the time loop in compiled code
         (:func:`tyreroad.contact.solver.rolling_engine.roll_compiled`) when it supports the case
         (rigid, or springs with :class:`~tyreroad.contact.interface.laws.SpringLaws`; windowed
-        spectral history; windows up to ``rolling_engine.WINDOW_LIMIT`` elements), and springs
-        windows beyond that limit on the footprint loop
-        (:func:`tyreroad.contact.solver.rolling_footprint.roll_footprint`, rest state
-        included); False: this readable reference loop.
+        spectral history; windows up to ``rolling_engine.WINDOW_LIMIT`` elements), and windows
+        beyond that limit on the footprint loops, rest state included: springs on
+        :func:`tyreroad.contact.solver.rolling_footprint.roll_footprint`, rigid on
+        :func:`tyreroad.contact.solver.rolling_rigid.roll_rigid_footprint` (constrained
+        conjugate gradients per step); False: this readable reference loop.
     relief : ndarray (ny, nx), optional
         Tread-pattern relief over each road cell [m] (:func:`tread_relief`; > 0: the tread
         surface recessed), NaN where the tread has no rubber (those elements never carry

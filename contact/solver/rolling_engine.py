@@ -52,11 +52,11 @@ History (eqs. 14, 29)
     column is reused. The history is the engine's uniformly partitioned convolution
     (:func:`~tyreroad.contact.solver.engine.build_history`, partition length
     :func:`~tyreroad.contact.solver.history.default_partition` of J; built by
-    :func:`periodic_history`), so the engine's history kernels run on it unchanged; it sums
-    lags 1..J-1 only. The rest state (the forces at X(0), taken as having acted at every step
-    <= 0, on fixed columns) is a separate exact term, ``sum_s T[n](r - s) F0_s`` with the
-    suffix sums ``T[n] = dt sum_{j >= n} g[j]`` (:func:`rest_kernel`, :func:`_rest_history`),
-    for the first Ng steps.
+    :func:`~tyreroad.contact.solver.rolling_window.periodic_history`), so the engine's history
+    kernels run on it unchanged; it sums lags 1..J-1 only. The rest state (the forces at
+    X(0), taken as having acted at every step <= 0, on fixed columns) is a separate exact
+    term, ``sum_s T[n](r - s) F0_s`` with the suffix sums ``T[n] = dt sum_{j >= n} g[j]``
+    (:func:`rest_kernel`, :func:`_rest_history`), for the first Ng steps.
 
 Loading
     A prescribed approach: the engine's springs or rigid step. A constant load, or with a
@@ -84,7 +84,7 @@ Speed (``tyreroad bench --only rolling``)
     steps/s CPU (620 -> 2,813 wall) at load 8.5; 788 -> 3,040 CPU (307 -> 1,170 wall) in an
     earlier run at load 8. Floor (``bench_rolling.rolling_floor``) 11,500 steps/s: the history
     on the 80 x 40 grid 13,900, the solve ~70,000. Windows beyond :data:`WINDOW_LIMIT`
-    elements are left to the reference (see :func:`compiled_rolling_supports`).
+    elements run on the footprint loops (see :func:`compiled_rolling_supports`).
 
 Outputs per step are those of the reference (position, approach, total force, resistance
 ``sum F (x_e - X) / R``, input power ``sum F dw / dt``, active elements, spring work) and the
@@ -94,10 +94,13 @@ reference's :class:`~tyreroad.contact.solver.rolling.RollingResult` (this module
 cannot hold (a contact set beyond the kept inverse's capacity) grows the capacity and is solved
 again.
 
+The window's set-up (laws in column order, grooves, heights, loading, the periodic history,
+the output table and fields) is :mod:`~tyreroad.contact.solver.rolling_window`'s, shared with
+the footprint loops.
+
 Module layout: public API (:func:`compiled_rolling_supports`, :func:`roll_compiled`), then the
-Python-side builders (:func:`lag_cut`, :func:`rest_kernel`, :func:`periodic_history`, the
-transposed window and laws), then the
-compiled kernels (section ``compiled kernels``).
+Python-side builders (:func:`lag_cut`, :func:`rest_kernel`), then the compiled kernels
+(section ``compiled kernels``).
 """
 
 from __future__ import annotations
@@ -130,17 +133,18 @@ from tyreroad.contact.solver.engine import (
     engine_supports,
 )
 from tyreroad.contact.solver.newton import StepSolution
-from tyreroad.contact.solver.rolling_window import (  # noqa: F401 - the loops' shared names
-    APPROACH,
-    LOAD,
-    NEWMARK,
+from tyreroad.contact.solver.rolling_window import (
     OUTPUT_COLUMNS,
+    _advance_wheel,
+    _gap,
+    _gather_history,
     _law_view,
+    _on_edge,
+    _record_step,
+    _scatter_forces,
     _shift_array,
     _to_columns,
     _to_rows,
-    _transposed_law,
-    _without_rubber,
     output_arrays,
     periodic_history,
     rolling_fields,
@@ -151,8 +155,6 @@ from tyreroad.threads import pinned
 
 # status codes of the compiled loop
 _DONE, _FAILED, _LOAD_FAILED, _EDGE = 0, 1, 2, 3
-# loading modes (rolling_window's)
-_APPROACH, _LOAD, _NEWMARK = APPROACH, LOAD, NEWMARK
 # largest candidate window [elements] run compiled (see compiled_rolling_supports)
 WINDOW_LIMIT = 2048
 # largest contact set [elements] the coupled Newton of a loaded springs step factorises afresh
@@ -177,8 +179,9 @@ def compiled_rolling_supports(
     contact), ~100 of them per step at footprint scale, and the first contact set is bordered
     element by element (measured: a 125 x 80 window with ~2,500 elements in contact ran 3 steps
     in 384 s, against the reference's conjugate gradients at ~4 s a step); springs windows
-    beyond it run on :mod:`~tyreroad.contact.solver.rolling_footprint`, rigid ones on the
-    reference.
+    beyond it run on :mod:`~tyreroad.contact.solver.rolling_footprint`, rigid ones on
+    :mod:`~tyreroad.contact.solver.rolling_rigid` (no dense matrix: FFT products on the
+    window).
 
     Parameters
     ----------
@@ -892,13 +895,8 @@ def _roll(start, stop, rigid, mode, columns, positions, xe, ye, z1_t, wheel_t, l
     hist_out, grid, w_old, base, w_now, zeta_back = scratch
     ny = ye.size
     m = w_old.size
-    window = m // ny
     px = hist[10]  # the periodic columns P (the tuple's ny field)
-    radius, crown, centre_y, mass, dt = wheel_t[0], wheel_t[1], wheel_t[2], wheel_t[3], wheel_t[4]
-    across = np.zeros(ny)
-    if np.isfinite(crown):
-        for iy in range(ny):
-            across[iy] = (ye[iy] - centre_y) ** 2 / (2.0 * crown)
+    crowned = np.isfinite(wheel_t[1])
     pair = (np.empty(m), np.empty(m))
     work = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
             np.empty(m), np.empty(m), np.empty(m))  # fmt: skip
@@ -911,18 +909,11 @@ def _roll(start, stop, rigid, mode, columns, positions, xe, ye, z1_t, wheel_t, l
             where[0] = first
         law_w = _law_view(law, first * ny, first * ny + m)
         _history_w(hist, hist_out)
-        x_wheel = positions[n]
-        for ix in range(window):
-            slot = ((first + ix) % px) * ny
-            for iy in range(ny):
-                w_old[ix * ny + iy] = hist_out[slot + iy]
+        _gather_history(hist_out, px, first, ny, w_old)
         _rest_history(rest_t, n, first, ny, w_old)
-        for ix in range(window):
-            c = first + ix
-            along = (xe[c] - x_wheel) ** 2 / (2.0 * radius)
-            for iy in range(ny):
-                e = ix * ny + iy
-                base[e] = z1_t[c * ny + iy] - along - across[iy] - w_old[e]
+        _gap(first, positions[n], xe, ye, z1_t, wheel_t, base)
+        for e in range(m):
+            base[e] -= w_old[e]
         guess = 2.0 * control[0] - control[1]
         fresh = restart and n == start
         status = 1
@@ -942,54 +933,17 @@ def _roll(start, stop, rigid, mode, columns, positions, xe, ye, z1_t, wheel_t, l
         if status != 0:
             return (1 if status == 1 else 2), n
         # the contact must stay inside the window (and, crowned, the strip's width)
-        for iy in range(ny):
-            if force[iy] > 0.0 or force[m - ny + iy] > 0.0:
-                return 3, n
-        if np.isfinite(crown):
-            for ix in range(window):
-                if force[ix * ny] > 0.0 or force[ix * ny + ny - 1] > 0.0:
-                    return 3, n
+        if _on_edge(force, ny, crowned):
+            return 3, n
         _apply(op, force, w_now)
-        total = 0.0
-        moment = 0.0
-        power = 0.0
-        spring = 0.0
-        active = 0
-        for ix in range(window):
-            arm = xe[first + ix] - x_wheel
-            for iy in range(ny):
-                e = ix * ny + iy
-                f = force[e]
-                w_now[e] += w_old[e]
-                total += f
-                moment += f * arm
-                power += f * (w_now[e] - w_prev[e])
-                if not rigid:
-                    spring += f * (zeta[e] - zeta_prev[e])
-                if f > 0.0:
-                    active += 1
-        row = table[n - 1]
-        row[0] = delta
-        row[1] = total
-        row[2] = moment / radius
-        row[3] = power / dt
-        row[4] = active
-        row[5] = spring
+        total = _record_step(force, w_now, w_old, w_prev, zeta, zeta_prev, not rigid, ny, xe,
+                             first, positions[n], wheel_t, delta, table[n - 1])  # fmt: skip
         if frame_every > 0 and n % frame_every == 0:
             frames[n // frame_every - 1] = force
         # the step's forces into the history, on the periodic grid
-        grid[:] = 0.0
-        for ix in range(window):
-            slot = ((first + ix) % px) * ny
-            for iy in range(ny):
-                grid[slot + iy] = force[ix * ny + iy]
+        _scatter_forces(force, px, first, ny, grid)
         _history_push(hist, grid)
-        if mode == 2:
-            a_new = (wheel_t[5] - total) / mass
-            control[2] += 0.5 * dt * (control[3] + a_new)
-            control[3] = a_new
-        control[1] = control[0]
-        control[0] = delta
+        _advance_wheel(mode, control, wheel_t, total, delta)
         w_prev[:] = w_now
         zeta_back[:] = zeta_prev
         zeta_prev[:] = zeta

@@ -135,7 +135,10 @@ Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~
 
 The rest state at X(0) is solved by the same step with the static compliance (no history), from
 the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
-load. The rigid formulation of footprint windows stays on the reference loop.
+load. The rigid formulation of footprint windows runs on
+:mod:`~tyreroad.contact.solver.rolling_rigid` (constrained conjugate gradients per step); the
+window's set-up, layout, history and outputs are
+:mod:`~tyreroad.contact.solver.rolling_window`'s, shared by both.
 
 Module layout: public API (:func:`footprint_supports`, :func:`roll_footprint`), the Python-side
 builders, then the compiled kernels (section ``compiled kernels``).
