@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from rolling_cases import DT, TIGHT, A, both_paths, rough_strip
 
-from tyreroad.contact.solver import rolling_engine, rolling_rigid
+from tyreroad.contact.solver import rolling_engine, rolling_footprint, rolling_rigid
 from tyreroad.contact.solver.rolling import Wheel, roll
 from tyreroad.contact.solver.rolling_window import periodic_history
 from tyreroad.errors import SolverError
@@ -29,8 +29,11 @@ RIGID_AGREE = 1e-8
 @pytest.fixture
 def small_limit(monkeypatch):
     """Windows of more than 30 elements go to the footprint paths; a spy records the rigid
-    loop's runs (their window columns)."""
+    loop's runs (their window columns). The conjugate directions' box grid has 5 columns:
+    contacts of up to 5 columns take their products on it, wider ones on the window's grid
+    (both exact: the runs must agree either way)."""
     runs = []
+    monkeypatch.setattr(rolling_footprint, "box_columns", lambda window: 5)
     original = rolling_rigid.roll_rigid_footprint
 
     def spy(*args, **kwargs):

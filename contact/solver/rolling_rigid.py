@@ -53,9 +53,14 @@ Choices, stated:
 - Products: ``G1 x`` by one FFT pair on the window's padded grid ``fast(window + Lx) x
   fast(ny + Ly)`` (:func:`~tyreroad.contact.solver.rolling_footprint.window_products`, the
   springs footprint loop's; exact linear convolution). Each iteration takes one product of the
-  conjugate direction; the displacements are updated with it while no element is clipped or
-  enters, and recomputed by a full product otherwise, every ``REFRESH`` iterations and before
-  convergence is accepted. Nothing of size n^2 is kept.
+  conjugate direction, which is zero outside the contact set: on a box grid over the set's
+  columns (:func:`~tyreroad.contact.solver.rolling_footprint.box_columns` wide, exact on the
+  box) when the set fits in it, else on the window's grid. The displacements are updated with
+  it (on the box only, the rest left stale) while no element is clipped or enters, and
+  recomputed by a full-window product otherwise, every ``REFRESH`` iterations and before
+  convergence is accepted, so the final test sees every element of the window. Measured on
+  the footprint case: 69 -> 94 steps/s CPU with the box (the same 44.4 iterations and 54.9
+  products a step). Nothing of size n^2 is kept.
 - Start: the forces extrapolated in road coordinates, ``max(2 F_{N-1} - F_{N-2}, 0)`` (the
   force over a road cell changes smoothly as the wheel passes), rescaled to the load under a
   constant load; the approach from ``2 delta_{N-1} - delta_{N-2}`` (only the tolerance's scale
@@ -88,7 +93,7 @@ from collections.abc import Callable
 import numba
 import numpy as np
 
-from tyreroad.contact.solver import rolling_engine
+from tyreroad.contact.solver import rolling_engine, rolling_footprint
 from tyreroad.contact.solver.engine import _history_push, _history_w
 from tyreroad.contact.solver.fullres import REFRESH, RESTART_FRACTION
 from tyreroad.contact.solver.rolling_footprint import _product, window_products
@@ -258,7 +263,11 @@ def roll_rigid_footprint(
         centre_y, wheel_mass, load, approach, tolerance, load_tolerance, relief,
     )  # fmt: skip
     ny, m = win.ny, win.elements
-    conv, keep = window_products([dt * g[0], np.asarray(static_kernel, float)], ny, window)
+    kernels = [dt * g[0], np.asarray(static_kernel, float)]
+    conv, keep = window_products(kernels, ny, window)
+    # the conjugate directions' products on a box over the contact's columns (the springs
+    # footprint loop's choice of its width)
+    box, box_keep = window_products(kernels, ny, min(rolling_footprint.box_columns(window), window))
     travel = history_travel(win.positions, float(element_size), g.shape[0])
     hist, hist_keep = periodic_history(g, dt, ny, window, travel)
     # per-element state (column order): force, the last step's force (before this step's
@@ -268,7 +277,7 @@ def roll_rigid_footprint(
     control = np.zeros(4)
     where = np.array([int(win.columns[0])], np.int64)
     table, frames = output_arrays(win, steps, len(_OUT), frame_every)
-    args = (win.columns, win.positions, win.xe, win.ye, win.heights, win.wheel, conv)
+    args = (win.columns, win.positions, win.xe, win.ye, win.heights, win.wheel, (conv, box))
 
     with pinned():
         status, _ = _roll(0, 1, win.mode, *args, state, control, where, hist, table, frames,
@@ -301,7 +310,7 @@ def roll_rigid_footprint(
                 "use a finer time step (greens.sampling_frequency), loosen contact.tolerance, or "
                 "run the reference path (roll(..., engine=False))",
             )
-    del keep, hist_keep
+    del keep, box_keep, hist_keep
     out = rolling_fields(win, dt, steps, table, frames, frame_every, state[0])
     last_diagnostics.clear()
     last_diagnostics.update({k: table[:, i].copy() for i, k in enumerate(_OUT) if i >= 6})
@@ -325,7 +334,7 @@ def _operator(conv, which, rho, x, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")  # into its one caller: see the section note
-def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u, work, stats):
+def _constrained_cg(grids, which, kind, b, rho, load, tol, scale, limit, force, u, work, stats):
     # pragma: no cover - compiled
     """Polonsky & Keer's constrained conjugate gradients (module docstring) from the start
     ``force`` (overwritten with the solution): ``kind`` 0 displacement control (``b`` the free
@@ -335,7 +344,10 @@ def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u
 
     Returns (converged, shift): shift the mean gap over the contact set under force control
     (the approach), else 0. ``stats`` gains the iterations and FFT products."""
+    conv, box = grids
     m = force.size
+    ny, box_cols = box[5], box[6]
+    window = m // ny
     gap, direction, r_raw = work[0], work[1], work[2]
     g0 = conv[7][which]
     threshold = tol * scale
@@ -354,11 +366,14 @@ def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u
     for it in range(limit + 1):
         n_set = 0
         shift = 0.0
+        lo, hi = m, -1
         for e in range(m):
             gap[e] = u[e] - b[e]
             if force[e] > 0.0:
                 n_set += 1
                 shift += gap[e]
+                lo = min(lo, e)
+                hi = e
         if kind == 1 and n_set > 0:
             shift /= n_set
             for e in range(m):
@@ -400,7 +415,16 @@ def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u
             for e in range(m):
                 direction[e] = gap[e] if force[e] > 0.0 else 0.0
                 descent += direction[e] * gap[e]
-        _operator(conv, which, rho, direction, r_raw)
+        # the product of the direction (zero outside the set) on the box grid over the set's
+        # columns when it holds them: exact there, the displacements outside it left stale
+        # until the next full product (convergence is only accepted on one)
+        at, stop = 0, m
+        if box_cols < window and hi >= lo and hi // ny - lo // ny < box_cols:
+            at = min(lo // ny, window - box_cols) * ny
+            stop = at + box_cols * ny
+            _operator(box, which, rho, direction[at:stop], r_raw[at:stop])
+        else:
+            _operator(conv, which, rho, direction, r_raw)
         stats[1] += 1
         mean_r = 0.0
         if kind == 1 and n_set > 0:
@@ -435,7 +459,7 @@ def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u
             continue
         since += 1
         if changed == 0 and since < REFRESH:
-            for e in range(m):
+            for e in range(at, stop):
                 u[e] -= tau * r_raw[e]
             exact = False
         else:
@@ -454,7 +478,7 @@ def _constrained_cg(conv, which, kind, b, rho, load, tol, scale, limit, force, u
 
 
 @numba.njit(cache=True, inline="always")  # into its one caller: see the section note
-def _solve(mode, conv, which, base, delta, wheel_t, control, limit, force, u, work, stats):
+def _solve(mode, grids, which, base, delta, wheel_t, control, limit, force, u, work, stats):
     # pragma: no cover - compiled
     """The step's rigid contact on the window under the loading ``mode`` (module docstring):
     prescribed approach ``delta``; the load ``wheel_t[5]``; or (Newmark) ``sum F + c delta =
@@ -480,7 +504,7 @@ def _solve(mode, conv, which, base, delta, wheel_t, control, limit, force, u, wo
         fixed = offset / c
     for e in range(m):
         b[e] = base[e] + fixed
-    ok, shift = _constrained_cg(conv, which, kind, b, rho, load, tolerance, scale, limit, force,
+    ok, shift = _constrained_cg(grids, which, kind, b, rho, load, tolerance, scale, limit, force,
                                 u, work, stats)  # fmt: skip
     if mode == 1:
         return ok, shift
@@ -499,7 +523,7 @@ def _work(m):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, conv, state, control,
+def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, grids, state, control,
           where, hist, table, frames, frame_every):  # fmt: skip  # pragma: no cover
     """The rolling time loop over steps start..stop-1 (1-based; step 0 is the rest state at
     X(0), run alone, after which the caller fills the history): move the window, history,
@@ -527,7 +551,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, conv, st
             _gap(first, positions[0], xe, ye, z1_t, wheel_t, base)
             top = np.max(base)
             lift = 1e-3 * (top - np.min(base))
-            g0 = conv[7][1]
+            g0 = grids[0][7][1]
             delta = load if mode == 0 else -top
             for e in range(m):
                 p = base[e] + delta if mode == 0 else base[e] - top + lift
@@ -552,7 +576,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, conv, st
                 force[e] = max(2.0 * f1 - force_prev[e], 0.0)
             delta = load if mode == 0 else 2.0 * control[0] - control[1]
             which, kind, limit = np.int64(0), mode, np.int64(_CG_LIMIT)
-        ok, delta = _solve(kind, conv, which, base, delta, wheel_t, control, limit, force, w_now,
+        ok, delta = _solve(kind, grids, which, base, delta, wheel_t, control, limit, force, w_now,
                            work, stats)  # fmt: skip
         if not ok:
             return _FAILED, n
