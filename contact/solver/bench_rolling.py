@@ -490,31 +490,33 @@ def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
     return out
 
 
-def rigid_footprint(runs: int = 5, steps: tuple[int, int] = (40, 200)) -> dict:
+def rigid_footprint(runs: int = 3, steps: int = 356) -> dict:
     """Bench case ``rolling.rigid_footprint`` (slow): the footprint case of
     :func:`footprint_window` (120 x 80 mm window on the 300 mm chippings strip, 3.5 kN, 20 m/s,
     the 256-sample Zener tread) in the rigid formulation, on the compiled rigid loop
     (:mod:`~tyreroad.contact.solver.rolling_rigid`: constrained conjugate gradients per step).
 
-    A short case: ``runs`` pairs of runs of ``steps[0]`` and ``steps[1]`` steps alternated in
-    one process (each with its rest state); the loop's steps/s is the difference of the pair,
-    ``(steps[1] - steps[0]) / (t1 - t0)`` (rest state, plans and set-up cancel), wall and CPU
-    time, medians over the pairs. The floor (:func:`footprint_floor`) counts the history and
-    the FFT products per step as run; the element passes of the conjugate gradients (~6 over
-    the window per iteration) are not in it.
+    A short case: ``runs`` runs of ``steps`` steps (each ~4 s) in one process on one BLAS
+    thread; the loop's steps/s is that of the steps after the first 256 (the progress marks:
+    rest state, plans and set-up excluded), wall and CPU time, medians over the runs. The floor
+    (:func:`footprint_floor`) counts the history and the FFT products per step as run, all on
+    the window's grid (an upper bound: most conjugate-direction products run on the smaller
+    box grid); the element passes of the conjugate gradients (~6 over the window per
+    iteration) are not in it. The reference loop (the code before for rigid footprint
+    windows, ~1 step/s) is not run here: its rest state alone takes seconds.
 
     Parameters
     ----------
     runs : int
-        Pairs of runs.
-    steps : (int, int)
-        Steps of the short and the long run of a pair.
+        Runs of the loop.
+    steps : int
+        Steps of each run (more than 256).
 
     Returns
     -------
     dict
         Steps/s (wall, CPU; medians and runs), the floor and the fraction of it, FFT products
-        and CG iterations per step, mean contact elements, the rest-and-set-up seconds, load.
+        and CG iterations per step, mean contact elements, the runs' seconds, load.
     """
     from tyreroad.contact.solver import rolling_rigid
     from tyreroad.contact.solver.rolling_footprint import window_products
@@ -525,41 +527,42 @@ def rigid_footprint(runs: int = 5, steps: tuple[int, int] = (40, 200)) -> dict:
     window = f["window"]
     g = _zener(_static(20, 20))
     wheel = Wheel(speed=20.0, radius=f["radius"], start=f["start"], load=f["load"])
-    out = {"load_average_1min": os.getloadavg()[0], "steps": list(steps)}
+    out = {"load_average_1min": os.getloadavg()[0], "steps": steps}
 
-    def timed(n):
-        t, c = time.perf_counter(), time.process_time()
-        r = roll(g, DT, road, A, wheel, n, None, "rigid", window)
-        return time.perf_counter() - t, time.process_time() - c, r
+    def timed():
+        marks = []
+
+        def progress(n, total, stage):
+            marks.append((n, time.perf_counter(), time.process_time()))
+
+        t = time.perf_counter()
+        r = roll(g, DT, road, A, wheel, steps, None, "rigid", window, progress=progress)
+        (n0, t0, c0), (n1, t1, c1) = marks[0], marks[-1]
+        return (n1 - n0) / (t1 - t0), (n1 - n0) / (c1 - c0), time.perf_counter() - t, r
 
     with pinned():
         roll(g, DT, road, A, wheel, 2, None, "rigid", window)  # compilation, plans
-        pairs = [(timed(steps[0]), timed(steps[1])) for _ in range(runs)]
+        results = [timed() for _ in range(runs)]
         diagnostics = dict(rolling_rigid.last_diagnostics)
-    extra = steps[1] - steps[0]
-    wall = [extra / (b[0] - a[0]) for a, b in pairs]
-    cpu = [extra / (b[1] - a[1]) for a, b in pairs]
-    r = pairs[0][1][2]
-    products = float(np.mean(diagnostics["products"][steps[0] :]))
+    r = results[0][3]
+    products = float(np.mean(diagnostics["products"][256:]))
     travel = int(np.ceil(g.shape[0] * wheel.speed * DT / A)) + 2
     conv, _ = window_products([DT * g[0]], ny, window)
     floor = footprint_floor(ny, window, 19, g.shape[0], travel, products, conv[0].shape)
-    rate_cpu = float(np.median(cpu))
+    rate_cpu = float(np.median([x[1] for x in results]))
     out.update(
-        steps_per_second=float(np.median(wall)),
-        steps_per_second_runs=wall,
+        steps_per_second=float(np.median([x[0] for x in results])),
+        steps_per_second_runs=[x[0] for x in results],
         cpu_steps_per_second=rate_cpu,
-        cpu_steps_per_second_runs=cpu,
-        rest_and_setup_seconds=float(
-            np.median([a[0] - steps[0] / w for (a, _), w in zip(pairs, wall, strict=True)])
-        ),
+        cpu_steps_per_second_runs=[x[1] for x in results],
+        run_seconds=[x[2] for x in results],
         floor_steps_per_second=float(1.0 / floor["floor_seconds_per_step"]),
         history_floor_steps_per_second=float(1.0 / floor["history_floor"]),
         fraction_of_floor=float(rate_cpu * floor["floor_seconds_per_step"]),
         flops_per_step=floor["flops_per_step"],
         bytes_per_step=floor["bytes_per_step"],
         products_per_step=products,
-        cg_iterations_per_step=float(np.mean(diagnostics["cg_iterations"][steps[0] :])),
+        cg_iterations_per_step=float(np.mean(diagnostics["cg_iterations"][256:])),
         active_elements_mean=float(np.mean(r.active_elements)),
         mean_total_force=float(np.mean(r.total_force)),
         window_elements=ny * window,
