@@ -16,12 +16,13 @@ loading equation, history or window shift moves them by 1e-3 or more."""
 
 import numpy as np
 import pytest
-from rolling_cases import DT, TIGHT, A, both_paths, rough_strip
+from rolling_cases import DT, NU, TIGHT, A, E, both_paths, rough_strip
 
 from tyreroad.contact.solver import rolling_engine, rolling_footprint, rolling_rigid
 from tyreroad.contact.solver.rolling import Wheel, roll
 from tyreroad.contact.solver.rolling_window import periodic_history
 from tyreroad.errors import SolverError
+from tyreroad.tread_model.love import element_influence
 
 RIGID_AGREE = 1e-8
 
@@ -131,3 +132,28 @@ def test_rigid_footprint_rolling_refuses_a_load_the_window_cannot_carry(small_li
     with pytest.raises(SolverError, match="edge of the moving contact window"):
         roll(g, DT, road, A, wheel, 10, None, "rigid", window=6, **TIGHT)
     assert small_limit == [6]
+
+
+def test_rigid_footprint_rolling_of_a_sphere_on_an_elastic_halfspace_is_hertz(small_limit):
+    # The static limit: a one-sample Green's function g[0] dt = the static half-space kernel
+    # (an elastic tread: no history) makes every step the static contact of the wheel's
+    # profile; a sphere (R = R_y = 50 mm) at a prescribed approach of 20 um over a flat road
+    # then carries Hertz's force F = 4/3 E* R^1/2 delta^3/2 (Johnson 1985, eq. 4.23) at every
+    # step. 0.1 mm elements, the contact circle (radius sqrt(R delta) = 1 mm) ~320 of the
+    # window's 31 x 27: measured within 0.06 % of Hertz as the wheel moves 0.2 elements a
+    # step; asked 0.5 % (the grid's discretisation of the circle; a wrong operator, box or
+    # profile misses by percent). The resistance of a lossless tread is zero but for the grid's
+    # asymmetry about the moving centre (odd in the offset, ~5e-6 of F measured): asked
+    # below 1e-4 of F.
+    a, radius, delta, dt = 1e-4, 0.05, 2e-5, 1e-5
+    ny, nx, window = 31, 60, 27
+    kernel = element_influence(
+        a * np.arange(-(window - 1), window), a * np.arange(-(ny - 1), ny), a, E, NU
+    )
+    wheel = Wheel(speed=2.0, radius=radius, crown_radius=radius, start=0.0028, approach=delta)
+    r = roll(kernel[None] / dt, dt, np.zeros((ny, nx)), a, wheel, 12, None, "rigid", window)
+    assert small_limit == [window]
+    hertz = 4 / 3 * E / (1 - NU**2) * np.sqrt(radius) * delta**1.5
+    np.testing.assert_allclose(r.total_force, hertz, rtol=5e-3)
+    assert np.max(np.abs(r.resistance_force)) < 1e-4 * hertz
+    assert np.ptp(r.active_elements) > 0  # the contact set changed as the wheel moved
