@@ -46,7 +46,9 @@ run's ``contact.tolerance`` and ``scale = max |base + delta_guess|`` over the wi
 largest free penetration or clearance of the step, as the springs loops weigh their residual);
 every force is >= 0 by construction. The reference solves each step exactly (an active-set
 loop, to rounding), so the paths agree to about ``tol`` times the window's condition
-(measured ~1e-11 relative at ``tol = 1e-11``, the tests ask 1e-8).
+(measured 1e-12 to 6e-10 of each series' scale at ``tol = 1e-11`` on the tests' rough strip,
+the tests ask 1e-8; at footprint scale with the default tolerances 3e-9 on the force maps and
+the same active sets, 3 steps against the reference).
 
 Choices, stated:
 
@@ -79,8 +81,15 @@ rigid contact) and the force maps every ``frame_every`` steps; the per-step CG i
 FFT products go to :data:`last_diagnostics`. The window set-up, layout and history are
 :mod:`~tyreroad.contact.solver.rolling_window`'s.
 
-Speed (``tyreroad bench --only rolling.rigid_footprint``): see
-:mod:`~tyreroad.contact.solver.bench_rolling`.
+Speed (``tyreroad bench --only rolling.rigid_footprint``; the 120 x 80 mm window of 1 mm
+elements on the 300 mm chippings strip under 3.5 kN, ~1,680 elements in contact)
+    93.6 / 96.1 steps/s wall / CPU against the reference loop's 0.95 / 1.51 (the code before;
+    medians of 5 and 3 alternated in one process, load average 2.5-2.8), 43-44 CG iterations
+    and ~54 FFT products a step; floor as run 263 steps/s (65 MFlop, 83 MB a step, all
+    products counted on the window's grid), 0.35 of it in CPU time. What is left: the CG's
+    passes over the whole window (~6 per iteration, not in the floor), the iterations
+    themselves (unpreconditioned, from a tolerance of 1e-10 of the window's largest ``|b|``;
+    a preconditioner or a better start of the entering elements would cut them).
 
 Module layout: public API (:func:`rigid_footprint_supports`, :func:`roll_rigid_footprint`),
 then the compiled kernels (section ``compiled kernels``).
@@ -532,7 +541,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, grids, s
     ny = ye.size
     m = force.size
     px = hist[10]
-    load = wheel_t[5]
+    target = wheel_t[5]  # the prescribed approach [m] or the load [N]
     crowned = np.isfinite(wheel_t[1])
     hist_out = np.empty(px * ny)
     grid = np.empty(px * ny)
@@ -552,7 +561,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, grids, s
             top = np.max(base)
             lift = 1e-3 * (top - np.min(base))
             g0 = grids[0][7][1]
-            delta = load if mode == 0 else -top
+            delta = target if mode == 0 else -top
             for e in range(m):
                 p = base[e] + delta if mode == 0 else base[e] - top + lift
                 force[e] = max(p, 0.0) / g0
@@ -574,7 +583,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, grids, s
                 f1 = force[e]
                 saved[e] = f1
                 force[e] = max(2.0 * f1 - force_prev[e], 0.0)
-            delta = load if mode == 0 else 2.0 * control[0] - control[1]
+            delta = target if mode == 0 else 2.0 * control[0] - control[1]
             which, kind, limit = np.int64(0), mode, np.int64(_CG_LIMIT)
         ok, delta = _solve(kind, grids, which, base, delta, wheel_t, control, limit, force, w_now,
                            work, stats)  # fmt: skip
