@@ -425,6 +425,15 @@ def fill_rest_history(hist: tuple, win: Window, rest_force: np.ndarray) -> None:
     forces [N] (column order, the window at ``win.columns[0]``), taken as having acted at
     every step <= 0: the exact start of a run from rest at X(0) when the history keeps all Ng
     lags.
+
+    Parameters
+    ----------
+    hist : tuple
+        The periodic history (:func:`periodic_history`; its ``ny`` field the period P).
+    win : Window
+        The run's window.
+    rest_force : ndarray (elements,)
+        The rest state's forces [N], column order.
     """
     px, ny, window = hist[10], win.ny, win.window
     grid = np.zeros((px, ny))
