@@ -464,7 +464,8 @@ def _constrained_cg(grids, which, kind, b, rho, load, tol, scale, limit, force, 
             total += new
         restart = entering > RESTART_FRACTION * max(n_set, 1)
         if total == 0.0 and kind == 1:
-            restart = True
+            u[:] = 0.0  # every force clipped: no displacement (the load is restored next)
+            exact, since, restart = True, 0, True
             continue
         since += 1
         if changed == 0 and since < REFRESH:
