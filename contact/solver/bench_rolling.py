@@ -14,10 +14,10 @@
 - ``rolling.moving_frame_20_speeds``: the moving-frame (Doppler) resistance-speed curve, 20
   speeds (target < 10 s).
 - ``rolling.rigid_footprint`` (slow): the footprint window in rigid contact on the compiled
-  rigid loop (:mod:`~tyreroad.contact.solver.rolling_rigid`), 3 runs of 356 steps (~30 s in
-  all): steps/s, the counted floor. Measured (load average 2.4-2.8): 92-96 steps/s CPU, 63-94
-  wall; floor as run 263 (65 MFlop, 83 MB a step), 0.35 of it; against the reference loop's
-  0.95 / 1.51 steps/s wall / CPU in one process (98x wall).
+  rigid loop (:mod:`~tyreroad.contact.solver.rolling_rigid`), 3 runs of 356 steps (17-30 s
+  in all): steps/s, the counted floor. Measured: 95.3 / 94.0 steps/s CPU / wall at load 1.9
+  (92.2 / 63.3 at load 2.4); floor as run 264 (65 MFlop, 83 MB a step), 0.36 of it; against
+  the reference loop's 0.95 / 1.51 steps/s wall / CPU in one process (98x wall).
 
 Measured (2026-12, 2 cores shared with other jobs): block, the compiled loop with the coupled
 Newton and the lag-cut history (:mod:`~tyreroad.contact.solver.rolling_engine`) against the loop
