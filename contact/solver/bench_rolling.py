@@ -553,7 +553,7 @@ def rigid_footprint(runs: int = 3, steps: int = 356) -> dict:
     products = float(np.mean(diagnostics["products"][256:]))
     travel = int(np.ceil(g.shape[0] * wheel.speed * DT / A)) + 2
     conv, _ = window_products([DT * g[0]], ny, window)
-    floor = footprint_floor(ny, window, 19, g.shape[0], travel, products, conv[0].shape)
+    floor = footprint_floor(ny, window, 19, g.shape[0], travel, products, conv[0][0].shape)
     rate_cpu = float(np.median([x[1] for x in results]))
     out.update(
         steps_per_second=float(np.median([x[0] for x in results])),

@@ -355,10 +355,10 @@ def _constrained_cg(grids, which, kind, b, rho, load, tol, scale, limit, force, 
     (the approach), else 0. ``stats`` gains the iterations and FFT products."""
     conv, box = grids
     m = force.size
-    ny, box_cols = box[5], box[6]
+    ny, box_cols = box[0][5], box[0][6]  # each kernel's grid: (..., ny, columns, ...)
     window = m // ny
     gap, direction, r_raw = work[0], work[1], work[2]
-    g0 = conv[7][which]
+    g0 = conv[which][7]
     threshold = tol * scale
     if kind == 1:
         total = np.sum(force)
@@ -561,7 +561,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, grids, s
             _gap(first, positions[0], xe, ye, z1_t, wheel_t, base)
             top = np.max(base)
             lift = 1e-3 * (top - np.min(base))
-            g0 = grids[0][7][1]
+            g0 = grids[0][1][7]
             delta = target if mode == 0 else -top
             for e in range(m):
                 p = base[e] + delta if mode == 0 else base[e] - top + lift
