@@ -16,8 +16,10 @@
 - ``rolling.rigid_footprint`` (slow): the footprint window in rigid contact on the compiled
   rigid loop (:mod:`~tyreroad.contact.solver.rolling_rigid`), 3 runs of 356 steps (17-30 s
   in all): steps/s, the counted floor. Measured: 95.3 / 94.0 steps/s CPU / wall at load 1.9
-  (92.2 / 63.3 at load 2.4); floor as run 264 (65 MFlop, 83 MB a step), 0.36 of it; against
-  the reference loop's 0.95 / 1.51 steps/s wall / CPU in one process (98x wall).
+  (92.2 / 63.3 at load 2.4), floor as run 264 (65 MFlop, 83 MB a step), 0.36 of it; against
+  the reference loop's 0.95 / 1.51 steps/s wall / CPU in one process (98x wall). On the
+  per-kernel product grids of :func:`~.rolling_footprint.window_products` (G1's 144 x 100
+  instead of the static kernel's 240 x 160): 185.8 / 160.2 at load 0.6, floor 260, 0.71.
 
 Measured (2026-12, 2 cores shared with other jobs): block, the compiled loop with the coupled
 Newton and the lag-cut history (:mod:`~tyreroad.contact.solver.rolling_engine`) against the loop

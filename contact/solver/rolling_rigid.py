@@ -86,7 +86,10 @@ elements on the 300 mm chippings strip under 3.5 kN, ~1,680 elements in contact)
     93.6 / 96.1 steps/s wall / CPU against the reference loop's 0.95 / 1.51 (the code before;
     medians of 5 and 3 alternated in one process, load average 2.5-2.8), 43-44 CG iterations
     and ~54 FFT products a step; floor as run 263 steps/s (65 MFlop, 83 MB a step, all
-    products counted on the window's grid), 0.35 of it in CPU time. What is left: the CG's
+    products counted on the window's grid), 0.35 of it in CPU time; on the per-kernel product
+    grids of :func:`~tyreroad.contact.solver.rolling_footprint.window_products` (G1's own
+    144 x 100 grid, not the static kernel's 240 x 160) the bench at load 0.6: 186 / 160 steps/s
+    CPU / wall, floor 260, 0.71 of it. What is left: the CG's
     passes over the whole window (~6 per iteration, not in the floor), the iterations
     themselves (unpreconditioned, from a tolerance of 1e-10 of the window's largest ``|b|``;
     a preconditioner or a better start of the entering elements would cut them).
