@@ -1340,7 +1340,7 @@ def _run_command(cfg: Path, out: Path, cache: Path) -> list[str]:
 
 
 def _assert_consistent(out: Path, keys: dict[str, str], killed: bool) -> None:
-    """Every dataset in ``out`` is readable and the current config's (manifest key).
+    """Every dataset in ``out`` is readable and made from the config of ``keys`` (manifest key).
 
     A SIGKILL between creating a temporary and renaming it leaves that temporary (no process can
     clean up after SIGKILL); the contract (``tyreroad.pipeline.outdir``) is that it is one of
@@ -1382,9 +1382,23 @@ def test_run_killed_at_random_moments(tmp_path):
     keys = {n: {s: v[0] for s, v in stage_keys(load_config(p)).items()} for n, p in paths.items()}
     out, cache = tmp_path / "out", tmp_path / "cache"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+
+    def manifest_signature():
+        try:
+            info = (out / "manifest.json").stat()
+        except FileNotFoundError:
+            return None
+        return info.st_ino, info.st_mtime_ns, info.st_size
+
+    # The config whose run last wrote the manifest owns the folder. A run killed before its
+    # preparation (still importing) has changed nothing: the folder is still its predecessor's,
+    # complete and consistent. Once it has written the manifest (a new file each time: the
+    # atomic rename), every dataset must be its own.
+    owner = None
     start = time.monotonic()
     for i in range(KILLS):
         name = "AB"[i % 2]  # alternate configs: a kill must not leave the other's results
+        before = manifest_signature()
         proc = subprocess.Popen(
             _run_command(paths[name], out, cache),
             stdout=subprocess.DEVNULL,
@@ -1394,7 +1408,9 @@ def test_run_killed_at_random_moments(tmp_path):
         time.sleep(rng.uniform(0.3, 1.7))  # import, cache lookups, stages, placing files
         proc.kill()
         proc.wait(timeout=30)
-        _assert_consistent(out, keys[name], killed=True)
+        if manifest_signature() != before:
+            owner = name
+        _assert_consistent(out, keys[owner or name], killed=True)
     elapsed = time.monotonic() - start
     final = subprocess.run(_run_command(paths["A"], out, cache), capture_output=True, timeout=120)
     assert final.returncode == 0, final.stderr
