@@ -171,9 +171,12 @@ from tyreroad.contact.solver.engine import (
     _Plans,
 )
 from tyreroad.contact.solver.rolling_window import (
+    _advance_wheel,
     _gap,
     _law_view,
     _on_edge,
+    _record_step,
+    _scatter_forces,
     _shift_array,
     _to_rows,
     fill_rest_history,
@@ -1025,7 +1028,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
     g0 = conv[0][7]
     scratch = _scratch(m)
     px = hist[10]
-    radius, crown, mass, dt = wheel_t[0], wheel_t[1], wheel_t[3], wheel_t[4]
+    crown, mass, dt = wheel_t[1], wheel_t[3], wheel_t[4]
     load, force_tol, tolerance = wheel_t[5], wheel_t[6], wheel_t[7]
     crowned = np.isfinite(crown)
     hist_out = np.empty(px * ny)
@@ -1084,46 +1087,16 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
             return _EDGE, n
         # G1 F of the solution: _solve's last product (the residual's), no product of its own
         w_now[:] = scratch[0][1]
-        total = 0.0
-        moment = 0.0
-        power = 0.0
-        spring = 0.0
-        active = 0
-        for ix in range(window):
-            arm = xe[first + ix] - positions[n]
-            for iy in range(ny):
-                e = ix * ny + iy
-                f = force[e]
-                w_now[e] += w_old[e]
-                total += f
-                moment += f * arm
-                power += f * (w_now[e] - w_prev[e])
-                spring += f * (zeta[e] - zeta_prev[e])
-                if f > 0.0:
-                    active += 1
         row = table[n - 1]
-        row[0] = delta
-        row[1] = total
-        row[2] = moment / radius
-        row[3] = power / dt
-        row[4] = active
-        row[5] = spring
+        total = _record_step(force, w_now, w_old, w_prev, zeta, zeta_prev, True, ny, xe, first,
+                             positions[n], wheel_t, delta, row)  # fmt: skip
         row[6] = stats[0]
         row[7] = stats[1]
         if frame_every > 0 and n % frame_every == 0:
             frames[n // frame_every - 1] = force
-        grid[:] = 0.0
-        for ix in range(window):
-            slot = ((first + ix) % px) * ny
-            for iy in range(ny):
-                grid[slot + iy] = force[ix * ny + iy]
+        _scatter_forces(force, px, first, ny, grid)
         _history_push(hist, grid)
-        if mode == 2:
-            a_new = (load - total) / mass
-            control[2] += 0.5 * dt * (control[3] + a_new)
-            control[3] = a_new
-        control[1] = control[0]
-        control[0] = delta
+        _advance_wheel(mode, control, wheel_t, total, delta)
         w_prev[:] = w_now
         force_prev[:] = saved
         zeta_prev2[:] = zeta_prev
