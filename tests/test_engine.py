@@ -396,3 +396,24 @@ def test_anderson_mixing_equals_its_readable_twin_and_solves_a_linear_chord():
             count += 1
         counts.append(count)
     assert counts[1] < 0.8 * counts[0], counts  # measured 8 against 12 iterations
+
+
+def test_engine_threads_default_takes_a_second_thread_only_on_a_free_core(monkeypatch):
+    """TYREROAD_ENGINE_THREADS wins when set; unset, two threads when the 1-minute load average
+    leaves one of the process's cores free, else one (the results are the same bits either
+    way: test_engine_threads_give_the_same_bits_in_one_process)."""
+    import os
+
+    from tyreroad import threads
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.delenv("TYREROAD_ENGINE_THREADS", raising=False)
+    for load, expected in ((0.2, 2), (1.0, 2), (1.3, 1), (7.5, 1)):
+        monkeypatch.setattr(os, "getloadavg", lambda load=load: (load, load, load))
+        assert threads.engine_threads() == expected, load
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))
+    assert threads.engine_threads() == 1  # one core: nothing to share
+    for setting, expected in (("2", 2), ("1", 1), ("0", 1), ("many", 1)):
+        monkeypatch.setenv("TYREROAD_ENGINE_THREADS", setting)
+        assert threads.engine_threads() == expected, setting

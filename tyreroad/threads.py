@@ -6,8 +6,9 @@ takes ~20x longer than on one thread (measured: 44 ms against 2 ms on the 2-core
 the bench, under load). :func:`pinned` limits BLAS and OpenMP pools with threadpoolctl
 (Sklearn developers, BSD); the FFTs of the full-resolution solver take their thread count from
 ``TYREROAD_FFT_THREADS`` (default 1, :func:`tyreroad.contact.solver.fullres.fft_threads`);
-the compiled time-stepping engine its worker thread from ``TYREROAD_ENGINE_THREADS`` (default 1,
-:func:`engine_threads`: a second thread pays in wall time only on a free core).
+the compiled time-stepping engine its worker thread from ``TYREROAD_ENGINE_THREADS`` (default:
+:func:`engine_threads` chooses 2 when a core is free, else 1: a second thread pays in wall time
+only on a free core).
 """
 
 from __future__ import annotations
@@ -27,13 +28,28 @@ def blas_threads() -> int:
 
 def engine_threads() -> int:
     """Threads of the compiled time-stepping engine's runs
-    (:class:`tyreroad.contact.solver.engine.Engine`): ``TYREROAD_ENGINE_THREADS`` if set, else
-    1 (results do not depend on it; see the engine's module docstring for what a second
-    thread does and when it pays)."""
+    (:class:`tyreroad.contact.solver.engine.Engine`): ``TYREROAD_ENGINE_THREADS`` if set to a
+    whole number, else chosen when a run starts: 2 when the process may use two or more cores
+    and the 1-minute load average leaves one of them free, else 1. Results do not depend on it
+    (the same bits; see the engine's module docstring for what a second thread does); only the
+    speed does: at the footprint scale a second thread on a free core gave 594 against 372
+    steps/s, on a busy one ~15 % less than one thread (so the choice looks at the load).
+    """
+    setting = os.environ.get("TYREROAD_ENGINE_THREADS", "").strip()
+    if setting:
+        try:
+            return max(1, int(setting))
+        except ValueError:
+            return 1
     try:
-        return max(1, int(os.environ.get("TYREROAD_ENGINE_THREADS", "1")))
-    except ValueError:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
         return 1
+    return 2 if cores >= 2 and load <= cores - 1 else 1
 
 
 def pinned(threads: int | None = None):

@@ -9,8 +9,9 @@
   elements; the contact set changes most steps). Target >= 15,000 steps/s.
 - ``solver.time_footprint_150x100`` (slow): footprint scale (15,000 elements, rough window,
   partial contact, ~60 elements loaded). Target >= 500 steps/s within 2 GiB. Its engine runs
-  alternate the default threads (``TYREROAD_ENGINE_THREADS``, 1) with the other of 1 and 2
-  (``threads_<n>_steps_per_second``): a second thread pays in wall time only on a free core.
+  alternate the default threads (:func:`tyreroad.threads.engine_threads`: 2 on a free core,
+  else 1) with the other of 1 and 2 (``threads_<n>_steps_per_second``): a second thread pays
+  in wall time only on a free core.
 
 Each time case runs the compiled engine (:mod:`tyreroad.contact.solver.engine`) and, in the same
 process, the readable reference path (:class:`~tyreroad.contact.solver.drivers.TimeStepper`,

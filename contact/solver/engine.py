@@ -95,8 +95,9 @@ Rigid step
 Predictor: the extrapolation of the last compressions, fixed quadratic or adaptive of order up to
 5 (:class:`tyreroad.contact.solver.drivers.Predictor`, the same weights and order choice).
 
-Threads (:class:`Engine` ``threads``, default ``TYREROAD_ENGINE_THREADS`` or 1,
-:func:`tyreroad.threads.engine_threads`): no OpenMP. With 2, a Python worker thread
+Threads (:class:`Engine` ``threads``, default ``TYREROAD_ENGINE_THREADS``, else 2 when the
+load average leaves a core free and 1 when not: :func:`tyreroad.threads.engine_threads`): no
+OpenMP. With 2, a Python worker thread
 (``concurrent.futures``) gathers the older blocks' delay-line terms (:func:`_history_partial`,
 compiled without the GIL, as is the time loop :func:`_run`) while the main thread runs the
 block's steps; the loop returns to Python once per block (~30 us), and the flush's chunks
@@ -110,10 +111,12 @@ one thread, 35 ms of it the older terms (DRAM-bound: ~374 MB of A and Q per flus
 ~10 GB/s), which two threads did in 27 ms (load 2). Measured in one process, alternated
 with one thread (below): on free cores 1.5-1.75x in wall time, but at load >= 2 the runs
 are bimodal (the worker waits for a core): two threads 244-710 steps/s wall against 380-410
-for one, the CPU time the same. So the default stays 1 on the shared machine; set
-``TYREROAD_ENGINE_THREADS=2`` on free cores. At 20 x 20 (one chunk of 840 points, a flush of
-~0.7 ms per 32 steps) the gathering would move ~0.5 ms per block off the main thread, but
-the return to Python per block and the hand-over cost more: 6,354 / 6,189 against
+for one, the CPU time the same; `tyreroad bench` on a quiet machine (load ~1): 594 against
+372 steps/s wall. So by default a run takes the second thread only when the 1-minute load
+average leaves a core free (``TYREROAD_ENGINE_THREADS`` fixes it either way). At 20 x 20
+(one chunk of 840 points, a flush of ~0.7 ms per 32 steps) the gathering would move ~0.5 ms
+per block off the main thread, but the
+return to Python per block and the hand-over cost more: 6,354 / 6,189 against
 6,816 / 6,465 steps/s CPU / wall (medians of 7 alternated runs, load 2.1; partial contact
 10,468 / 10,449 against 11,528 / 11,455), so a history of one chunk runs on one thread
 whatever the setting. A numba ``prange`` over the chunks was measured before and left out:
