@@ -7,8 +7,9 @@
   ``...``) still find their lines.
 - :func:`rough_strip`, :func:`both_paths`, :func:`assert_paths_agree`: the small rough-strip
   case (6 x 60 elements, a Zener kernel of 4 columns' reach) on which the compiled rolling loops
-  (rolling_engine, rolling_footprint) are checked against the readable reference loop
-  (``roll(engine=False)``), and the check itself.
+  (rolling_engine, rolling_footprint, rolling_rigid) are checked against the readable reference
+  loop (``roll(engine=False)``), and the check itself; :func:`force_small_footprint_windows`
+  sends such small windows to the footprint loops.
 """
 
 from __future__ import annotations
@@ -179,21 +180,51 @@ def both_paths(g, road, wheel: Wheel, steps: int, law, formulation: str, **kw):
     return fast, reference
 
 
-def assert_paths_agree(fast, reference, last_force: bool = False) -> None:
-    """Force, approach, resistance, power and spring work to 1e-9 of their scales (the largest
-    value of each series in the reference); active counts, positions and frame offsets exactly,
-    force maps to 1e-9 of the largest force, and with ``last_force`` the last forces too."""
-    for name in ("total_force", "approach", "resistance_force", "input_power", "spring_work"):
+def assert_paths_agree(
+    fast, reference, last_force: bool = False, tolerance: float = AGREE, springs: bool = True
+) -> None:
+    """Force, approach, resistance, power and (``springs``) spring work to ``tolerance`` (1e-9)
+    of their scales (the largest value of each series in the reference); active counts,
+    positions and frame offsets exactly, force maps to ``tolerance`` of the largest force, and
+    with ``last_force`` the last forces too. Without ``springs`` (rigid contact) the fast
+    path's spring work must be exactly zero."""
+    names = ["total_force", "approach", "resistance_force", "input_power"]
+    if springs:
+        names.append("spring_work")
+    else:
+        np.testing.assert_array_equal(fast.spring_work, 0.0)
+    for name in names:
         x, y = getattr(fast, name), getattr(reference, name)
         scale = max(float(np.max(np.abs(y))), 1e-300)
-        assert np.max(np.abs(x - y)) <= AGREE * scale, name
+        assert np.max(np.abs(x - y)) <= tolerance * scale, name
     np.testing.assert_array_equal(fast.active_elements, reference.active_elements)
     np.testing.assert_array_equal(fast.wheel_position, reference.wheel_position)
     assert fast.frame_force.shape == reference.frame_force.shape
     fscale = float(np.max(reference.frame_force, initial=0.0))
-    np.testing.assert_allclose(fast.frame_force, reference.frame_force, atol=AGREE * fscale)
+    np.testing.assert_allclose(fast.frame_force, reference.frame_force, atol=tolerance * fscale)
     np.testing.assert_array_equal(fast.frame_offset, reference.frame_offset)
     if last_force:
         lscale = float(np.max(reference.last_force))
-        np.testing.assert_allclose(fast.last_force, reference.last_force, atol=AGREE * lscale)
+        np.testing.assert_allclose(fast.last_force, reference.last_force, atol=tolerance * lscale)
     assert fast.last_first_column == reference.last_first_column
+
+
+def force_small_footprint_windows(monkeypatch, module, function: str, columns_arg: int) -> list:
+    """Send windows of more than 30 elements to the footprint loops (rolling_engine's
+    WINDOW_LIMIT lowered), with a box grid of 5 columns for the linear solves / conjugate
+    directions (contacts of up to 5 columns use it, wider ones the window's grid: both exact,
+    so the runs must agree either way), and spy on ``module.function``: the returned list
+    receives the window's columns (positional argument ``columns_arg``) of each of its runs."""
+    from tyreroad.contact.solver import rolling_engine, rolling_footprint
+
+    runs = []
+    monkeypatch.setattr(rolling_footprint, "box_columns", lambda window: 5)
+    original = getattr(module, function)
+
+    def spy(*args, **kwargs):
+        runs.append(args[columns_arg])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(rolling_engine, "WINDOW_LIMIT", 30)
+    monkeypatch.setattr(module, function, spy)
+    return runs

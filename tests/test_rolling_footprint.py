@@ -7,7 +7,17 @@ entering and leaving the contact and window moves every few steps."""
 
 import numpy as np
 import pytest
-from rolling_cases import DT, NU, TIGHT, A, E, assert_paths_agree, both_paths, rough_strip
+from rolling_cases import (
+    DT,
+    NU,
+    TIGHT,
+    A,
+    E,
+    assert_paths_agree,
+    both_paths,
+    force_small_footprint_windows,
+    rough_strip,
+)
 
 from tyreroad.contact.interface.laws import PowerLawSprings, SpringLaws
 from tyreroad.contact.solver import rolling_engine, rolling_footprint
@@ -19,20 +29,9 @@ from tyreroad.tread_model.love import element_influence
 
 @pytest.fixture
 def small_limit(monkeypatch):
-    """Windows of more than 30 elements go to the footprint path; a spy records its runs. The
-    linear solves' box grid has 5 columns: contacts of 4-6 columns use it or, when wider, the
-    window's grid (both are exact: the runs must agree either way)."""
-    runs = []
-    monkeypatch.setattr(rolling_footprint, "box_columns", lambda window: 5)
-    original = rolling_footprint.roll_footprint
-
-    def spy(*args, **kwargs):
-        runs.append(args[7])  # the window's columns
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(rolling_engine, "WINDOW_LIMIT", 30)
-    monkeypatch.setattr(rolling_footprint, "roll_footprint", spy)
-    return runs
+    """Small windows on the footprint paths (:func:`rolling_cases.force_small_footprint_windows`);
+    the list records the springs loop's runs (their window columns)."""
+    return force_small_footprint_windows(monkeypatch, rolling_footprint, "roll_footprint", 7)
 
 
 def case(representation: str = "table", ng: int = 40):

@@ -16,9 +16,19 @@ loading equation, history or window shift moves them by 1e-3 or more."""
 
 import numpy as np
 import pytest
-from rolling_cases import DT, NU, TIGHT, A, E, both_paths, rough_strip
+from rolling_cases import (
+    DT,
+    NU,
+    TIGHT,
+    A,
+    E,
+    assert_paths_agree,
+    both_paths,
+    force_small_footprint_windows,
+    rough_strip,
+)
 
-from tyreroad.contact.solver import rolling_engine, rolling_footprint, rolling_rigid
+from tyreroad.contact.solver import rolling_engine, rolling_rigid
 from tyreroad.contact.solver.rolling import Wheel, roll
 from tyreroad.contact.solver.rolling_window import periodic_history
 from tyreroad.errors import SolverError
@@ -29,42 +39,16 @@ RIGID_AGREE = 1e-8
 
 @pytest.fixture
 def small_limit(monkeypatch):
-    """Windows of more than 30 elements go to the footprint paths; a spy records the rigid
-    loop's runs (their window columns). The conjugate directions' box grid has 5 columns:
-    contacts of up to 5 columns take their products on it, wider ones on the window's grid
-    (both exact: the runs must agree either way)."""
-    runs = []
-    monkeypatch.setattr(rolling_footprint, "box_columns", lambda window: 5)
-    original = rolling_rigid.roll_rigid_footprint
-
-    def spy(*args, **kwargs):
-        runs.append(args[6])  # the window's columns
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(rolling_engine, "WINDOW_LIMIT", 30)
-    monkeypatch.setattr(rolling_rigid, "roll_rigid_footprint", spy)
-    return runs
+    """Small windows on the footprint paths (:func:`rolling_cases.force_small_footprint_windows`);
+    the list records the rigid loop's runs (their window columns)."""
+    return force_small_footprint_windows(monkeypatch, rolling_rigid, "roll_rigid_footprint", 6)
 
 
 def assert_agree(fast, reference):
-    """Force, approach, resistance and power to RIGID_AGREE of their scales (the largest value
-    of each series in the reference), force maps and the last forces to RIGID_AGREE of the
-    largest force; active counts, positions, frame offsets and the last column exactly (an
-    element whose exact force is zero is never given one: clipping sets exact zeros)."""
-    for name in ("total_force", "approach", "resistance_force", "input_power"):
-        x, y = getattr(fast, name), getattr(reference, name)
-        scale = float(np.max(np.abs(y)))
-        assert np.max(np.abs(x - y)) <= RIGID_AGREE * scale, name
-    np.testing.assert_array_equal(fast.spring_work, 0.0)
-    np.testing.assert_array_equal(fast.active_elements, reference.active_elements)
-    np.testing.assert_array_equal(fast.wheel_position, reference.wheel_position)
-    assert fast.frame_force.shape == reference.frame_force.shape
-    fscale = float(np.max(reference.frame_force, initial=0.0))
-    np.testing.assert_allclose(fast.frame_force, reference.frame_force, atol=RIGID_AGREE * fscale)
-    np.testing.assert_array_equal(fast.frame_offset, reference.frame_offset)
-    lscale = float(np.max(reference.last_force))
-    np.testing.assert_allclose(fast.last_force, reference.last_force, atol=RIGID_AGREE * lscale)
-    assert fast.last_first_column == reference.last_first_column
+    """:func:`rolling_cases.assert_paths_agree` at RIGID_AGREE, the last forces included,
+    spring work exactly zero (an element whose exact force is zero is never given one:
+    clipping sets exact zeros, so the active counts match exactly)."""
+    assert_paths_agree(fast, reference, last_force=True, tolerance=RIGID_AGREE, springs=False)
 
 
 def test_rigid_footprint_rolling_under_load_agrees_with_the_reference(small_limit):
