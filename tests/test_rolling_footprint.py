@@ -258,3 +258,33 @@ def test_own_share_solves_the_element_s_self_consistent_compression():
         f, _ = law_value(power, 0, z, rolling_footprint._bisect(power[1], 0, z))
         assert 0.0 < z < target
         assert abs(z + g0 * f - target) <= 1e-12 * target
+
+
+def test_chunked_driver_reports_progress_and_names_a_failing_step():
+    """rolling_window.run_in_chunks (both footprint loops' driver): chunks cover 1..steps,
+    progress after each; a failed step raises SolverError naming its time and the fix; an edge
+    status hands the force map and the time to on_edge."""
+    from tyreroad.contact.solver import rolling_window as rw
+
+    calls, reports = [], []
+
+    def done(start, stop):
+        calls.append((start, stop))
+        return rw.DONE, stop
+
+    rw.run_in_chunks(done, 10, 4, 1e-3, lambda: None, None, lambda n, s, what: reports.append(n),
+                     "x {t}")  # fmt: skip
+    assert calls == [(1, 5), (5, 9), (9, 11)] and reports == [4, 8, 10]
+    with pytest.raises(SolverError, match=r"the loop's step at t = 0.007 s did not") as info:
+        rw.run_in_chunks(lambda a, b: (rw.FAILED, 7), 10, 4, 1e-3, lambda: None, None, None,
+                         "loop's step at t = {t} s did not converge")  # fmt: skip
+    assert "contact.tolerance" in info.value.fix
+    seen = []
+
+    def on_edge(force, t):
+        seen.append((force, t))
+        raise SolverError("edge", "enlarge the window")
+
+    with pytest.raises(SolverError, match="edge"):
+        rw.run_in_chunks(lambda a, b: (rw.EDGE, 3), 10, 4, 1e-3, lambda: "map", on_edge, None, "")
+    assert seen == [("map", 0.003)]

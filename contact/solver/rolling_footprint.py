@@ -171,6 +171,9 @@ from tyreroad.contact.solver.engine import (
     _Plans,
 )
 from tyreroad.contact.solver.rolling_window import (
+    DONE,
+    EDGE,
+    FAILED,
     _advance_wheel,
     _gap,
     _law_view,
@@ -184,13 +187,14 @@ from tyreroad.contact.solver.rolling_window import (
     output_arrays,
     periodic_history,
     rolling_fields,
+    run_in_chunks,
     window_setup,
 )
 from tyreroad.errors import SolverError
 from tyreroad.threads import pinned
 
-# status codes of the compiled loop
-_DONE, _FAILED, _EDGE = 0, 1, 3
+# status codes of the compiled loop (rolling_window's)
+_DONE, _FAILED, _EDGE = DONE, FAILED, EDGE
 # loading modes
 _APPROACH, _LOAD, _NEWMARK = 0, 1, 2
 # columns of the per-step output table (those of rolling_engine), then Newton iterations and
@@ -380,26 +384,15 @@ def roll_footprint(
                 "(roll(..., engine=False))",
             )
         fill_rest_history(hist, win, state[0])  # the rest state, taken as having acted forever
-        n = 1
-        while n <= steps:
-            stop = min(steps, n + chunk - 1)
-            status, n_at = _roll(n, stop + 1, mode, columns, positions, xe, ye, z1_t, wheel_t,
-                                 law_t, conv, box, state, control, where, hist, table,
-                                 frames, frame_every)  # fmt: skip
-            if status == _DONE:
-                n = stop + 1
-                if progress is not None:
-                    progress(n - 1, steps, "rolling")
-                continue
-            t = n_at * dt
-            if status == _EDGE:
-                on_edge(_to_rows(state[0], ny, window), t)
-            raise SolverError(
-                f"the footprint rolling step at t = {t:.6g} s did not converge (joint Newton "
-                "on the compressions and the approach)",
-                "use a finer time step (greens.sampling_frequency), loosen contact.tolerance, or "
-                "run the reference path (roll(..., engine=False))",
-            )
+
+        def run(start, stop):
+            return _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law_t,
+                         conv, box, state, control, where, hist, table, frames,
+                         frame_every)  # fmt: skip
+
+        run_in_chunks(run, steps, chunk, dt, lambda: _to_rows(state[0], ny, window), on_edge,
+                      progress, "footprint rolling step at t = {t} s did not converge (joint "
+                      "Newton on the compressions and the approach)")  # fmt: skip
     del keep, box_keep, hist_keep
 
     out = rolling_fields(win, dt, steps, table, frames, frame_every, state[0])

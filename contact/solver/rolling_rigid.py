@@ -110,6 +110,9 @@ from tyreroad.contact.solver.engine import _history_push, _history_w
 from tyreroad.contact.solver.fullres import REFRESH, RESTART_FRACTION
 from tyreroad.contact.solver.rolling_footprint import _product, window_products
 from tyreroad.contact.solver.rolling_window import (
+    DONE,
+    EDGE,
+    FAILED,
     OUTPUT_COLUMNS,
     _advance_wheel,
     _gap,
@@ -124,13 +127,14 @@ from tyreroad.contact.solver.rolling_window import (
     output_arrays,
     periodic_history,
     rolling_fields,
+    run_in_chunks,
     window_setup,
 )
 from tyreroad.errors import SolverError
 from tyreroad.threads import pinned
 
-# status codes of the compiled loop
-_DONE, _FAILED, _EDGE = 0, 1, 3
+# status codes of the compiled loop (rolling_window's)
+_DONE, _FAILED, _EDGE = DONE, FAILED, EDGE
 # the per-step table: the loops' series, then CG iterations and FFT products (diagnostics)
 _OUT = OUTPUT_COLUMNS + ("cg_iterations", "products")
 _CG_LIMIT = 4000  # conjugate-gradient iterations per step (rest state: _REST_LIMIT)
@@ -303,25 +307,14 @@ def roll_rigid_footprint(
                 "(roll(..., engine=False))",
             )
         fill_rest_history(hist, win, state[0])
-        n = 1
-        while n <= steps:
-            stop = min(steps, n + chunk - 1)
-            status, n_at = _roll(n, stop + 1, win.mode, *args, state, control, where, hist,
-                                 table, frames, frame_every)  # fmt: skip
-            if status == _DONE:
-                n = stop + 1
-                if progress is not None:
-                    progress(n - 1, steps, "rolling")
-                continue
-            t = n_at * dt
-            if status == _EDGE:
-                on_edge(_to_rows(state[0], ny, window), t)
-            raise SolverError(
-                f"the rigid footprint rolling step at t = {t:.6g} s did not converge "
-                f"(constrained conjugate gradients, {_CG_LIMIT} iterations)",
-                "use a finer time step (greens.sampling_frequency), loosen contact.tolerance, or "
-                "run the reference path (roll(..., engine=False))",
-            )
+
+        def run(start, stop):
+            return _roll(start, stop, win.mode, *args, state, control, where, hist, table,
+                         frames, frame_every)  # fmt: skip
+
+        run_in_chunks(run, steps, chunk, dt, lambda: _to_rows(state[0], ny, window), on_edge,
+                      progress, "rigid footprint rolling step at t = {t} s did not converge "
+                      f"(constrained conjugate gradients, {_CG_LIMIT} iterations)")  # fmt: skip
     del keep, box_keep, hist_keep
     out = rolling_fields(win, dt, steps, table, frames, frame_every, state[0])
     last_diagnostics.clear()

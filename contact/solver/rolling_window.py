@@ -52,6 +52,7 @@ Module layout: the Python-side set-up (:class:`Window`, :func:`window_setup`,
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numba
@@ -62,9 +63,12 @@ import scipy.fft
 from tyreroad.contact.interface.laws import SpringLaws
 from tyreroad.contact.solver.engine import _RIGID_LAW, _Plans, build_history, fill_history
 from tyreroad.contact.solver.history import default_partition
+from tyreroad.errors import SolverError
 
 # loading modes of the compiled loops
 APPROACH, LOAD, NEWMARK = 0, 1, 2
+# status codes of the compiled footprint loops' steps
+DONE, FAILED, EDGE = 0, 1, 3
 # the first columns of every loop's per-step output table (the reference's series)
 OUTPUT_COLUMNS = ("approach", "total_force", "resistance_force", "input_power",
                   "active_elements", "spring_work")  # fmt: skip
@@ -439,6 +443,63 @@ def fill_rest_history(hist: tuple, win: Window, rest_force: np.ndarray) -> None:
     grid = np.zeros((px, ny))
     grid[(int(win.columns[0]) + np.arange(window)) % px] = np.reshape(rest_force, (window, ny))
     fill_history(hist, grid.ravel())
+
+
+def run_in_chunks(
+    run: Callable[[int, int], tuple[int, int]],
+    steps: int,
+    chunk: int,
+    dt: float,
+    forces: Callable[[], np.ndarray],
+    on_edge: Callable[[np.ndarray, float], None],
+    progress: Callable[[int, int, str], None] | None,
+    failure: str,
+) -> None:
+    """Steps 1..``steps`` of a compiled footprint loop, ``chunk`` steps a call, with progress
+    reports between calls and the loop's failures turned into errors.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(start, stop)`` runs steps start..stop-1 and returns (status, step):
+        :data:`DONE`, or :data:`EDGE` / :data:`FAILED` at that step.
+    steps : int
+        Time steps to run.
+    chunk : int
+        Steps per compiled call.
+    dt : float
+        Time step [s] (to name the failing step's time).
+    forces : callable
+        The current (ny, window) force map [N], for ``on_edge``.
+    on_edge : callable
+        Called as ``on_edge(force, t)`` when the contact reached the window's edge; must raise.
+    progress : callable, optional
+        Called as ``progress(step, steps, 'rolling')`` after every call.
+    failure : str
+        What did not converge (the error's text after the step's time).
+
+    Raises
+    ------
+    SolverError
+        A step that did not converge.
+    """
+    n = 1
+    while n <= steps:
+        stop = min(steps, n + chunk - 1)
+        status, n_at = run(n, stop + 1)
+        if status == DONE:
+            n = stop + 1
+            if progress is not None:
+                progress(n - 1, steps, "rolling")
+            continue
+        t = n_at * dt
+        if status == EDGE:
+            on_edge(forces(), t)
+        raise SolverError(
+            f"the {failure.format(t=f'{t:.6g}')}",
+            "use a finer time step (greens.sampling_frequency), loosen contact.tolerance, or "
+            "run the reference path (roll(..., engine=False))",
+        )
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
