@@ -516,10 +516,14 @@ def law_value(law, e, z, lo):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _sweep(law, z, index, force, stiff, interval, warm):  # pragma: no cover - compiled
+def _sweep(law, z, index, force, stiff, interval):  # pragma: no cover - compiled
     """force[i], stiff[i] = :func:`law_value` of element index[i] at z[i] for all i; the table
-    interval by bisection, or (``warm``) by a walk from ``interval[index[i]]`` (updated)."""
+    interval by bisection, or (warm, when ``interval`` is given: not empty) by a walk from
+    ``interval[index[i]]`` (updated). Warm is read from the array, not passed as a flag: a
+    constant True or False from the two callers types as a literal, one compiled
+    specialisation each."""
     kind, comp, f_tab, k_tab, coef, end, f_end, k_end = law
+    warm = interval.size > 0
     degree = coef.shape[1] - 1
     for i in range(z.size):
         e = index[i]
@@ -550,7 +554,7 @@ def _sweep(law, z, index, force, stiff, interval, warm):  # pragma: no cover - c
 @numba.njit(cache=True)
 def _evaluate_index(law, z, index, force, stiff):  # pragma: no cover - compiled
     """force[i], stiff[i] = law of element index[i] at z[i] (interval by bisection)."""
-    _sweep(law, z, index, force, stiff, np.empty(0, np.int64), False)
+    _sweep(law, z, index, force, stiff, np.empty(0, np.int64))
 
 
 @numba.njit(cache=True)
@@ -569,4 +573,4 @@ def evaluate_all(law, z, force, stiff, interval):  # pragma: no cover - compiled
     interval : ndarray (M,) of int64
         Table interval of each element at the last call (updated in place).
     """
-    _sweep(law, z, np.arange(z.size), force, stiff, interval, True)
+    _sweep(law, z, np.arange(z.size), force, stiff, interval)

@@ -631,7 +631,9 @@ def _tangent(rigid, op, kept_t, state, scratch):  # pragma: no cover - compiled
     force, zeta, stiff, closed, interval, b = state
     if not rigid:
         if not _sync_springs(op, kept_t, stiff):
-            if not _refresh_springs(op, kept_t, stiff, True):
+            # np.bool_: a literal True types as Literal[bool](True), a second specialisation of
+            # the engine's _refresh_springs beside its own bool one (the engine passes a flag)
+            if not _refresh_springs(op, kept_t, stiff, np.bool_(True)):
                 return np.nan
     return _kept_sum(op, kept_t, stiff, rigid, scratch)
 
