@@ -1752,10 +1752,12 @@ ROLL_MEASURED = [
     ((10, 70, 20, 64, 20.0, 0.1, None, "rigid"), 22.4e-3, 18.9e6),
     ((10, 70, 10, 256, 20.0, 0.1, None, "rigid"), 47.8e-3, 43.4e6),
     ((20, 120, 10, 64, 50.0, 0.1, None, "rigid"), 50.3e-3, None),  # model 50 against 55 MB
-    ((80, 400, 20, 256, 3000.0, 0.5, 125, "rigid"), 4.2, 1e9),  # the reference loop, rigid
-    # bench rolling.footprint_window: the footprint loop, whole runs of 456 steps (rest state
-    # included) 27.8-29.8 s at load ~9, the slowest kept; tracemalloc peak 356 MiB
-    ((80, 300, 20, 256, 3500.0, math.inf, 120, "springs"), 65e-3, 373e6),
+    # bench rolling.footprint_window and rolling.rigid_footprint (one engine thread, load
+    # 3.4-4.1, three runs each, the slowest kept): the springs footprint loop, whole runs of 456
+    # steps (rest state included) 6.90-7.25 s, tracemalloc peak 309 MiB; the rigid footprint
+    # loop, runs of 356 steps 5.63-6.32 s (peak not taken)
+    ((80, 300, 20, 256, 3500.0, math.inf, 120, "springs"), 15.9e-3, 324e6),
+    ((80, 300, 20, 256, 3500.0, math.inf, 120, "rigid"), 17.8e-3, None),
 ]
 
 

@@ -245,20 +245,26 @@ ROLL_DENSE_LIMIT = 2000  # [1] window elements solved densely (Compliance's dens
 ROLL_SOLVES_PER_STEP = 2  # dense inverses per step (the step's solve, the load's tangent)
 ROLL_CG_SOLVES_PER_STEP = 10  # CG solves per step beyond it (the load's Newton on delta)
 ROLL_WINDOW_PROBE = 48  # columns of the probe that sizes the default window (rolling.roll)
-# The footprint loop (contact.solver.rolling_footprint: springs, windows beyond the compiled
-# block loop's ROLL_COMPILED_LIMIT elements): one exact history on a grid periodic along the
-# strip (window + reach + the window's travel in Ng steps, by 2 ny - 1 rows), and per step
-# ROLL_FOOTPRINT_PRODUCTS FFT products on the window's fast(window + reach) x fast(ny + reach)
-# grid (the joint Newton's conjugate gradients; measured 111 at ~1,700 elements in contact).
-# Calibration: `tyreroad bench`'s rolling.footprint_window (120 x 80 window on a 300 x 80 mm
-# chippings strip, springs, 3.5 kN, ~1,700 elements in contact, Ng = 256; whole runs of 456
-# steps with their rest state, load average 8-9): 61-65 ms/step (the model 103), tracemalloc
-# peak 356 MiB (the model 487). Memory: the partitioned history's delay line and kernel
-# spectra on the periodic grid, the kernel spectra while they are built, the strip's laws.
+# The footprint loops (windows beyond the compiled block loop's ROLL_COMPILED_LIMIT elements:
+# contact.solver.rolling_footprint for springs, contact.solver.rolling_rigid for rigid contact):
+# one exact history on a grid periodic along the strip (window + reach + the window's travel in
+# Ng steps, by 2 ny - 1 rows), and per step ROLL_FOOTPRINT_PRODUCTS FFT products on the window's
+# fast(window + reach) x fast(ny + reach) grid (the springs loop's joint Newton, the rigid loop's
+# constrained CG). Calibration: `tyreroad bench`'s rolling.footprint_window and
+# rolling.rigid_footprint (120 x 80 window on a 300 x 80 mm chippings strip, 3.5 kN, ~1,700
+# elements in contact, Ng = 256, one engine thread, load average 3.4-4.1, three runs each):
+# springs, whole runs of 456 steps with their rest state, 6.90-7.25 s wall (15.1-15.9 ms/step;
+# CPU 6.2 ms/step), 50.1 products a step, tracemalloc peak 309 MiB (the model 487); rigid, runs
+# of 356 steps 5.63-6.32 s wall (15.8-17.8 ms/step; CPU 6.0 ms/step), 54 products a step. The
+# model: 35 ms/step, 2.0-2.2x the slowest runs (and ~6x a quiet machine's, where wall ~ CPU).
+# Memory: the partitioned history's delay line and kernel spectra on the periodic grid, the
+# kernel spectra while they are built, the strip's laws. The reference loop, which the rolling
+# stage takes beyond ROLL_COMPILED_LIMIT only for a measured kernel that is not symmetric (the
+# tread model's are), is 250-700x slower (rigid 125 x 80: 4.2 s/step): not covered here.
 ROLL_COMPILED_LIMIT = 2048  # [1] window elements of the block loop (rolling_engine.WINDOW_LIMIT)
-ROLL_FOOTPRINT_PRODUCTS = 200  # [1] FFT products per step (measured ~111; margin)
-ROLL_FOOTPRINT_RATE = 2e9  # [flop/s] effective rate of those products on 2 shared cores
-ROLL_FOOTPRINT_STEP_SECONDS = 4e-3  # [s] per step: history, laws, vector updates
+ROLL_FOOTPRINT_PRODUCTS = 100  # [1] FFT products per step (measured 50-54; 2x for rougher roads)
+ROLL_FOOTPRINT_RATE = 3e9  # [flop/s] their effective wall rate on the 2 shared cores (load ~4)
+ROLL_FOOTPRINT_STEP_SECONDS = 2e-3  # [s] per step: history (alone ~1 ms), laws, vector updates
 
 
 def contact_half_length(rolling, ny: int, element_size: float, youngs_modulus: float,
@@ -332,8 +338,9 @@ def rolling_estimate(
 ) -> Estimate:
     """The rolling stage: per time step the window's solve and the exact history over the live
     segments (module docstring of ``contact.solver.rolling``), the series and the force maps;
-    springs windows beyond ROLL_COMPILED_LIMIT elements on the footprint loop
-    (``contact.solver.rolling_footprint``: its periodic history and FFT products).
+    windows beyond ROLL_COMPILED_LIMIT elements on the footprint loops
+    (``contact.solver.rolling_footprint``, ``contact.solver.rolling_rigid``: their periodic
+    history and FFT products).
 
     Parameters
     ----------
@@ -392,7 +399,7 @@ def rolling_estimate(
         product = 5.0 * grid * math.log2(max(grid, 2))
         solve = ROLL_CG_SOLVES_PER_STEP * 2.0 * math.sqrt(window_elements) * product
     seconds = steps * (ROLL_STEP_SECONDS + history / ROLL_FLOP_RATE + solve / FLOP_RATE)
-    if formulation == "springs" and window_elements > ROLL_COMPILED_LIMIT:
+    if window_elements > ROLL_COMPILED_LIMIT:  # the footprint loops, springs or rigid
         memory, seconds = _footprint_estimate(
             rolling, ny, nx, window, reach, gy, ng, steps, frames, sampling_frequency, element_size
         )
@@ -405,7 +412,7 @@ def rolling_estimate(
 
 
 def _footprint_estimate(rolling, ny, nx, window, reach, gy, ng, steps, frames, fs, a):
-    """(memory [B], seconds) of the footprint loop (see ROLL_FOOTPRINT_*)."""
+    """(memory [B], seconds) of the footprint loops (see ROLL_FOOTPRINT_*)."""
     travel = math.ceil(ng * rolling.speed / fs / a) + 2
     period = _fast_length(max(window + reach + travel, 2 * reach + 1))
     cells = period * (_fast_length(2 * ny - 1) // 2 + 1)
