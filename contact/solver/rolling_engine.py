@@ -801,14 +801,17 @@ def _coupled_springs(mode, law, op, state, base, delta, control, wheel_t, work, 
     for _ in range(40):
         if abs(s) <= force_tol and _converged(r, force, stiff, tolerance, bscale):
             return 0, delta
-        n = 0
+        # np.int64(0), not 0: while numba types the loop, a counter started at a literal 0 is
+        # Literal[int](0) for a pass, and the calls it reaches (_cholesky, _cholesky_solve)
+        # are compiled once for that intermediate type too (census of a cold test run)
+        n = np.int64(0)
         for e in range(m):
             if stiff[e] > 0.0:
                 n += 1
         if n == 0 or n > limit:
             return 1, delta
         members = np.empty(n, dtype=np.int64)
-        n = 0
+        n = np.int64(0)
         for e in range(m):
             if stiff[e] > 0.0:
                 members[n] = e
