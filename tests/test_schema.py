@@ -137,3 +137,29 @@ def test_readme_generated_sections_are_current():
         "the README's generated config/dataset reference is stale: run "
         "'python -m tyreroad.pipeline.docs --update README.md'"
     )
+
+
+def test_contact_stage_runs_blas_on_the_configured_threads(monkeypatch):
+    # the contact stage's dense solves run inside tyreroad.threads.pinned: the BLAS pools hold
+    # TYREROAD_BLAS_THREADS threads while it runs (2 here, where the suite starts BLAS on one
+    # thread, so an unpinned stage would see 1), whatever the process started with
+    from threadpoolctl import threadpool_info
+
+    import tyreroad.contact.solver.dataset as dataset
+
+    seen = []
+    solve = dataset.run_static
+
+    def recording(*args, **kwargs):
+        seen.extend(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(dataset, "run_static", recording)
+    monkeypatch.setenv("TYREROAD_BLAS_THREADS", "2")
+    greens = compute_greens(TreadConfig(), GRID, GreensConfig(samples=64))
+    rng = np.random.default_rng(3)
+    road = road_dataarray(5e-5 * rng.standard_normal((80, 80)), 1e-4)
+    road.attrs["sha256"] = "0" * 64
+    springs = compute_springs(road, RoadConfig(), GRID, TreadConfig(), SpringsConfig())
+    compute_contact(greens, springs, ContactConfig(approach_steps=4, max_approach=5e-5))
+    assert seen and set(seen) == {2}

@@ -17,6 +17,7 @@ from tyreroad.contact.solver.operator import Compliance
 from tyreroad.errors import DatasetError, SolverError
 from tyreroad.ncio import global_attrs, sha256_file
 from tyreroad.schema import CONTACT, read_dataset
+from tyreroad.threads import with_pinned_threads
 
 CONTACT_VARIABLES = tuple(
     name for name in CONTACT.required_variables if not CONTACT[name].coordinate
@@ -189,6 +190,10 @@ def trace_dataset(
     return ds
 
 
+# one BLAS thread (tyreroad.threads): the dense Cholesky and triangular solves of a window are
+# small, and a pool of one thread per core waits for shared cores (a test module's static
+# curves 157 s against 13 s at load ~5)
+@with_pinned_threads
 def compute_contact(
     greens: xr.Dataset,
     springs: xr.Dataset,
