@@ -950,6 +950,7 @@ def build_history(
     """
     near_real, near, q = partition_spectra(kernel_hat, block)
     parts, _, points = q.shape
+    sub = _SUB
     length2 = 2 * int(block)
     fdl = pyfftw.zeros_aligned((parts + 1, length2, points), dtype="complex128")
     # two far buffers: the running block reads one while the next block's far part gathers
@@ -968,7 +969,7 @@ def build_history(
     counters = np.zeros(5, dtype=np.int64)
     spec_flat = spec.reshape(points)
     hist = (near_real, near, q, fdl, work, real, spec_flat, np.array(handles, dtype=np.uint64),
-            _EXECUTE, counters, int(ny), int(nx), chunks)  # fmt: skip
+            _EXECUTE, counters, int(ny), int(nx), chunks, int(sub))  # fmt: skip
     return hist, [plans, real, spec, fdl, work]
 
 
@@ -1004,28 +1005,27 @@ def fill_history(hist: tuple, force: np.ndarray) -> None:
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
+_SUB = 4  # sub-block of the direct part: the older lags of 4 coming steps summed in one pass
+_TILE = 512  # spectral points per tile of that pass (a tile's sources stay in L2 for 4 targets)
+
+
 @numba.njit(cache=True, fastmath=_NO_REASSOC)
-def _near_sum(spec, far, raw, near_real, near, count, lo, hi):  # pragma: no cover - compiled
-    """``spec = far + sum_{i=1..count} h[i] raw[count - i]`` at the spectral points lo..hi-1:
-    the running block's own lags, a real kernel (one float64 per point times the real and
-    the imaginary part of the interleaved force spectrum) or a complex one."""
-    # slices of the chunk (contiguous, fixed offsets: the loops vectorise)
+def _lag_sum(acc, raw, near_real, near, target, first, last, lo, hi):  # pragma: no cover
+    """``acc += sum_{j=first..last-1} h[target - j] raw[j]`` at the spectral points lo..hi-1,
+    the sources from the oldest (j = first) to the newest: a real kernel (one float64 per
+    point times the real and the imaginary part of the interleaved force spectrum) or a
+    complex one. Four sources a pass (the sum kept in registers; the same additions in the
+    same order as one pass per source, bit-identical)."""
     if near_real.shape[0] > 0:
-        s = spec[lo:hi].view(np.float64)
-        f = far[lo:hi].view(np.float64)
-        for t in range(s.size):
-            s[t] = f[t]
-        # four lags a pass (the sum kept in registers; the same additions in the same order
-        # as one pass per lag, bit-identical): 6.3 against 9.7 us for 16 lags at 840 points,
-        # equal at the footprint's chunks of 2,048 (bandwidth-bound there)
-        i = 1
-        while i + 3 <= count:
-            k1, k2 = near_real[i, lo:hi], near_real[i + 1, lo:hi]
-            k3, k4 = near_real[i + 2, lo:hi], near_real[i + 3, lo:hi]
-            b1 = raw[count - i, lo:hi].view(np.float64)
-            b2 = raw[count - i - 1, lo:hi].view(np.float64)
-            b3 = raw[count - i - 2, lo:hi].view(np.float64)
-            b4 = raw[count - i - 3, lo:hi].view(np.float64)
+        s = acc[lo:hi].view(np.float64)
+        j = first
+        while j + 4 <= last:
+            k1, k2 = near_real[target - j, lo:hi], near_real[target - j - 1, lo:hi]
+            k3, k4 = near_real[target - j - 2, lo:hi], near_real[target - j - 3, lo:hi]
+            b1 = raw[j, lo:hi].view(np.float64)
+            b2 = raw[j + 1, lo:hi].view(np.float64)
+            b3 = raw[j + 2, lo:hi].view(np.float64)
+            b4 = raw[j + 3, lo:hi].view(np.float64)
             for p in range(k1.size):
                 re, im = s[2 * p], s[2 * p + 1]
                 re += k1[p] * b1[2 * p]
@@ -1037,39 +1037,69 @@ def _near_sum(spec, far, raw, near_real, near, count, lo, hi):  # pragma: no cov
                 re += k4[p] * b4[2 * p]
                 im += k4[p] * b4[2 * p + 1]
                 s[2 * p], s[2 * p + 1] = re, im
-            i += 4
-        while i <= count:
-            kern_r = near_real[i, lo:hi]
-            buf = raw[count - i, lo:hi].view(np.float64)
+            j += 4
+        while j < last:
+            kern_r = near_real[target - j, lo:hi]
+            buf = raw[j, lo:hi].view(np.float64)
             for p in range(kern_r.size):
                 k = kern_r[p]
                 s[2 * p] += k * buf[2 * p]
                 s[2 * p + 1] += k * buf[2 * p + 1]
-            i += 1
+            j += 1
     else:
-        s = spec[lo:hi]
-        f = far[lo:hi]
-        for p in range(s.size):
-            s[p] = f[p]
-        for i in range(1, count + 1):
-            kern = near[i, lo:hi]
-            buf = raw[count - i, lo:hi]
+        s = acc[lo:hi]
+        for j in range(first, last):
+            kern = near[target - j, lo:hi]
+            buf = raw[j, lo:hi]
             for p in range(s.size):
                 s[p] += kern[p] * buf[p]
+
+
+@numba.njit(cache=True, fastmath=_NO_REASSOC)
+def _near_sum(spec, far, raw, near_real, near, count, first, lo, hi):  # pragma: no cover
+    """``spec = far + sum_{j=first..count-1} h[count - j] raw[j]`` at the spectral points
+    lo..hi-1 (:func:`_lag_sum`): the lags of the running block's own sub-block (``far``
+    already holds the older ones, :func:`_presum`)."""
+    for p in range(lo, hi):
+        spec[p] = far[p]
+    _lag_sum(spec, raw, near_real, near, count, first, count, lo, hi)
+
+
+@numba.njit(cache=True)
+def _presum(hist, first):  # pragma: no cover - compiled
+    """The older lags of the sub-block starting at step ``first`` of the running block (forces
+    of its steps 0..first-1 pushed): ``sum_{j<first} h[c - j] x[j]`` added into the running far
+    rows of its steps c = first .. first + _SUB - 1 (each consumed by that step only), so that
+    each of those steps sums only its own sub-block's lags (:func:`_near_sum`). The same
+    products as summing every lag at every step, added in the same order (sources oldest
+    first); tile by tile of spectral points, the targets in turn, so that the block's spectra
+    and kernel rows come from memory once per sub-block instead of once per step."""
+    near_real, near, _, fdl, work, _, _, _, _, counters, _, _, chunks, sub = hist
+    length = fdl.shape[1] // 2
+    targets = min(sub, length - first)
+    raw = fdl[_slot(counters[2], fdl.shape[0])]
+    far = work[counters[3]]
+    points = chunks[chunks.size - 1]
+    for lo in range(0, points, _TILE):
+        hi = min(lo + _TILE, points)
+        for c in range(first, first + targets):
+            _lag_sum(far[length + c], raw, near_real, near, c, 0, first, lo, hi)
 
 
 @numba.njit(cache=True)
 def _partitioned_history_w(hist, out):  # pragma: no cover - compiled
     """w_old [m] of the coming step into ``out`` (M,): the far part of the running block (from
-    the delay line) plus its own lags summed directly, back to the grid
+    the delay line, plus the lags of its earlier sub-blocks, :func:`_presum`) plus the lags of
+    its own sub-block summed directly, back to the grid
     (:meth:`~tyreroad.contact.solver.history.PartitionedHistory.history`)."""
-    near_real, near, _, fdl, work, real, spec, plans, execute, counters, ny, nx, chunks = hist
+    near_real, near, _, fdl, work, real, spec, plans, execute, counters, ny, nx, chunks, sub = hist
     length = fdl.shape[1] // 2
     count = counters[1]
+    first = count - count % sub
     raw = fdl[_slot(counters[2], fdl.shape[0])]  # rows 0..count-1: this block's spectra
     far = work[counters[3], length + count]
     for c in range(chunks.size - 1):
-        _near_sum(spec, far, raw, near_real, near, count, chunks[c], chunks[c + 1])
+        _near_sum(spec, far, raw, near_real, near, count, first, chunks[c], chunks[c + 1])
     execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
     for iy in range(ny):
         for ix in range(nx):
@@ -1126,7 +1156,7 @@ def _delay_pair(acc, mirror, fdl, q, n, block, lo, hi, first, last, init):  # pr
 def _delay_line(hist, c, first, last, init):  # pragma: no cover - compiled
     """The delay-line terms m = last..first of the next block's far part (into the far
     buffer the running block does not read; from zero if ``init``) at the points of chunk c."""
-    _, _, q, fdl, work, _, _, _, _, counters, _, _, chunks = hist
+    _, _, q, fdl, work, _, _, _, _, counters, _, _, chunks, sub = hist
     length2 = fdl.shape[1]
     length = length2 // 2
     lo, hi = chunks[c], chunks[c + 1]
@@ -1148,7 +1178,7 @@ def _history_partial(hist):  # pragma: no cover - compiled
     :class:`Engine` ``threads``: it reads finished delay-line slots and writes a buffer that
     the running block does not touch). :func:`_history_flush` then adds the running block's
     own term ``A_b Q_1``; without it the flush computes this part itself, in the same order."""
-    _, _, q, _, _, _, _, _, _, counters, _, _, chunks = hist
+    _, _, q, _, _, _, _, _, _, counters, _, _, chunks, sub = hist
     if q.shape[0] >= 2:  # (one part: nothing to gather, the flush starts the sum)
         for c in range(chunks.size - 1):
             _delay_line(hist, c, 2, q.shape[0], True)
@@ -1160,7 +1190,7 @@ def _flush_chunk(hist, c, gathered):  # pragma: no cover - compiled
     """The flush of :func:`_history_flush` at the points of chunk c: the running block's time
     FFT (A_block), the delay line into the other far buffer (its older terms unless
     ``gathered`` by :func:`_history_partial`), the inverse time FFT."""
-    _, _, q, fdl, work, _, _, plans, execute, counters, _, _, chunks = hist
+    _, _, q, fdl, work, _, _, plans, execute, counters, _, _, chunks, sub = hist
     slots, length2, _ = fdl.shape
     length = length2 // 2
     nchunks = chunks.size - 1
@@ -1209,7 +1239,7 @@ def _flush_done(hist):  # pragma: no cover - compiled
 def _history_record(hist, force):  # pragma: no cover - compiled
     """Record the solved forces [N] (M,) of the step just finished into the running block
     (their spatial spectrum); the flush of a full block is left to the caller."""
-    _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx, _ = hist
+    _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx, _, sub = hist
     real[:, :] = 0.0
     for iy in range(ny):
         for ix in range(nx):
@@ -1221,6 +1251,8 @@ def _history_record(hist, force):  # pragma: no cover - compiled
         row[p] = spec[p]
     counters[1] = count + 1
     counters[0] += 1
+    if (count + 1) % sub == 0 and count + 1 < fdl.shape[1] // 2:
+        _presum(hist, count + 1)  # the next sub-block's older lags
 
 
 @numba.njit(cache=True)
@@ -1250,7 +1282,7 @@ def _history_push(hist, force):  # pragma: no cover - compiled
 def _history_fill(hist, force):  # pragma: no cover - compiled
     """Every block before step 0 full of ``force`` [N] (M,): the delay line and the far part of
     block 0 as if that force had always acted (:func:`fill_history`)."""
-    _, _, _, fdl, work, real, spec, plans, execute, counters, ny, nx, _ = hist
+    _, _, _, fdl, work, real, spec, plans, execute, counters, ny, nx, _, _ = hist
     slots, length2, points = fdl.shape
     length = length2 // 2
     parts = slots - 1
