@@ -225,6 +225,38 @@ def test_history_gathered_early_equals_the_flush_alone(parts):
     assert hists[1][9][4] == 0 and hists[1][9][2] == 6  # every gathered part was used
 
 
+@pytest.mark.parametrize(("symmetric", "chunk"), [(True, None), (False, None), (True, 13)])
+def test_history_sub_blocks_equal_the_sum_over_every_lag_bit_for_bit(symmetric, chunk):
+    # the direct part in sub-blocks (_presum: the older lags of 4 coming steps summed into
+    # their far rows once, each step sums its own sub-block's lags) against the same tuple
+    # with one sub-block of the whole block (every step sums all its lags): the same products
+    # added in the same order (sources oldest first), so the same bits of w_old at every
+    # step, over 3 blocks of 14 steps (sub-blocks of 4, 4, 4, 2) from a filled rest state
+    rng = np.random.default_rng(21)
+    block, shape = 14, (4, 5)
+    g = rng.standard_normal((3 * block, 7, 9))
+    if symmetric:
+        g = 0.5 * (g + g[:, ::-1, ::-1])
+    hists = []
+    for sub in (engine_mod._SUB, block):
+        eng = engine_mod.Engine(g, 1e-3, np.zeros(20), shape, None, "rigid", block=block,
+                                history_chunk=chunk)  # fmt: skip
+        hist = eng._history()
+        hists.append((eng, hist[:13] + (sub,) + hist[14:]))
+    assert (hists[0][1][0].shape[0] > 0) == symmetric
+    rest = rng.standard_normal(20)
+    for _, hist in hists:
+        engine_mod.fill_history(hist, rest)
+    w = np.empty((2, 20))
+    for _ in range(3 * block):
+        for i, (_, hist) in enumerate(hists):
+            engine_mod._history_w(hist, w[i])
+        assert w[0].tobytes() == w[1].tobytes()
+        f = rng.standard_normal(20) * (rng.random(20) < 0.6)
+        for _, hist in hists:
+            engine_mod._history_push(hist, f)
+
+
 @pytest.mark.parametrize(
     ("block", "symmetric", "chunk"),
     [(b, s, None) for b in (1, 3, 8, None) for s in (True, False)]

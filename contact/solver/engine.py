@@ -20,10 +20,16 @@ History (eqs. 14, 29)
     transformed once along time (FFT of length 2L) into a frequency-domain delay line of the
     last K = Ng / L blocks, and ``IFFT(sum_m A_{b+1-m} Q_m)`` gives the whole far history of
     the next block (overlap-save; :func:`build_history`, readable twin
-    :class:`~tyreroad.contact.solver.history.PartitionedHistory`). Per step and spectral point
-    this costs ~(L - 1) / 2 direct multiply-adds, 2K delay-line multiply-adds and two FFTs of
-    2L points over L steps: it grows with Ng only through K, and the far ring holds L steps,
-    not Ng + L (:func:`~tyreroad.contact.solver.history.partitioned_cost`). The far part of
+    :class:`~tyreroad.contact.solver.history.PartitionedHistory`). The direct part runs in
+    sub-blocks of S = 4 steps (:data:`~tyreroad.contact.solver.history.SUB_BLOCK`): a step
+    sums only its own sub-block's lags (1.5 on average), and once per sub-block the older
+    lags of its 4 steps are summed into their far rows (:func:`_presum`, after the push that
+    ends the previous sub-block), each source spectrum and kernel lag read once for the 4
+    targets; the same products, added in the same order (sources oldest first), as summing
+    every lag at every step (tested bit for bit). Per step and spectral point this costs
+    ~(L - 1) / 2 direct multiply-adds, 2K delay-line multiply-adds and two FFTs of 2L points
+    over L steps: it grows with Ng only through K, and the far ring holds L steps, not Ng + L
+    (:func:`~tyreroad.contact.solver.history.partitioned_cost`). The far part of
     the next block gathers in a second far buffer (the running block reads the first): its
     older terms ``sum_{m>=2}`` (7/8 of the delay line for K = 8) depend on finished blocks
     only and may be summed during the block (:func:`_history_partial`, on a second thread,
@@ -123,10 +129,10 @@ whatever the setting. A numba ``prange`` over the chunks was measured before and
 OpenMP threads spin while they wait for a core (footprint 40-134 against 111-159 steps/s
 wall at load 5-8, CPU time up), and numba's cache of parallel functions is not safe when
 several processes compile it at once (segfaults, numba/numba#10128; dask sweeps start such
-processes). The direct part (the running block's own lags, ~0.55 ms a footprint step) did
+processes). The direct part (then every lag at every step, ~0.55 ms a footprint step) did
 not gain from two threads in isolation (16 lags: 0.51-0.58 ms on two against 0.51-0.77 on
-one, 5 rounds at load 2: bandwidth-bound); pipelining it (the older lags of the next step
-summed during the solve) would need a return to Python per step: not built.
+one, 5 rounds at load 2: bandwidth-bound); it now sums the older lags once per sub-block of
+4 steps on the main thread (History), which needs no hand-over.
 
 Profile (where a step's time goes: timers inside the compiled loop, wall clock with the
 2-core machine at load ~9, so wall ~2x CPU time; the proportions are what count):
@@ -165,10 +171,18 @@ Profile (where a step's time goes: timers inside the compiled loop, wall clock w
   compressions outside the working set 0.61 ms (now on recorded steps only), the working-set
   Newton and predictor the rest.
 
-The direct part sums four lags a pass (the running sum in registers, the same additions in
-the same order, bit-identical): 12.0 against 14.9 us for w with 16 lags at 20 x 20 (in
-isolation), equal at the footprint; all active 6,889 / 5,071 against 6,731 / 4,887 steps/s
-CPU / wall against the code before (7 alternated runs in one process, load 1.7-2.2).
+The direct part in sub-blocks of 4 steps (:func:`_presum`): counted at the footprint, the
+direct part streamed 11.2 MB a step (every step read the kernel and the block's spectra of all
+its lags: 24 bytes a point and lag, 15.5 lags on average) and streams 4.6 MB (a step its own
+1.5 lags; the older lags once per sub-block), the history 33.0 -> 26.4 MB a step as counted
+(:func:`~tyreroad.contact.solver.history.partitioned_cost`); the same products (sums
+reordered oldest first: forces within rounding of the code before, ~1e-16 of the largest).
+The pass sums four sources at a time (the running sum in registers, :func:`_lag_sum`) over
+tiles of 512 points whose sources stay in L2 for the 4 targets. In isolation (w and push
+with the flush, CPU time a step, 3 alternated runs, load 3-5): 150 x 100 w 0.30-0.37 ms
+against 0.76-0.93 and the push 0.56-0.70 against 0.26-0.38 (the r2c and the pass), the whole
+history 2.29-2.45 against 2.48-2.67 ms; 20 x 20 45-48 against 45-50 us (its arrays stay in
+L2: the same flops, no bandwidth to save).
 
 Speed of this version against the code before (a copy of it imported in the same process,
 runs alternated, medians of 5 (footprint, 256 steps) or 7 (20 x 20, 4,096 steps), load
@@ -212,6 +226,18 @@ bytes streamed), and what was measured:
   8 | 32 101 against 99; 150 x 100, 16 | 64 3.35 against 3.53 ms. At most ~12 % of the
   history (~5 % of a step) at 20 x 20 and ~5 % at the footprint, for a second delay line,
   its plans and its tests: not built.
+- The kernels' mirror symmetry: the element kernels of a square element on an isotropic
+  layer are even in x and in y (to rounding: ``g`` is not bit-symmetric), and their spectra
+  even in the row frequency to 1e-12 (checked at 20 x 20 and 150 x 100). Built and measured
+  (the mirrored force rows r and R - r side by side in the delay line's layout, one kernel row
+  of ``near_real`` and of Q for both, detected with a fallback; the history agreed with the
+  dense sum to 2e-15): Q and the direct part's kernel halve (counted -2 MB and -0.3 MB a
+  footprint step), but the row-by-row loops (151 points at 150 x 100, 21 at 20 x 20) cost
+  what they save: 150 x 100 2.35-2.46 against 2.29-2.44 ms of history a step, 20 x 20 83-110
+  against 45-48 us. Not taken.
+- A longer partition with the sub-blocked direct part: L = 64 (sub-blocks of 8 or 16) counts
+  6 % less (the delay line's A halves) but measured the same at 150 x 100 and 10 % slower at
+  20 x 20 (:func:`~tyreroad.contact.solver.history.default_partition` keeps L = 32).
 - The Newton's iterations (2.73 per step all active) are set by the force criterion
   ``|k r|_inf <= tol |F|_inf``: after the second iteration ``|r|_inf`` is already 0.05-0.15 of
   its bound at most steps. Measured and rejected: a linear-response start (the predicted
@@ -223,14 +249,16 @@ bytes streamed), and what was measured:
 - So the targets (10,000 / 15,000 / 500) are not reached on one core: per all-active step
   the first residual (law + FFT pair) ~18 us, 2.7 iterations of ~28 us and the history's
   ~40 us (quiet machine) leave ~125 us; partial ~100 us, half of it history; the footprint's
-  history (~2.7 ms of ~3.3) streams ~23 MB per step from memory (the delay line's A and Q
-  ~11.6 MB, the direct part ~11.3 MB, at ~10 GB/s on one core). Two threads take the
+  history (~2.3 ms of ~2.9) streams ~26 MB per step as counted (the delay line's A and Q
+  ~11.6 MB and the time FFTs' passes ~6 MB, the direct part 4.6 MB, the 2-D FFTs ~3 MB, at
+  ~10 GB/s on one core). Two threads take the
   delay line's older terms (~1.1 ms a step) off the main thread: measured 465 against 315
   steps/s wall (medians of 5, load 1.8-2.0, before the outside-product change), single runs
   of 505, 669 and 710 when a core was free, and no gain or a loss when none was: the
   target is reached only with a core to spare. What else would reach them: the
-  direct part pipelined onto the second thread (~0.5 ms a footprint step, a return to
-  Python per step), an exact recursive history per spatial frequency (a kernel that is a sum
+  two spatial FFTs of a step pruned to the element block (half the rows of the r2c's input
+  and of the c2r's output are zero or unused: ~25 % of ~0.45 ms a footprint step), an
+  exact recursive history per spatial frequency (a kernel that is a sum
   of a few exponentials in time), or a direction that makes one iteration suffice at 400
   loaded elements.
 
@@ -258,7 +286,7 @@ import scipy.fft
 
 from tyreroad.contact.interface.laws import SpringLaws, evaluate_all
 from tyreroad.contact.solver._kernels import _converged
-from tyreroad.contact.solver.history import check_kernel, default_partition
+from tyreroad.contact.solver.history import SUB_BLOCK, check_kernel, default_partition
 from tyreroad.threads import engine_threads
 
 _EPS = float(np.finfo(float).eps)
@@ -1005,7 +1033,7 @@ def fill_history(hist: tuple, force: np.ndarray) -> None:
 
 
 # --- compiled kernels ---------------------------------------------------------------------------
-_SUB = 4  # sub-block of the direct part: the older lags of 4 coming steps summed in one pass
+_SUB = SUB_BLOCK  # sub-block of the direct part (the older lags of its steps in one pass)
 _TILE = 512  # spectral points per tile of that pass (a tile's sources stay in L2 for 4 targets)
 
 

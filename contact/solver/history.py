@@ -189,17 +189,29 @@ def default_block(ng: int) -> int:
     return min(blocks, key=lambda b: abs(b - balanced)) if blocks else balanced
 
 
-def partitioned_cost(ng: int, shape: tuple[int, int], block: int) -> dict:
-    """Operation count per time step (amortised) of :class:`PartitionedHistory` and the
-    compiled engine's history: partition length L, K = ceil(Ng / L) partitions.
+SUB_BLOCK = 4  # the engine's direct part: the older lags of 4 coming steps summed in one pass
 
-    Counted per spectral point P of the padded grid: the direct lags inside the running block
-    (on average (L - 1) / 2, a real kernel spectrum times a complex force spectrum: 4 flops,
-    24 bytes), and per finished block one forward and one inverse complex FFT of length 2L
-    (5 n log2 n flops each, 3 passes of 16 n bytes each) and the delay line (K complex
-    multiply-adds per bin: 8 flops, the stored block spectrum read, 16 bytes, and Q: real
-    kernel spectra make Q Hermitian in time, and one read of ``Q_m[n]`` serves the bins n and
-    2L - n, 8 bytes per multiply-add), divided by L; plus the two real 2-D FFTs per step.
+
+def partitioned_cost(ng: int, shape: tuple[int, int], block: int, sub: int = SUB_BLOCK) -> dict:
+    """Operation count per time step (amortised) of :class:`PartitionedHistory` and the
+    compiled engine's history: partition length L, K = ceil(Ng / L) partitions, the direct
+    part in sub-blocks of S steps.
+
+    Counted per spectral point P of the padded grid:
+
+    - the direct part, the lags inside the running block ((L - 1) / 2 a step on average, a
+      real kernel spectrum times a complex force spectrum: 4 flops each). A step sums the lags
+      of its own sub-block (on average (S - 1) / 2: 24 bytes each, the kernel's 8 and the
+      force spectrum's 16); once per sub-block, the older lags of its S steps are summed into
+      their far rows in one pass (the engine's ``_presum``): each source spectrum (16 bytes)
+      and kernel lag (8) read once for the S targets, each target read and written (32);
+    - per finished block one forward and one inverse complex FFT of length 2L (5 n log2 n
+      flops each, 3 passes of 16 n bytes each) and the delay line (K complex multiply-adds
+      per bin: 8 flops, the stored block spectrum read, 16 bytes, and Q: real kernel spectra
+      make Q Hermitian in time, and one read of ``Q_m[n]`` serves the bins n and 2L - n,
+      8 bytes per multiply-add), divided by L;
+    - the two real 2-D FFTs per step.
+
     The counts are those of a symmetric kernel (real spectra), as the bench cases. Returns a
     dict with ``flops``, ``bytes`` and the parts.
 
@@ -211,18 +223,26 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int) -> dict:
         Element grid.
     block : int
         Partition length L.
+    sub : int
+        Sub-block S of the direct part.
     """
     ny, nx = shape
     length = int(block)
+    sub = max(1, int(sub))
     parts = -(-ng // length)
     py, px = _fast_len(2 * ny - 1), _fast_len(2 * nx - 1)
     nspec = py * (px // 2 + 1)
     n = 2 * length
     fft2 = 2.5 * py * px * math.log2(py * px)
     near = 4.0 * nspec * (length - 1) / 2.0
+    own = sum(c % sub for c in range(length)) / length  # lags a step sums itself
+    presum = 0.0  # bytes per block of the older lags' passes
+    for first in range(sub, length, sub):
+        targets = min(sub, length - first)
+        presum += 16.0 * first + 8.0 * (first + targets - 1) + 32.0 * targets
+    bytes_near = (24.0 * own + presum / length) * nspec
     fft_t = 2 * 5.0 * n * math.log2(n) * nspec / length
     delay = 8.0 * n * parts * nspec / length
-    bytes_near = 24.0 * nspec * (length - 1) / 2.0
     bytes_far = (2 * 3 * 16.0 * n + 24.0 * n * parts + 16.0 * n) * nspec / length
     return {
         "flops": 2 * fft2 + near + fft_t + delay,
@@ -231,16 +251,25 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int) -> dict:
         "flops_near": near,
         "flops_fft_time": fft_t,
         "flops_delay_line": delay,
+        "bytes_near": bytes_near,
+        "bytes_far": bytes_far,
         "block": length,
+        "sub_block": sub,
         "pad": (py, px),
     }
 
 
 def default_partition(ng: int) -> int:
-    """Partition length L of the uniformly partitioned history: the power of two up to Ng
-    with the least counted cost per step (:func:`partitioned_cost`, flops plus bytes, the
-    machine's measured flop rate and L2/L3 bandwidth being of one order here). Ng = 256
-    gives L = 32 (K = 8 partitions).
+    """Partition length L of the uniformly partitioned history: the shortest power of two up
+    to Ng whose counted cost per step (:func:`partitioned_cost`, flops plus bytes, the
+    machine's measured flop rate and L2/L3 bandwidth being of one order here) is within 10 %
+    of the least. The margin is the count's precision: it does not see the caches (at 20 x 20
+    the history's arrays stay in L2/L3; a time FFT of 2L points over a chunk of 2,048 points
+    leaves L2 from L = 64 on). With the direct part in sub-blocks, Ng = 256 counts 1,078
+    (L = 64) against 1,151 (L = 32) per point, and L = 64 measured no faster at 150 x 100
+    (2.27-2.42 against 2.29-2.44 ms of history a step in isolation) and slower at 20 x 20
+    (50-54 against 48 us): Ng = 256 gives L = 32 (K = 8 partitions), half the memory of the
+    running block's spectra and kernel.
 
     Parameters
     ----------
@@ -255,7 +284,8 @@ def default_partition(ng: int) -> int:
         c = partitioned_cost(ng, (1, 1), length)
         return c["flops"] - c["flops_fft2"] + c["bytes"]
 
-    return min(candidates, key=cost)
+    least = min(cost(length) for length in candidates)
+    return min(length for length in candidates if cost(length) <= 1.1 * least)
 
 
 class PartitionedHistory:
@@ -371,8 +401,8 @@ class PartitionedHistory:
         """w_old [m] (ny, nx) of the coming step from the forces pushed so far (eq. 29)."""
         c = len(self.current)
         acc = self.far[c].copy()
-        for i in range(1, c + 1):
-            acc += self.near[i] * self.current[c - i]
+        for j in range(c):  # the block's own forces, the oldest first (as the engine adds them)
+            acc += self.near[c - j] * self.current[j]
         return np.fft.irfft2(acc, s=self.pad)[: self.ny, : self.nx]
 
 
