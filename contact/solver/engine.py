@@ -789,6 +789,9 @@ def _fftw_library() -> ctypes.CDLL:
     lib.fftw_plan_dft_c2r_2d.restype = vp
     lib.fftw_plan_many_dft.argtypes = [ci, vp, ci, vp, vp, ci, ci, vp, vp, ci, ci, ci, cu]
     lib.fftw_plan_many_dft.restype = vp
+    for name in ("fftw_plan_many_dft_r2c", "fftw_plan_many_dft_c2r"):
+        getattr(lib, name).argtypes = [ci, vp, ci, vp, vp, ci, ci, vp, vp, ci, ci, cu]
+        getattr(lib, name).restype = vp
     lib.fftw_destroy_plan.argtypes = [vp]
     lib.fftw_destroy_plan.restype = None
     return lib
@@ -826,6 +829,29 @@ class _Plans:
     def c2r_2d(self, spec: np.ndarray, real: np.ndarray) -> int:
         plan = _FFTW.fftw_plan_dft_c2r_2d(*real.shape, spec.ctypes.data, real.ctypes.data, _MEASURE)
         return self._keep(plan)
+
+    def pruned_2d(self, real: np.ndarray, spec: np.ndarray, rows: int) -> list[int]:
+        """The 2-D r2c / c2r pair of :meth:`r2c_2d` / :meth:`c2r_2d` as row and column
+        passes, the row passes over the first ``rows`` rows only (the rest of the real grid
+        is zero on input and unused on output): r2c rows, forward columns (in place on
+        ``spec``, its other rows zeroed first), backward columns, c2r rows (FFTW_MEASURE)."""
+        py, px = real.shape
+        pxr = spec.shape[1]
+        n_row, n_col = ctypes.c_int(px), ctypes.c_int(py)
+        keep = real.copy()
+        rows_r2c = _FFTW.fftw_plan_many_dft_r2c(1, ctypes.addressof(n_row), rows,
+                                                real.ctypes.data, None, 1, px, spec.ctypes.data,
+                                                None, 1, pxr, _MEASURE)  # fmt: skip
+        columns = [
+            _FFTW.fftw_plan_many_dft(1, ctypes.addressof(n_col), pxr, spec.ctypes.data, None,
+                                     pxr, 1, spec.ctypes.data, None, pxr, 1, sign, _MEASURE)
+            for sign in (-1, +1)
+        ]  # fmt: skip
+        rows_c2r = _FFTW.fftw_plan_many_dft_c2r(1, ctypes.addressof(n_row), rows,
+                                                spec.ctypes.data, None, 1, pxr, real.ctypes.data,
+                                                None, 1, px, _MEASURE)  # fmt: skip
+        real[:] = keep
+        return [self._keep(plan) for plan in (rows_r2c, *columns, rows_c2r)]
 
     def many_1d(self, work: np.ndarray, sign: int, lo: int = 0, hi: int | None = None) -> int:
         """In-place transforms along axis 0 of a C-order (n, P) complex array, columns
@@ -992,6 +1018,11 @@ def build_history(
         handles += [plans.many_1d(work[buffer], +1, lo, hi) for lo, hi in bounds]
     for slot in range(parts + 1):
         handles += [plans.many_1d(fdl[slot], -1, lo, hi) for lo, hi in bounds]
+    # the element block's rows only (fewer than the padded grid's: the engine; the rolling
+    # loop's periodic grid has forces in every row): r2c and c2r split into row and column
+    # passes, the row passes pruned (at 150 x 100 ~0.23 against ~0.29 ms for the pair)
+    pruned = int(ny) < real.shape[0]
+    handles += plans.pruned_2d(real, spec, int(ny)) if pruned else [r2c, r2c, c2r, c2r]
     # steps, forces in the running block, block index, far buffer of the running block,
     # the other buffer already holds the older blocks' part of the next far part (1) or not
     counters = np.zeros(5, dtype=np.int64)
@@ -1128,10 +1159,44 @@ def _partitioned_history_w(hist, out):  # pragma: no cover - compiled
     far = work[counters[3], length + count]
     for c in range(chunks.size - 1):
         _near_sum(spec, far, raw, near_real, near, count, first, chunks[c], chunks[c + 1])
-    execute(plans[1])  # c2r (normalisation folded into the kernel spectra)
+    _spatial_backward(real, spec, plans, execute)  # normalisation folded into the kernels
     for iy in range(ny):
         for ix in range(nx):
             out[iy * nx + ix] = real[iy, ix]
+
+
+@numba.njit(cache=True)
+def _spatial_forward(real, spec, plans, execute, force, ny, nx):  # pragma: no cover
+    """The spatial spectrum of the forces [N] (ny nx,) into ``spec``: the r2c of the zero-padded
+    grid, as row and column passes with the row pass over the element rows only when they
+    are fewer than the grid's (:meth:`_Plans.pruned_2d`, the last four plans), else the 2-D
+    plan."""
+    last = plans.size
+    pruned = plans[last - 4] != plans[last - 3]
+    rows = ny if pruned else real.shape[0]
+    real[:rows, :] = 0.0
+    for iy in range(ny):
+        for ix in range(nx):
+            real[iy, ix] = force[iy * nx + ix]
+    if pruned:
+        execute(plans[last - 4])
+        spec2 = spec.reshape(real.shape[0], spec.size // real.shape[0])
+        spec2[ny:, :] = 0.0
+        execute(plans[last - 3])
+    else:
+        execute(plans[0])
+
+
+@numba.njit(cache=True)
+def _spatial_backward(real, spec, plans, execute):  # pragma: no cover - compiled
+    """``real`` from the spectrum ``spec`` (destroyed): the c2r, pruned to the element rows
+    as :func:`_spatial_forward` (rows beyond them are left stale: never read)."""
+    last = plans.size
+    if plans[last - 4] != plans[last - 3]:
+        execute(plans[last - 2])
+        execute(plans[last - 1])
+    else:
+        execute(plans[1])
 
 
 @numba.njit(cache=True)
@@ -1268,11 +1333,7 @@ def _history_record(hist, force):  # pragma: no cover - compiled
     """Record the solved forces [N] (M,) of the step just finished into the running block
     (their spatial spectrum); the flush of a full block is left to the caller."""
     _, _, _, fdl, _, real, spec, plans, execute, counters, ny, nx, _, sub = hist
-    real[:, :] = 0.0
-    for iy in range(ny):
-        for ix in range(nx):
-            real[iy, ix] = force[iy * nx + ix]
-    execute(plans[0])  # r2c
+    _spatial_forward(real, spec, plans, execute, force, ny, nx)
     count = counters[1]
     row = fdl[_slot(counters[2], fdl.shape[0]), count]
     for p in range(spec.size):
