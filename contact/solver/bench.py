@@ -228,7 +228,7 @@ def engine_cost(
     predictor = 2 * 6 * 6 * 2.0 * m  # the adaptive order choice and prediction
     newton_flops += predictor
     newton_bytes += 8 * 8.0 * m
-    hist = partitioned_cost(ng, shape, block)
+    hist = partitioned_cost(ng, shape, block, rows=ny)  # the row passes over the element rows
     return {
         "newton_flops": newton_flops,
         "newton_bytes": newton_bytes,

@@ -182,7 +182,16 @@ tiles of 512 points whose sources stay in L2 for the 4 targets. In isolation (w 
 with the flush, CPU time a step, 3 alternated runs, load 3-5): 150 x 100 w 0.30-0.37 ms
 against 0.76-0.93 and the push 0.56-0.70 against 0.26-0.38 (the r2c and the pass), the whole
 history 2.29-2.45 against 2.48-2.67 ms; 20 x 20 45-48 against 45-50 us (its arrays stay in
-L2: the same flops, no bandwidth to save).
+L2: the same flops, no bandwidth to save). The step's r2c and c2r run as row and column
+passes with the row passes over the element rows only (:meth:`_Plans.pruned_2d`; half of
+the padded rows are zero on input and unused on output): 0.23 against 0.29 ms for the pair
+at 150 x 100, 6.4 against 7.6 us at 20 x 20; with both, the history in isolation 2.14-2.25
+against 2.33-2.59 ms a footprint step (w 0.25 against 0.71-0.77 ms, the push 0.51-0.55
+against 0.25-0.30, the flush 1.37-1.42 against 1.37-1.52). The engine against the code
+before, one thread, alternated processes in one shell (CPU-time steps/s, load 3-5): footprint
+424 against 395 (medians of 3 runs in each of 3 processes a side) and 399 against 394 (one
+run in each of 5); 20 x 20 all active 5,845 against 5,593 and partial 9,345 against 9,112
+(5 runs a side: noise, the history there is cache-resident).
 
 Speed of this version against the code before (a copy of it imported in the same process,
 runs alternated, medians of 5 (footprint, 256 steps) or 7 (20 x 20, 4,096 steps), load
@@ -249,15 +258,13 @@ bytes streamed), and what was measured:
 - So the targets (10,000 / 15,000 / 500) are not reached on one core: per all-active step
   the first residual (law + FFT pair) ~18 us, 2.7 iterations of ~28 us and the history's
   ~40 us (quiet machine) leave ~125 us; partial ~100 us, half of it history; the footprint's
-  history (~2.3 ms of ~2.9) streams ~26 MB per step as counted (the delay line's A and Q
-  ~11.6 MB and the time FFTs' passes ~6 MB, the direct part 4.6 MB, the 2-D FFTs ~3 MB, at
+  history (~2.2 ms of ~2.4) streams ~25 MB per step as counted (the delay line's A and Q
+  ~11.6 MB and the time FFTs' passes ~6 MB, the direct part 4.6 MB, the 2-D FFTs ~2 MB, at
   ~10 GB/s on one core). Two threads take the
   delay line's older terms (~1.1 ms a step) off the main thread: measured 465 against 315
   steps/s wall (medians of 5, load 1.8-2.0, before the outside-product change), single runs
   of 505, 669 and 710 when a core was free, and no gain or a loss when none was: the
-  target is reached only with a core to spare. What else would reach them: the
-  two spatial FFTs of a step pruned to the element block (half the rows of the r2c's input
-  and of the c2r's output are zero or unused: ~25 % of ~0.45 ms a footprint step), an
+  target is reached only with a core to spare. What else would reach them: an
   exact recursive history per spatial frequency (a kernel that is a sum
   of a few exponentials in time), or a direction that makes one iteration suffice at 400
   loaded elements.

@@ -192,7 +192,9 @@ def default_block(ng: int) -> int:
 SUB_BLOCK = 4  # the engine's direct part: the older lags of 4 coming steps summed in one pass
 
 
-def partitioned_cost(ng: int, shape: tuple[int, int], block: int, sub: int = SUB_BLOCK) -> dict:
+def partitioned_cost(
+    ng: int, shape: tuple[int, int], block: int, sub: int = SUB_BLOCK, rows: int | None = None
+) -> dict:
     """Operation count per time step (amortised) of :class:`PartitionedHistory` and the
     compiled engine's history: partition length L, K = ceil(Ng / L) partitions, the direct
     part in sub-blocks of S steps.
@@ -210,7 +212,10 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int, sub: int = SUB
       per bin: 8 flops, the stored block spectrum read, 16 bytes, and Q: real kernel spectra
       make Q Hermitian in time, and one read of ``Q_m[n]`` serves the bins n and 2L - n,
       8 bytes per multiply-add), divided by L;
-    - the two real 2-D FFTs per step.
+    - the two real 2-D FFTs per step (the r2c of the forces, the c2r of the history), as row
+      and column passes: with ``rows`` the row passes cover only that many rows of the
+      padded grid (the engine's element block: the other rows are zero on input, unused on
+      output), else all.
 
     The counts are those of a symmetric kernel (real spectra), as the bench cases. Returns a
     dict with ``flops``, ``bytes`` and the parts.
@@ -225,6 +230,8 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int, sub: int = SUB
         Partition length L.
     sub : int
         Sub-block S of the direct part.
+    rows : int or None
+        Rows of the padded grid the 2-D FFTs' row passes cover (None: all).
     """
     ny, nx = shape
     length = int(block)
@@ -233,7 +240,10 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int, sub: int = SUB
     py, px = _fast_len(2 * ny - 1), _fast_len(2 * nx - 1)
     nspec = py * (px // 2 + 1)
     n = 2 * length
-    fft2 = 2.5 * py * px * math.log2(py * px)
+    cover = py if rows is None else min(py, int(rows))
+    # a real FFT of n points 2.5 n log2 n flops, a complex one 5 n log2 n: row passes over
+    # ``cover`` rows of px points, column passes over the px // 2 + 1 complex columns
+    fft2 = 2.5 * cover * px * math.log2(px) + 5.0 * (px // 2 + 1) * py * math.log2(py)
     near = 4.0 * nspec * (length - 1) / 2.0
     own = sum(c % sub for c in range(length)) / length  # lags a step sums itself
     presum = 0.0  # bytes per block of the older lags' passes
@@ -246,7 +256,7 @@ def partitioned_cost(ng: int, shape: tuple[int, int], block: int, sub: int = SUB
     bytes_far = (2 * 3 * 16.0 * n + 24.0 * n * parts + 16.0 * n) * nspec / length
     return {
         "flops": 2 * fft2 + near + fft_t + delay,
-        "bytes": bytes_near + bytes_far + 4 * 8.0 * py * px + 3 * 16.0 * nspec,
+        "bytes": bytes_near + bytes_far + 4 * 8.0 * cover * px + 3 * 16.0 * nspec,
         "flops_fft2": 2 * fft2,
         "flops_near": near,
         "flops_fft_time": fft_t,
