@@ -190,7 +190,7 @@ against 2.33-2.59 ms a footprint step (w 0.25 against 0.71-0.77 ms, the push 0.5
 against 0.25-0.30, the flush 1.37-1.42 against 1.37-1.52). The engine against the code
 before, one thread, alternated processes in one shell (CPU-time steps/s, load 3-5): footprint
 424 against 395 (medians of 3 runs in each of 3 processes a side) and 399 against 394 (one
-run in each of 5); 20 x 20 all active 5,845 against 5,593 and partial 9,345 against 9,112
+run in each of 5); 20 x 20 all active 6,018 against 5,593 and partial 9,325 against 9,112
 (5 runs a side: noise, the history there is cache-resident).
 
 Speed of this version against the code before (a copy of it imported in the same process,
