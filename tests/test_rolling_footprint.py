@@ -140,6 +140,51 @@ def test_window_products_size_each_kernel_s_grid_by_its_own_reach():
         assert conv[which][7] == kernel[kernel.shape[0] // 2, kernel.shape[1] // 2]
 
 
+def test_span_products_are_the_window_grid_s_products():
+    # the products on the ladder of narrower grids (rolling_footprint.span_products) over the
+    # sources' columns must be the linear convolution on the whole window (the receivers
+    # beyond the reach exactly zero) and, on a loaded set, on its elements: against the
+    # window's grid (itself the dense product, test above) for sources spanning 1 column to
+    # the whole window, at the window's edges and inside; kernels of reach 4 and 9 columns
+    # on 7 x 40. Rounding of two FFT pairs ~1e-16 of |G| |x| each, asked 1e-13
+    rng = np.random.default_rng(3)
+    ny, window = 7, 40
+    for kernel in (rng.random((9, 9)), rng.random((5, 19))):
+        kernel = kernel + kernel[::-1, ::-1]  # symmetric, as G1
+        conv, keep = rolling_footprint.window_products([kernel], ny, window)
+        lad, lad_keep = rolling_footprint.span_products([kernel], ny, window)
+        columns = lad[1]
+        assert (
+            columns.size >= 4 and columns[-1] == conv[0][0].shape[0]
+        )  # a ladder, the window on top
+        used = set()
+        for lo, hi in ((0, 0), (0, 5), (3, 9), (17, 17), (10, 30), (34, 39), (39, 39), (0, 39),
+                       (5, 36)):  # fmt: skip
+            x = np.zeros((window, ny))
+            x[lo : hi + 1] = rng.random((hi - lo + 1, ny))
+            x[lo, 0], x[hi, ny - 1] = 0.0, 0.0  # a zero at the span's ends: still inside it
+            x = x.ravel()
+            reference, out = np.empty(x.size), np.full(x.size, np.nan)
+            rolling_footprint._product(conv, 0, x, reference)
+            rolling_footprint._span_product(lad, 0, x, out)
+            scale = np.abs(kernel).max() * np.abs(x).sum()
+            np.testing.assert_allclose(out, reference, rtol=0, atol=1e-13 * scale)
+            reach = (kernel.shape[1] - 1) // 2
+            beyond = np.r_[0 : max(lo - reach, 0), min(hi + reach + 1, window) : window]
+            assert np.all(out.reshape(window, ny)[beyond] == 0.0)
+            members = np.flatnonzero(x)
+            on_set = np.full(members.size, np.nan)
+            rolling_footprint._set_product(lad, 0, members, x[members], on_set)
+            np.testing.assert_allclose(on_set, reference[members], rtol=0, atol=1e-13 * scale)
+            for need in (hi - lo + 2 * reach + 1, hi - lo + reach + 1):
+                used.add(int(columns[np.searchsorted(columns, min(need, columns[-1]))]))
+        assert len(used) >= 3  # the cases ran on several grids of the ladder
+    x = np.zeros(ny * window)
+    out = np.full(x.size, np.nan)
+    rolling_footprint._span_product(lad, 0, x, out)  # no sources: no displacement
+    assert np.all(out == 0.0)
+
+
 def test_dispatch_takes_only_footprint_springs_cases(small_limit, monkeypatch):
     # at or below the limit, rigid, an analytic law, the dense history and an asymmetric kernel
     # stay on the other paths
@@ -205,12 +250,12 @@ def test_projected_conjugate_gradients_solve_the_bordered_newton_system(kind):
     rhs = 1e-6 * rng.standard_normal(members.size)  # [m]
     s, c = 0.3, 2e5  # load residual [N], wheel-mass coefficient [N/m]
     extra = c if kind == 2 else 0.0
-    full, gfull = np.empty(m), np.empty(m)
+    lad, lad_keep = rolling_footprint.span_products([kernel], ny, window)
     work = np.empty((9, m))  # _pcg's nine work vectors
     x = np.zeros(members.size)
     done, d, _ = rolling_footprint._pcg(
-        conv, conv, -1, 0, members, invk, rhs, x, kind, extra, s, 1e-13, 0.0, 0.0, full,
-        gfull, work, np.empty(m, np.int64), np.empty((m, 8), np.int32), np.empty(8),
+        conv, lad, 0, members, invk, rhs, x, kind, extra, s, 1e-13, 0.0, 0.0, np.empty(m),
+        work, np.empty(m, np.int64), np.empty((m, 8), np.int32), np.empty(8),
     )  # fmt: skip
     assert done > 0
     compliance = Compliance(crop_kernel(kernel, ny, window), (ny, window))

@@ -359,8 +359,9 @@ def roll_footprint(
 
     kernels = [dt * g[0], np.asarray(static_kernel, float)]
     conv, keep = window_products(kernels, ny, window)
-    columns_box = box_columns(window)
-    box, box_keep = window_products(kernels, ny, min(columns_box, window))
+    # the time loop's products on grids over the sources' columns (G1), the rest state's on
+    # the window's grid (one solve a run: no ladder planned for the static kernel)
+    lad, lad_keep = span_products(kernels, ny, window, ladder=(True, False))
     travel = history_travel(positions, float(element_size), g.shape[0])
     hist, hist_keep = periodic_history(g, dt, ny, window, travel)
     # per-element state of the window (column order): force, compression, stiffness, table
@@ -373,7 +374,7 @@ def roll_footprint(
     table, frames = output_arrays(win, steps, len(_OUT), frame_every)
 
     with pinned():
-        status = _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law_t, conv, box,
+        status = _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law_t, conv, lad,
                        state, control)  # fmt: skip
         if status == _EDGE:
             on_edge(_to_rows(state[0], ny, window), 0.0)
@@ -387,13 +388,13 @@ def roll_footprint(
 
         def run(start, stop):
             return _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law_t,
-                         conv, box, state, control, where, hist, table, frames,
+                         conv, lad, state, control, where, hist, table, frames,
                          frame_every)  # fmt: skip
 
         run_in_chunks(run, steps, chunk, dt, lambda: _to_rows(state[0], ny, window), on_edge,
                       progress, "footprint rolling step at t = {t} s did not converge (joint "
                       "Newton on the compressions and the approach)")  # fmt: skip
-    del keep, box_keep, hist_keep
+    del keep, lad_keep, hist_keep
 
     out = rolling_fields(win, dt, steps, table, frames, frame_every, state[0])
     last_diagnostics.clear()
@@ -479,7 +480,169 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
     return tuple(grids), keep
 
 
+def span_products(
+    kernels: list[np.ndarray],
+    ny: int,
+    window: int,
+    ladder: tuple[bool, ...] | None = None,
+    spacing: float = 0.9,
+) -> tuple[tuple, list]:
+    """Product grids narrower than the window's for sources confined to a few columns: a
+    ladder of grids per kernel (:func:`_span_product`, :func:`_set_product`).
+
+    A kernel of column reach R (offsets ``|ox| <= R``) and sources in columns ``lo .. hi``
+    (span S) gives receivers in ``lo - R .. hi + R`` only (the linear convolution: offsets
+    beyond the reach are zero); on a grid of P columns with column ``lo_out`` at 0, the
+    circular product equals the linear one on the receivers ``lo_out .. hi_out`` when no
+    source reaches a receiver through the wrap-around: ``P >= R + 1 + max(hi - lo_out,
+    hi_out - lo)``, i.e. ``S + 2 R`` for the receivers of the whole window (the Newton's
+    residuals and ``G1 u``) and ``S + R`` for the sources' own columns (the conjugate
+    gradients' products on the loaded set). Exact, not an approximation (rounding of an FFT
+    pair, ~1e-16 of ``|G| |x|``). At footprint scale (R = 19, the contact over <= 56 of the
+    120 columns): 96 x 100 points instead of the window's 144 x 100, and 72-75 x 100 for the
+    loaded set instead of the former fixed box's 80 x 100.
+
+    The ladder: the window's own grid ``fast(window + R)`` (it holds any sources) and the fast
+    lengths below it down to ``R + 2`` columns, each at most ``spacing`` of the one above (so
+    that a product runs on at most ``1 / spacing`` of the points it needs; fewer grids, fewer
+    FFTW plans to make). The rows are the window's grid rows, ``fast(ny + Ry)``.
+
+    Parameters
+    ----------
+    kernels : list of ndarray (2 my - 1, 2 mx - 1)
+        Kernels [m N-1] on centred offsets (receiver minus source).
+    ny : int
+        Rows of the window.
+    window : int
+        Columns of the window.
+    ladder : tuple of bool, optional
+        Per kernel whether it gets the ladder (False: the window's grid alone). Default all.
+    spacing : float
+        Largest ratio of a grid's columns to the next larger one's (0 < spacing < 1).
+
+    Returns
+    -------
+    (tuple, list)
+        ``(grids, columns, first, reach, ny, window)`` for the compiled kernels: ``grids`` a
+        tuple of ``(real, spec, spectrum, plans, execute, ny, P)``, kernel k's at ``first[k] ..
+        first[k + 1] - 1`` with ``columns`` (their P) ascending, ``reach[k]`` its column reach
+        R; and the objects that must outlive them.
+    """
+    ladder = (True,) * len(kernels) if ladder is None else tuple(ladder)
+    grids, columns, first, reach, keep = [], [], [0], [], []
+    for kernel, stepped in zip(kernels, ladder, strict=True):
+        my, mx = (kernel.shape[0] + 1) // 2, (kernel.shape[1] + 1) // 2
+        cy, cx = min(my, ny), min(mx, window)
+        py = scipy.fft.next_fast_len(ny + cy - 1, real=True)
+        top = scipy.fft.next_fast_len(window + cx - 1, real=True)
+        sizes = [top]
+        if stepped:
+            for p in range(top - 1, cx, -1):
+                if scipy.fft.next_fast_len(p, real=True) == p and p <= spacing * sizes[-1]:
+                    sizes.append(p)
+        part = kernel[my - cy : my + cy - 1, mx - cx : mx + cx - 1]
+        oy = np.arange(-(cy - 1), cy) % py
+        for px in sorted(sizes):
+            real = pyfftw.empty_aligned((px, py), dtype="float64")
+            spec = pyfftw.empty_aligned((px, py // 2 + 1), dtype="complex128")
+            plans = _Plans()
+            handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)],
+                               dtype=np.uint64)  # fmt: skip
+            grid = np.zeros((px, py))
+            ox = np.arange(-(cx - 1), cx) % px
+            grid[ox[:, None], oy[None, :]] = part.T
+            spectrum = scipy.fft.rfft2(grid) / (px * py)
+            grids.append((real, spec, spectrum, handles, _EXECUTE, int(ny), int(px)))
+            columns.append(px)
+            keep += [plans, real, spec]
+        first.append(len(grids))
+        reach.append(cx - 1)
+    out = (tuple(grids), np.array(columns, np.int64), np.array(first, np.int64),
+           np.array(reach, np.int64), int(ny), int(window))  # fmt: skip
+    return out, keep
+
+
 # --- compiled kernels ---------------------------------------------------------------------------
+@numba.njit(cache=True)
+def _pick(lad, which, need):  # pragma: no cover - compiled
+    """The smallest grid of kernel ``which`` with at least ``need`` columns (the window's,
+    the largest, holds any sources)."""
+    columns, first = lad[1], lad[2]
+    for k in range(first[which], first[which + 1]):
+        if columns[k] >= need:
+            return k
+    return first[which + 1] - 1
+
+
+@numba.njit(cache=True)
+def _spectral_pass(grid):  # pragma: no cover - compiled
+    """The FFT pair with the kernel's spectrum on a grid whose sources are in place."""
+    spec, kh, plans, execute = grid[1], grid[2], grid[3], grid[4]
+    execute(plans[0])
+    rows, cols = spec.shape
+    for p in range(rows):
+        for q in range(cols):
+            spec[p, q] *= kh[p, q]
+    execute(plans[1])
+
+
+@numba.njit(cache=True)
+def _span_product(lad, which, x, out):  # pragma: no cover - compiled
+    """out = G x [m] on the whole window (column order) for forces x [N], on the smallest
+    grid of :func:`span_products` over x's nonzero columns and their reach: exact (the
+    receivers beyond the reach get G x = 0, the grid's columns hold the sources plus twice
+    the reach)."""
+    ny, window = lad[4], lad[5]
+    reach = lad[3][which]
+    m = ny * window
+    lo_e = 0
+    while lo_e < m and x[lo_e] == 0.0:
+        lo_e += 1
+    if lo_e == m:
+        out[:] = 0.0
+        return
+    hi_e = m - 1
+    while x[hi_e] == 0.0:
+        hi_e -= 1
+    lo, hi = lo_e // ny, hi_e // ny
+    lo_out, hi_out = max(lo - reach, 0), min(hi + reach, window - 1)
+    k = _pick(lad, which, reach + 1 + max(hi - lo_out, hi_out - lo))
+    grid = lad[0][k]
+    real = grid[0]
+    real[:, :] = 0.0
+    for ix in range(lo, hi + 1):
+        for iy in range(ny):
+            real[ix - lo_out, iy] = x[ix * ny + iy]
+    _spectral_pass(grid)
+    out[: lo_out * ny] = 0.0
+    for ix in range(lo_out, hi_out + 1):
+        for iy in range(ny):
+            out[ix * ny + iy] = real[ix - lo_out, iy]
+    out[(hi_out + 1) * ny :] = 0.0
+
+
+@numba.njit(cache=True)
+def _set_product(lad, which, members, v, out):  # pragma: no cover - compiled
+    """out[i] = (G v)[members[i]] for v on the members (window elements in ascending column
+    order), on the smallest grid of :func:`span_products` over their columns plus the reach
+    (sources and receivers the members: exact)."""
+    ny = lad[4]
+    reach = lad[3][which]
+    n = members.size
+    lo = members[0] // ny
+    hi = members[n - 1] // ny
+    grid = lad[0][_pick(lad, which, hi - lo + reach + 1)]
+    real = grid[0]
+    real[:, :] = 0.0
+    for i in range(n):
+        e = members[i]
+        real[e // ny - lo, e % ny] = v[i]
+    _spectral_pass(grid)
+    for i in range(n):
+        e = members[i]
+        out[i] = real[e // ny - lo, e % ny]
+
+
 @numba.njit(cache=True)
 def _product(conv, which, x, out):  # pragma: no cover - compiled
     """out = G x [m] on the window (column order) for forces x [N]: one FFT pair with kernel
@@ -498,21 +661,6 @@ def _product(conv, which, x, out):  # pragma: no cover - compiled
     for ix in range(window):
         for iy in range(ny):
             out[ix * ny + iy] = real[ix, iy]
-
-
-@numba.njit(cache=True)
-def _member_product(conv, box, which, members, offset, v, full, gfull):
-    # pragma: no cover - compiled
-    """gfull[members - offset] = (G v)[members] for v on the members: on the ``box`` grid
-    (element e at e - offset; offset = first box column times ny) when offset >= 0, else on
-    the window's."""
-    grid = box if offset >= 0 else conv
-    shift = max(offset, 0)
-    size = grid[which][5] * grid[which][6]
-    full[:size] = 0.0
-    for i in range(members.size):
-        full[members[i] - shift] = v[i]
-    _product(grid, which, full[:size], gfull[:size])
 
 
 @numba.njit(cache=True)
@@ -578,11 +726,11 @@ def _sgs(diag, nb, coupling, r, z, y):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_cap,
-         full, gfull, work, pos, nb_all, coupling):  # fmt: skip  # pragma: no cover - compiled
+def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_cap, gm,
+         work, pos, nb_all, coupling):  # fmt: skip  # pragma: no cover - compiled
     """u = x with ``(diag(invk) + G[members, members]) u = rhs + d 1`` by preconditioned
     conjugate gradients (the symmetric Gauss-Seidel of the near field, :func:`_sgs`;
-    products on the box grid at ``offset`` >= 0 or the window's, :func:`_member_product`):
+    products on the members' columns, :func:`_set_product` on ``lad``; ``gm`` their output):
 
     - kind 0: d = 0 (a prescribed approach);
     - kind 1: d the multiplier of the load's linearisation ``1^T u = -s``: the projected
@@ -598,7 +746,6 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
     preconditioner's estimate of ``1^T A^-1 1``)). ``work``: at least (9, members) floats.
     """
     n = members.size
-    shift = max(offset, 0)
     r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
     diag = work[4, :n]
     sweep = work[5, :n]
@@ -634,13 +781,13 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
         start = start or x[i] != 0.0
     # r = A x - b (the gradient)
     if start:
-        _member_product(conv, box, which, members, offset, x, full, gfull)
+        _set_product(lad, which, members, x, gm)
         products += 1
         total = 0.0
         for i in range(n):
             total += x[i]
         for i in range(n):
-            r[i] = invk[i] * x[i] + gfull[members[i] - shift] - b[i]
+            r[i] = invk[i] * x[i] + gm[i] - b[i]
             if kind == 2:
                 r[i] += total / extra
     else:
@@ -695,14 +842,14 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
             for i in range(n):
                 p[i] = -z[i] + beta * p[i]
         rg = rg_new
-        _member_product(conv, box, which, members, offset, p, full, gfull)
+        _set_product(lad, which, members, p, gm)
         products += 1
         total = 0.0
         for i in range(n):
             total += p[i]
         pq = 0.0
         for i in range(n):
-            q[i] = invk[i] * p[i] + gfull[members[i] - shift]
+            q[i] = invk[i] * p[i] + gm[i]
             if kind == 2:
                 q[i] += total / extra
             pq += p[i] * q[i]
@@ -716,7 +863,7 @@ def _pcg(conv, box, offset, which, members, invk, rhs, x, kind, extra, s, tol, r
 
 
 @numba.njit(cache=True)
-def _trial(law, conv, which, zeta, dz, alpha, force, stiff, g0, base, delta, z_t, f_t, k_t,
+def _trial(law, lad, which, zeta, dz, alpha, force, stiff, g0, base, delta, z_t, f_t, k_t,
            interval, gf, r):  # fmt: skip  # pragma: no cover - compiled
     """The line search's trial point ``zeta + alpha dz`` at the approach ``delta`` [m]: its
     compressions ``z_t``, laws ``f_t``, ``k_t`` and residual ``r`` (one full-window product);
@@ -760,7 +907,7 @@ def _trial(law, conv, which, zeta, dz, alpha, force, stiff, g0, base, delta, z_t
         z_t[e] = z_e
         f_t[e] = f_e
         k_t[e] = k_e
-    _product(conv, which, f_t, gf)
+    _span_product(lad, which, f_t, gf)
     norm = 0.0
     total = 0.0
     for e in range(zeta.size):
@@ -771,11 +918,11 @@ def _trial(law, conv, which, zeta, dz, alpha, force, stiff, g0, base, delta, z_t
 
 
 @numba.njit(cache=True)
-def _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r):
+def _residual(law, lad, which, zeta, base, delta, force, stiff, interval, gf, r):
     # pragma: no cover - compiled
     """Laws at zeta, ``r = zeta - (base + delta) + G F``; returns (|r|_2^2, sum F)."""
     evaluate_all(law, zeta, force, stiff, interval)
-    _product(conv, which, force, gf)
+    _span_product(lad, which, force, gf)
     norm = 0.0
     total = 0.0
     for e in range(zeta.size):
@@ -817,7 +964,7 @@ def _scratch(m):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, tolerance,
+def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, tolerance,
            state, stats, limit, scratch):  # fmt: skip  # pragma: no cover - compiled
     """The joint Newton in (zeta, delta) of the module docstring from the start in
     ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
@@ -828,7 +975,6 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
     force, zeta, stiff, interval = state[0], state[1], state[2], state[3]
     m = zeta.size
     g0 = conv[which][7]
-    box_rows, box_cols = box[which][5], box[which][6]
     floats, ints, nb, coupling = scratch
     r, gf, dz, z_t, f_t, k_t, r_t = floats[0], floats[1], floats[2], floats[3], floats[4], \
         floats[5], floats[6]  # fmt: skip
@@ -836,7 +982,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         floats[12]  # fmt: skip
     work = floats[13:22]
     members, pos = ints[0], ints[1]
-    norm, total = _residual(law, conv, which, zeta, base, delta, force, stiff, interval, gf, r)
+    norm, total = _residual(law, lad, which, zeta, base, delta, force, stiff, interval, gf, r)
     stats[1] += 1
     previous = -1.0  # |k r|_inf of the last iteration (Eisenstat-Walker)
     eta = _ETA_FIRST
@@ -867,13 +1013,6 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
                 invk[n] = 1.0 / stiff[e]
                 n += 1
         mem = members[:n]
-        # the box grid on the contact's columns when it holds them
-        at = -1
-        if n > 0 and box_cols < m // box_rows:
-            lo_col = mem[0] // box_rows
-            hi_col = mem[n - 1] // box_rows
-            if hi_col - lo_col < box_cols:
-                at = min(lo_col, m // box_rows - box_cols) * box_rows
         # u = K dzeta_a and d delta from the linearisation (module docstring), inexactly: the
         # relative residual eta of Eisenstat and Walker (1996, doi:10.1137/0917003, choice 2)
         # from the decrease of |k r|, and never past a third of what the convergence test
@@ -889,9 +1028,9 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         d_delta = 0.0
         stiffness = extra
         if n > 0:
-            done, d_delta, ones_w = _pcg(conv, box, at, which, mem, invk[:n], rhs[:n], u[:n], kind,
-                                 extra, s, eta, r_cap, f_cap, full, gfull, work, pos, nb,
-                                 coupling)  # fmt: skip
+            done, d_delta, ones_w = _pcg(conv, lad, which, mem, invk[:n], rhs[:n], u[:n], kind,
+                                         extra, s, eta, r_cap, f_cap, gfull, work, pos, nb,
+                                         coupling)  # fmt: skip
             if done < 0:
                 return False, delta
             stats[1] += done
@@ -907,7 +1046,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         for i in range(n):
             full[mem[i]] = u[i]
         if n > 0:
-            _product(conv, which, full, gfull)
+            _span_product(lad, which, full, gfull)
             stats[1] += 1
         else:
             gfull[:] = 0.0
@@ -923,7 +1062,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
         accepted = False
         for _ in range(40):
             delta_t = delta + alpha * d_delta
-            norm_t, total_t = _trial(law, conv, which, zeta, dz, alpha, force, stiff, g0, base,
+            norm_t, total_t = _trial(law, lad, which, zeta, dz, alpha, force, stiff, g0, base,
                                      delta_t, z_t, f_t, k_t, interval, gf, r_t)  # fmt: skip
             stats[1] += 1
             s_t = 0.0 if mode == 0 else total_t + extra * delta_t - offset
@@ -946,7 +1085,7 @@ def _solve(law, conv, box, which, mode, base, delta, extra, offset, force_tol, t
 
 
 @numba.njit(cache=True)
-def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state, control):
+def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, lad, state, control):
     # pragma: no cover - compiled
     """The rest state at X(0) with the static compliance (its forces, compressions and
     displacement; the caller fills the history with it), the control set. Returns a
@@ -992,7 +1131,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
     # np.int64 for the kernel index and the limit: literals would type as Literal[int](1) and
     # Literal[int](400), a second specialisation of _solve (and its kernels) beside the loop's
     scratch = _scratch(m)
-    ok, delta = _solve(law_w, conv, box, np.int64(1), min(mode, 1), base, delta, 0.0, target,
+    ok, delta = _solve(law_w, conv, lad, np.int64(1), min(mode, 1), base, delta, 0.0, target,
                        force_tol, tolerance, state, stats, np.int64(_REST_LIMIT),
                        scratch)  # fmt: skip
     if not ok:
@@ -1009,7 +1148,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state
 
 
 @numba.njit(cache=True)
-def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, box, state,
+def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, lad, state,
           control, where, hist, table, frames, frame_every):  # fmt: skip  # pragma: no cover
     """The rolling time loop over steps start..stop-1 (1-based): move the window, history,
     gap, joint Newton, edge check, outputs, push. Returns (status, step)."""
@@ -1071,7 +1210,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
         for e in range(m - entering, m):
             zeta[e] = base[e] + delta
         stats[:] = 0
-        ok, delta = _solve(law_w, conv, box, np.int64(0), mode, base, delta, extra, offset,
+        ok, delta = _solve(law_w, conv, lad, np.int64(0), mode, base, delta, extra, offset,
                            force_tol, tolerance, state, stats, np.int64(_NEWTON_LIMIT),
                            scratch)  # fmt: skip
         if not ok:
