@@ -699,30 +699,35 @@ def _neighbours(conv, which, members, pos, nb, coupling):  # pragma: no cover - 
 
 
 @numba.njit(cache=True)
-def _sgs(diag, nb, coupling, r, z, y):  # pragma: no cover - compiled
+def _sgs(inv_diag, nb, coupling, r, z, y):  # pragma: no cover - compiled
     """z = M^-1 r, M = (D + L) D^-1 (D + L^T): symmetric Gauss-Seidel on the near-field part
     of A (the diagonal D and the couplings to the 8 nearest members; symmetric positive
     definite for D > 0, so a preconditioner for conjugate gradients). At footprint scale it
-    needs ~35 iterations where Jacobi needs ~54 (1e-12, ~1,700 elements in contact)."""
-    n = diag.size
+    needs ~35 iterations where Jacobi needs ~54 (1e-12, ~1,700 elements in contact).
+    ``inv_diag`` is 1 / D: the sweeps multiply (two divisions an element before). Returns
+    ``sum z`` (the projected CG's step, without a pass of its own)."""
+    n = inv_diag.size
     # the first half of each member's couplings (offsets dx < 0, or dx = 0 and dy < 0:
     # :func:`_neighbours`' order) are to members before it (column order), the second half
     # to members after it: each sweep reads its half only (no index comparisons)
     half = nb.shape[1] // 2
+    total = 0.0
     for i in range(n):
         t = r[i]
         for k in range(half):
             j = nb[i, k]
             if j >= 0:
                 t -= coupling[k] * y[j]
-        y[i] = t / diag[i]
+        y[i] = t * inv_diag[i]
     for i in range(n - 1, -1, -1):
-        t = diag[i] * y[i]
+        t = 0.0
         for k in range(half, 2 * half):
             j = nb[i, k]
             if j >= 0:
-                t -= coupling[k] * z[j]
-        z[i] = t / diag[i]
+                t += coupling[k] * z[j]
+        z[i] = y[i] - t * inv_diag[i]
+        total += z[i]
+    return total
 
 
 @numba.njit(cache=True)
@@ -747,7 +752,7 @@ def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_
     """
     n = members.size
     r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
-    diag = work[4, :n]
+    inv_diag = work[4, :n]
     sweep = work[5, :n]
     w = work[6, :n]
     b = work[7, :n]
@@ -756,16 +761,13 @@ def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_
     g0 = conv[which][7]
     kk = work[8, :n]
     for i in range(n):
-        diag[i] = invk[i] + g0
+        inv_diag[i] = 1.0 / (invk[i] + g0)
         b[i] = rhs[i]
         kk[i] = 1.0 / invk[i]  # the members' stiffness
     products = 0
-    ones_w = 0.0
     for i in range(n):
         q[i] = 1.0
-    _sgs(diag, nb, coupling, q, w, sweep)
-    for i in range(n):
-        ones_w += w[i]
+    ones_w = _sgs(inv_diag, nb, coupling, q, w, sweep)
     if kind == 1:
         for i in range(n):
             x[i] = -s * w[i] / ones_w
@@ -796,17 +798,26 @@ def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_
     d = 0.0
     f_first = -1.0
     rg = 0.0
+    # the directions' products on the members' grid (fixed during the solve): the direction
+    # scattered as it is formed, the product gathered into q (no passes of their own); the
+    # members' flat grid positions in ``pos`` (free after the neighbour lists)
+    ny = lad[4]
+    grid = lad[0][_pick(lad, which, members[n - 1] // ny - members[0] // ny + lad[3][which] + 1)]
+    real = grid[0]
+    flat = real.reshape(real.size)
+    spot = pos[:n]
+    py = real.shape[1]
+    lo = members[0] // ny
+    for i in range(n):
+        spot[i] = (members[i] // ny - lo) * py + members[i] % ny
     for it in range(_CG_LIMIT + 1):
-        _sgs(diag, nb, coupling, r, z, sweep)
+        z_sum = _sgs(inv_diag, nb, coupling, r, z, sweep)
         if kind == 1:
             # the projection onto 1^T u = 0 in the preconditioner's metric, and the residual
             # update of Gould et al. (r -= step 1: r becomes the residual of the A equations
             # with the multiplier so far, d; without it r grows along 1 and r^T z cancels, so
             # that the iteration diverged past ~1e-9 measured)
-            step = 0.0
-            for i in range(n):
-                step += z[i]
-            step /= ones_w
+            step = z_sum / ones_w
             d += step
         elif kind == 2:
             step = 0.0
@@ -834,24 +845,27 @@ def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_
             return products, d, ones_w
         if it == _CG_LIMIT:
             break
+        real[:, :] = 0.0
         if it == 0:
             for i in range(n):
                 p[i] = -z[i]
+                flat[spot[i]] = p[i]
         else:
             beta = rg_new / rg
             for i in range(n):
                 p[i] = -z[i] + beta * p[i]
+                flat[spot[i]] = p[i]
         rg = rg_new
-        _set_product(lad, which, members, p, gm)
+        _spectral_pass(grid)
         products += 1
-        total = 0.0
-        for i in range(n):
-            total += p[i]
+        shift = 0.0
+        if kind == 2:
+            for i in range(n):
+                shift += p[i]
+            shift /= extra
         pq = 0.0
         for i in range(n):
-            q[i] = invk[i] * p[i] + gm[i]
-            if kind == 2:
-                q[i] += total / extra
+            q[i] = invk[i] * p[i] + flat[spot[i]] + shift
             pq += p[i] * q[i]
         if not pq > 0.0:
             break
