@@ -252,12 +252,21 @@ def test_projected_conjugate_gradients_solve_the_bordered_newton_system(kind):
     extra = c if kind == 2 else 0.0
     lad, lad_keep = rolling_footprint.span_products([kernel], ny, window)
     work = np.empty((9, m))  # _pcg's nine work vectors
+    lists = (np.empty(m, np.int64), np.empty((m, 8), np.int32), np.empty(8))
     x = np.zeros(members.size)
     done, d, _ = rolling_footprint._pcg(
         conv, lad, 0, members, invk, rhs, x, kind, extra, s, 1e-13, 0.0, 0.0, np.empty(m),
-        work, np.empty(m, np.int64), np.empty((m, 8), np.int32), np.empty(8),
+        work, *lists, True,
     )  # fmt: skip
     assert done > 0
+    # again on the same members with the neighbour lists kept (fresh=False, as a step's later
+    # Newton iterations): the same solve, to the bit
+    again = np.zeros(members.size)
+    done_again, d_again, _ = rolling_footprint._pcg(
+        conv, lad, 0, members, invk, rhs, again, kind, extra, s, 1e-13, 0.0, 0.0, np.empty(m),
+        work, *lists, False,
+    )  # fmt: skip
+    assert done_again == done and d_again == d and np.array_equal(again, x)
     compliance = Compliance(crop_kernel(kernel, ny, window), (ny, window))
     dense = np.column_stack([compliance.matvec(unit) for unit in np.eye(m)])  # row order
     order = _column_order(ny, window)  # the window's column order: element ix * ny + iy

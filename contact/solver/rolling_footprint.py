@@ -732,7 +732,7 @@ def _sgs(inv_diag, nb, coupling, r, z, y):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_cap, gm,
-         work, pos, nb_all, coupling):  # fmt: skip  # pragma: no cover - compiled
+         work, pos, nb_all, coupling, fresh):  # fmt: skip  # pragma: no cover - compiled
     """u = x with ``(diag(invk) + G[members, members]) u = rhs + d 1`` by preconditioned
     conjugate gradients (the symmetric Gauss-Seidel of the near field, :func:`_sgs`;
     products on the members' columns, :func:`_set_product` on ``lad``; ``gm`` their output):
@@ -748,7 +748,11 @@ def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_
     first value in the stiffness-weighted maximum norm ``max |k res|`` (what the Newton's
     convergence test weighs), or below both caps (``max |res| <= r_cap``, ``max |k res| <=
     f_cap``). Returns (FFT products (negative: iteration limit), d, ``1^T M^-1 1`` (the
-    preconditioner's estimate of ``1^T A^-1 1``)). ``work``: at least (9, members) floats.
+    preconditioner's estimate of ``1^T A^-1 1``)). ``work``: at least (9, members) floats;
+    ``nb``, ``coupling``: the neighbour lists of :func:`_neighbours`, built when ``fresh``
+    (else kept from the last call on the same members: the loaded set of a step's later
+    Newton iterations is mostly the same); ``pos`` (window elements): their work array, then
+    the members' positions on the product grid.
     """
     n = members.size
     r, z, p, q = work[0, :n], work[1, :n], work[2, :n], work[3, :n]
@@ -757,7 +761,8 @@ def _pcg(conv, lad, which, members, invk, rhs, x, kind, extra, s, tol, r_cap, f_
     w = work[6, :n]
     b = work[7, :n]
     nb = nb_all[:n]
-    _neighbours(conv, which, members, pos, nb, coupling)
+    if fresh:
+        _neighbours(conv, which, members, pos, nb, coupling)
     g0 = conv[which][7]
     kk = work[8, :n]
     for i in range(n):
@@ -973,7 +978,7 @@ def _own_share(law, e, target, g0):  # pragma: no cover - compiled
 def _scratch(m):  # pragma: no cover - compiled
     """Work arrays of :func:`_solve` for a window of m elements, allocated once per compiled
     call (fresh arrays per step measured ~20 % of the time in the kernel's page clearing)."""
-    return (np.empty((22, m)), np.empty((2, m), np.int64), np.empty((m, _COUPLINGS), np.int32),
+    return (np.empty((22, m)), np.empty((3, m), np.int64), np.empty((m, _COUPLINGS), np.int32),
             np.empty(_COUPLINGS))  # fmt: skip
 
 
@@ -995,7 +1000,8 @@ def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, t
     full, gfull, invk, rhs, u, b = floats[7], floats[8], floats[9], floats[10], floats[11], \
         floats[12]  # fmt: skip
     work = floats[13:22]
-    members, pos = ints[0], ints[1]
+    members, pos, last = ints[0], ints[1], ints[2]
+    n_last = -1  # the loaded set of the last linear solve (its neighbour lists are kept)
     norm, total = _residual(law, lad, which, zeta, base, delta, force, stiff, interval, gf, r)
     stats[1] += 1
     previous = -1.0  # |k r|_inf of the last iteration (Eisenstat-Walker)
@@ -1041,10 +1047,19 @@ def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, t
         kind = 0 if mode == 0 else (1 if extra == 0.0 else 2)
         d_delta = 0.0
         stiffness = extra
+        fresh = n != n_last
+        if not fresh:
+            for i in range(n):
+                if mem[i] != last[i]:
+                    fresh = True
+                    break
+        if fresh:
+            last[:n] = mem
+            n_last = n
         if n > 0:
             done, d_delta, ones_w = _pcg(conv, lad, which, mem, invk[:n], rhs[:n], u[:n], kind,
                                          extra, s, eta, r_cap, f_cap, gfull, work, pos, nb,
-                                         coupling)  # fmt: skip
+                                         coupling, fresh)  # fmt: skip
             if done < 0:
                 return False, delta
             stats[1] += done
