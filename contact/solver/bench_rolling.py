@@ -459,15 +459,14 @@ def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
     cpu_rate = float(np.median([x["cpu_steps_per_second"] for x in fast]))
     products = float(np.mean(diagnostics["products"][256:]))
     travel = int(np.ceil(g.shape[0] * wheel.speed * DT / A)) + 2
-    conv, _ = rolling_footprint.window_products([DT * g[0]], ny, window)
-    box, _ = rolling_footprint.window_products(
-        [DT * g[0]], ny, min(window, rolling_footprint.box_columns(window))
-    )
-    # per Newton iteration a residual and a direction on the window (and the line search's
-    # extra residuals, rare), the rest the conjugate gradients' products on the box
+    # every product on the grid the loop chose for it (the ladder of
+    # rolling_footprint.span_products over the sources' columns): the floor counts the
+    # products as run, on their mean grid points (N log N at the mean N: within 1 % of the
+    # sum over the grids of 72-96 x 100 points)
+    points = float(np.sum(diagnostics["products"][256:] * diagnostics["product_points"][256:]))
+    points /= float(np.sum(diagnostics["products"][256:]))
     newton = float(np.mean(diagnostics["newton_iterations"][256:]))
-    floor = footprint_floor(ny, window, 19, g.shape[0], travel, 2 * newton + 1, conv[0][0].shape,
-                            products - 2 * newton - 1, box[0][0].shape)  # fmt: skip
+    floor = footprint_floor(ny, window, 19, g.shape[0], travel, products, (points, 1.0))
     ref_rate = float(np.median([x["steps_per_second"] for x in ref]))
     ref_cpu = float(np.median([x["cpu_steps_per_second"] for x in ref]))
     out.update(
@@ -483,6 +482,7 @@ def footprint_window(runs: int = 3, reference_steps: int = 3) -> dict:
         flops_per_step=floor["flops_per_step"],
         bytes_per_step=floor["bytes_per_step"],
         products_per_step=products,
+        product_grid_points_mean=points,
         newton_iterations_per_step=newton,
         active_elements_mean=float(np.mean(r.active_elements)),
         mean_total_force=float(np.mean(r.total_force)),

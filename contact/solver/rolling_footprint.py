@@ -197,10 +197,10 @@ from tyreroad.threads import pinned
 _DONE, _FAILED, _EDGE = DONE, FAILED, EDGE
 # loading modes
 _APPROACH, _LOAD, _NEWMARK = 0, 1, 2
-# columns of the per-step output table (those of rolling_engine), then Newton iterations and
-# conjugate-gradient products per step (diagnostics, not part of the result)
+# columns of the per-step output table (those of rolling_engine), then Newton iterations, FFT
+# products and their mean grid points per step (diagnostics, not part of the result)
 _OUT = ("approach", "total_force", "resistance_force", "input_power", "active_elements",
-        "spring_work", "newton_iterations", "products")  # fmt: skip
+        "spring_work", "newton_iterations", "products", "product_points")  # fmt: skip
 # relative residuals (max |k res|) of the linear solves: the first of a step's Newton (its
 # step is limited by the contact set's change, ~10x measured, not by the solve), and the
 # largest of the later ones (Eisenstat-Walker picks them from the decrease of |k r|)
@@ -345,8 +345,8 @@ def roll_footprint(
     dict
         The per-step series of :class:`~tyreroad.contact.solver.rolling.RollingResult`
         (``time`` .. ``spring_work``), the frames, ``last_force`` (ny, window),
-        ``last_first_column``. The per-step Newton iterations and FFT products go to
-        :data:`last_diagnostics`.
+        ``last_first_column``. The per-step Newton iterations, FFT products and their mean
+        grid points go to :data:`last_diagnostics`.
     """
     g = np.asarray(g, float)
     win = window_setup(
@@ -591,7 +591,7 @@ def _span_product(lad, which, x, out):  # pragma: no cover - compiled
     """out = G x [m] on the whole window (column order) for forces x [N], on the smallest
     grid of :func:`span_products` over x's nonzero columns and their reach: exact (the
     receivers beyond the reach get G x = 0, the grid's columns hold the sources plus twice
-    the reach)."""
+    the reach). Returns the grid's points (0: no sources, no product)."""
     ny, window = lad[4], lad[5]
     reach = lad[3][which]
     m = ny * window
@@ -600,7 +600,7 @@ def _span_product(lad, which, x, out):  # pragma: no cover - compiled
         lo_e += 1
     if lo_e == m:
         out[:] = 0.0
-        return
+        return 0
     hi_e = m - 1
     while x[hi_e] == 0.0:
         hi_e -= 1
@@ -619,6 +619,7 @@ def _span_product(lad, which, x, out):  # pragma: no cover - compiled
         for iy in range(ny):
             out[ix * ny + iy] = real[ix - lo_out, iy]
     out[(hi_out + 1) * ny :] = 0.0
+    return real.size
 
 
 @numba.njit(cache=True)
@@ -886,9 +887,10 @@ def _trial(law, lad, which, zeta, dz, alpha, force, stiff, g0, base, delta, z_t,
            interval, gf, r):  # fmt: skip  # pragma: no cover - compiled
     """The line search's trial point ``zeta + alpha dz`` at the approach ``delta`` [m]: its
     compressions ``z_t``, laws ``f_t``, ``k_t`` and residual ``r`` (one full-window product);
-    returns (|r|_2^2, sum F). An element whose force the linear model ``F + alpha k dz``
-    misses by more than 10 % (entering the contact, or a strongly curved law) takes the
-    compression of :func:`_own_share`: its own force acts back through g0 (module docstring).
+    returns (|r|_2^2, sum F, the product's grid points). An element whose force the linear
+    model ``F + alpha k dz`` misses by more than 10 % (entering the contact, or a strongly
+    curved law) takes the compression of :func:`_own_share`: its own force acts back through
+    g0 (module docstring).
     One pass evaluates each law once (the law of the test is the trial's law) with the warm
     table walk: before, a bisection for the test and a second sweep (measured ~2.5 ms a step
     of the ~12 at footprint scale, the two sweeps together with the product)."""
@@ -926,29 +928,30 @@ def _trial(law, lad, which, zeta, dz, alpha, force, stiff, g0, base, delta, z_t,
         z_t[e] = z_e
         f_t[e] = f_e
         k_t[e] = k_e
-    _span_product(lad, which, f_t, gf)
+    points = _span_product(lad, which, f_t, gf)
     norm = 0.0
     total = 0.0
     for e in range(zeta.size):
         r[e] = z_t[e] - base[e] - delta + gf[e]
         norm += r[e] * r[e]
         total += f_t[e]
-    return norm, total
+    return norm, total, points
 
 
 @numba.njit(cache=True)
 def _residual(law, lad, which, zeta, base, delta, force, stiff, interval, gf, r):
     # pragma: no cover - compiled
-    """Laws at zeta, ``r = zeta - (base + delta) + G F``; returns (|r|_2^2, sum F)."""
+    """Laws at zeta, ``r = zeta - (base + delta) + G F``; returns (|r|_2^2, sum F, the
+    product's grid points)."""
     evaluate_all(law, zeta, force, stiff, interval)
-    _span_product(lad, which, force, gf)
+    points = _span_product(lad, which, force, gf)
     norm = 0.0
     total = 0.0
     for e in range(zeta.size):
         r[e] = zeta[e] - base[e] - delta + gf[e]
         norm += r[e] * r[e]
         total += force[e]
-    return norm, total
+    return norm, total, points
 
 
 @numba.njit(cache=True)
@@ -988,11 +991,13 @@ def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, t
     """The joint Newton in (zeta, delta) of the module docstring from the start in
     ``state[1]`` and ``delta``: mode 0 prescribed approach; else ``s = sum F + extra delta -
     offset`` (load: extra 0, offset the load; Newmark: ``extra = 4 m / dt^2``). Returns
-    (converged, delta); ``stats`` gains the iterations and FFT products. ``limit``: Newton
+    (converged, delta); ``stats`` gains the iterations, FFT products and their grid points.
+    ``limit``: Newton
     iterations; ``scratch``: :func:`_scratch` (work arrays kept across calls; on return
     ``scratch[0][1]`` holds ``G F`` of the last state, the product of its residual)."""
     force, zeta, stiff, interval = state[0], state[1], state[2], state[3]
     m = zeta.size
+    ny = lad[4]
     g0 = conv[which][7]
     floats, ints, nb, coupling = scratch
     r, gf, dz, z_t, f_t, k_t, r_t = floats[0], floats[1], floats[2], floats[3], floats[4], \
@@ -1002,8 +1007,10 @@ def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, t
     work = floats[13:22]
     members, pos, last = ints[0], ints[1], ints[2]
     n_last = -1  # the loaded set of the last linear solve (its neighbour lists are kept)
-    norm, total = _residual(law, lad, which, zeta, base, delta, force, stiff, interval, gf, r)
+    norm, total, points = _residual(law, lad, which, zeta, base, delta, force, stiff, interval,
+                                    gf, r)  # fmt: skip
     stats[1] += 1
+    stats[2] += points
     previous = -1.0  # |k r|_inf of the last iteration (Eisenstat-Walker)
     eta = _ETA_FIRST
     for it in range(limit + 1):
@@ -1063,6 +1070,9 @@ def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, t
             if done < 0:
                 return False, delta
             stats[1] += done
+            # the CG's products all on the members' grid (_pcg's choice)
+            cols = lad[1][_pick(lad, which, mem[n - 1] // ny - mem[0] // ny + lad[3][which] + 1)]
+            stats[2] += done * cols * lad[0][0][0].shape[1]
             if mode != 0:
                 stiffness += ones_w
         elif mode != 0:
@@ -1075,7 +1085,7 @@ def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, t
         for i in range(n):
             full[mem[i]] = u[i]
         if n > 0:
-            _span_product(lad, which, full, gfull)
+            stats[2] += _span_product(lad, which, full, gfull)
             stats[1] += 1
         else:
             gfull[:] = 0.0
@@ -1091,9 +1101,11 @@ def _solve(law, conv, lad, which, mode, base, delta, extra, offset, force_tol, t
         accepted = False
         for _ in range(40):
             delta_t = delta + alpha * d_delta
-            norm_t, total_t = _trial(law, lad, which, zeta, dz, alpha, force, stiff, g0, base,
-                                     delta_t, z_t, f_t, k_t, interval, gf, r_t)  # fmt: skip
+            norm_t, total_t, points = _trial(law, lad, which, zeta, dz, alpha, force, stiff, g0,
+                                             base, delta_t, z_t, f_t, k_t, interval, gf,
+                                             r_t)  # fmt: skip
             stats[1] += 1
+            stats[2] += points
             s_t = 0.0 if mode == 0 else total_t + extra * delta_t - offset
             merit_t = norm_t + weight * s_t * s_t
             if merit_t <= (1.0 - 1e-4 * alpha) * merit:
@@ -1155,7 +1167,7 @@ def _rest(mode, columns, positions, xe, ye, z1_t, wheel_t, law, conv, lad, state
         delta = lo
     for e in range(m):
         zeta[e] = base[e] + delta
-    stats = np.zeros(2, np.int64)
+    stats = np.zeros(3, np.int64)
     # the rest state carries the load itself (no wheel dynamics at rest)
     # np.int64 for the kernel index and the limit: literals would type as Literal[int](1) and
     # Literal[int](400), a second specialisation of _solve (and its kernels) beside the loop's
@@ -1197,7 +1209,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
     w_old = np.empty(m)
     base = np.empty(m)
     w_now = np.empty(m)
-    stats = np.zeros(2, np.int64)
+    stats = np.zeros(3, np.int64)
     for n in range(start, stop):
         first = columns[n]
         entering = 0
@@ -1253,6 +1265,7 @@ def _roll(start, stop, mode, columns, positions, xe, ye, z1_t, wheel_t, law, con
                              positions[n], wheel_t, delta, row)  # fmt: skip
         row[6] = stats[0]
         row[7] = stats[1]
+        row[8] = stats[2] / max(stats[1], 1)
         if frame_every > 0 and n % frame_every == 0:
             frames[n // frame_every - 1] = force
         _scatter_forces(force, px, first, ny, grid)
