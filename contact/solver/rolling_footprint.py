@@ -28,10 +28,15 @@ Products
     (offsets beyond it are zero, as for the whole strip), computed exactly by one FFT pair on a
     grid of ``fast(window + Lx) x fast(ny + Ly)`` points (circular wrap-around never reaches a
     receiver of the window): 144 x 100 at 120 x 80 elements, against the 240 x 160 of the
-    engine's ``2 n - 1`` padding; the rest state's static compliance, reaching the whole
-    window, has its own grid (240 x 160), so that the time loop's products never pay for it.
-    Every residual of every iteration is the full-window product: elements outside the
-    contact are checked exactly.
+    engine's ``2 n - 1`` padding. The forces (and the Newton's ``u``) are zero outside the
+    contact's columns, so the time loop's products run on a grid over their columns only
+    (:func:`span_products`, exact): the span S of the sources' columns plus twice the reach R
+    for the whole window's receivers (the residuals, ``G1 u``: those beyond the reach get
+    exactly zero), plus the reach once for the loaded set's own (the conjugate gradients);
+    at footprint scale (S <= 56) 96 x 100 and 72-75 x 100 points, on a ladder of fast grid
+    sizes. The rest state's static compliance, reaching the whole window, has its own grid
+    (240 x 160), so that the time loop's products never pay for it. Every residual of every
+    iteration is the full-window product: elements outside the contact are checked exactly.
 
 Working set and the Newton step
     The Newton (semismooth: loaded elements, k > 0, enter the linear solve; the others follow
@@ -43,7 +48,7 @@ Working set and the Newton step
     (2001, doi:10.1137/S1064827598345667) on ``1^T u = -s``, d delta their multiplier (no
     separate tangent ``A^-1 1``); with a wheel mass plain CG on ``A + 1 1^T / c``; at a
     prescribed approach plain CG. The solves run on the loaded set (the working set of the
-    step) with the FFT product on the contact's box and a symmetric Gauss-Seidel
+    step) with the FFT product on the loaded set's columns and a symmetric Gauss-Seidel
     preconditioner on the near field (the diagonal and the 8 nearest couplings), inexactly:
     the relative residual of Eisenstat & Walker (1996, doi:10.1137/0917003, choice 2) from
     the decrease of the Newton's ``max |k r|``, 0.1 in a step's first iteration (its gain is
@@ -89,49 +94,40 @@ Predictor
 
 Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~1,700 of
 9,600 elements in contact under 3.5 kN on a chippings road)
-    Profile of the code before (timers reading the process clock, libc ``clock()``, inside the
-    compiled loop; one whole run, load 1-2): ~12.4 ms a step, of which the conjugate
-    gradients' ~40 box products 4.3-4.6 ms (0.11-0.12 ms each, where the bench's floor counted
-    a 90 x 100 grid, 0.05 ms measured alone), the line search's trial points 2.5 ms (each law
-    evaluated twice, a bisection for the 10 % test and a sweep, and a full-window product), the
-    Newton's ``G1 u`` 1.0 ms, the history 1.4 ms (the engine's kernels), the Gauss-Seidel sweeps
-    0.7 ms, the neighbour lists 0.3 ms. The products' cause: one FFT grid for both kernels,
-    sized by the larger reach, the rest state's static kernel (80 x 120 offsets): every product
-    of the time loop ran on 240 x 160 (window) and 135 x 160 (box) points, 2.7x and 2.4x the
-    grids of ``G1``'s reach. Changed since: a grid per kernel (:func:`window_products`), the
-    box of ``window // 2 + 1`` columns (80 x 100; the rolling contact spanned <= 56 columns in
-    every solve of the run), the trial point in one pass (:func:`_trial`), the step's
-    displacement ``G1 F`` from the solve's last product, the sweeps reading half the couplings
-    each and one coupling value an offset, the CG's norms, projection and ``r^T z`` in one
-    pass. The iterations are unchanged (4.29 Newton iterations and 50.1 FFT products a step),
-    the forces equal to ~1e-15 (FFT rounding of the other grid sizes). Measured, whole runs
-    alternated with the code before in one shell: 178.6 steps/s CPU, 178.6 wall (medians of 5,
-    load average 0.6-1.1) against 87.5 / 87.0 (2.04x; the strip's 456 steps 3.2 s against 6.0);
-    171.5 / 119 against 83.5 / 57.7 (medians of 6, load 3.1-3.7). A rejected predictor: the
-    quadratic extrapolation of the force (``3 F1 - 3 F2 + F3``): 4.62 Newton iterations and
-    52.2 products a step against 4.29 and 50.1. Profile now (load ~3): ~6 ms a step, the box
-    products 1.5 ms, the sweeps 0.8, the
-    CG's vector passes 0.6, the neighbour lists 0.3, the trial points 0.8, ``G1 u`` 0.4, the
-    history 1.0 (now the largest single part; the engine's kernels).
+    Now (whole runs alternated with the code before in one shell, medians of 5, one engine
+    thread, load average 4.4-5.2): SPEED_NOW. Against the code before: the products on the
+    sources' columns (:func:`span_products`: 96 x 100 for the window's 144 x 100, 72-75 x 100
+    for the fixed box's 80 x 100), the sweeps multiplying by ``1 / D``, the CG's direction
+    scattered onto the product grid as it is formed and the product gathered into ``q``
+    (two passes an iteration fewer), the neighbour lists kept across a step's Newton
+    iterations while the loaded set stays. The iterations are unchanged (4.29 Newton
+    iterations and 50.1 FFT products a step), the forces equal to ~3e-15.
+    Profile (timers reading the process clock, libc ``clock()``, inside the compiled loop; one
+    whole run, load ~5; per step): ~5 ms, of which the conjugate gradients 2.4 ms (their FFT
+    products 1.15, ~40 at 29 us; the sweeps 0.55; the neighbour lists 0.09; the vector passes
+    ~0.65), the line search's trial points 0.66, ``G1 u`` 0.28, the first residual 0.17, the
+    history 1.0 (the engine's kernels), the rest ~0.3. Where the iterations go (one run,
+    measured): the predictor leaves ``max |k r|`` at 0.3-0.8 of the largest force (the
+    residual ~1e-6 m on average over the contact, in the interior as much as at the edges);
+    the four Newton iterations reach ~0.07, ~1e-3, ~3e-6 and < 1e-10 of it with 4, 8, 13 and
+    16 CG products: ~4 products a decade over the ~10 decades the convergence test asks
+    (``|k r| <= tol |F|_inf``, the reference's tolerance, kept).
     Measured and rejected: a wider near field for the Gauss-Seidel (5 x 5 couplings: 46.1
     products a step instead of 50.1, but the sweeps cost more: 79 against 91 steps/s CPU in
     alternated runs; 7 x 7: 44.4 products, 55 steps/s); other Eisenstat-Walker bounds (first
-    iteration 0.03 or 0.3, later ones 1e-3 or 3e-2: 49.8-52.4 products, no gain); neighbour
-    lists kept while the working set stays (no gain distinguishable at load 4). Earlier,
-    offline on a contact set of the run: a circulant (FFT-diagonal) preconditioner of ``G1 +
-    mean(1/k)`` on the box cuts the CG iterations to 1e-10 from 29 to 23, not enough to pay
-    for its own FFT pair per iteration.
-    The target of 200 steps/s is not reached (the bench: 159 steps/s at load 1, 180 CPU at
-    load 3.6, floor as run 378; on the engine's newer history kernels 184 at load 2.6, floor
-    375, 0.49 of it); what is left is mostly the conjugate
-    gradients: the convergence test asks the force through every
-    spring to 1e-10 of the largest (``|k r| <= tol |F|_inf``, the reference's tolerance, kept),
-    ~10 decades from the predictor's residual, at ~4 products a decade with the near-field
-    Gauss-Seidel. Levers not done: a coarse-space (deflation) correction of the smooth far
-    field (its Galerkin matrix on a changing, patchy contact set is the cost to solve), a
-    better predictor of the elements entering the contact (the first Newton iteration gains
-    ~10x), full-window products on a grid of the forces' span plus twice the reach (~100 x 100
-    instead of 144 x 100, ~10 products a step), and the history.
+    iteration 0.03 or 0.3, later ones 1e-3 or 3e-2: 49.8-52.4 products, no gain) and
+    exponents (``(kr / previous)^1.5``: 49.5 products but 4.63 Newton iterations; ``^2.5``:
+    52.7 products); other predictors of the loaded elements' force: quadratic ``3 F1 - 3 F2
+    + F3`` (4.62 iterations, 52.2 products), ``2 F1 - F2 + c (F1 - 2 F2 + F3)`` at c = 0.5
+    (4.41, 50.8) and -0.3 (4.36, 50.9), ``F1 + 0.8 (F1 - F2)`` (4.30, 50.3), and the
+    compression of the extrapolated force by a Newton step on the law from the tangent's
+    (4.32, 50.3: the laws' curvature is not the predictor's error); offline on a contact set
+    of the run, a circulant (FFT-diagonal) preconditioner of ``G1 + mean(1/k)`` on the box
+    cuts the CG iterations to 1e-10 from 29 to 23, not enough to pay for its own FFT pair per
+    iteration.
+    Levers not done: a coarse-space (deflation) correction of the smooth far field (its
+    Galerkin matrix on a changing, patchy contact set, ~60 aggregates of 8 x 8, would cost
+    ~60 products to form: it has to be kept over many steps to pay), and the history.
 
 The rest state at X(0) is solved by the same step with the static compliance (no history), from
 the approach at which the uncoupled springs (G = 0, an upper bound of the force) would carry the
@@ -404,7 +400,8 @@ def roll_footprint(
 
 # --- Python-side builders -----------------------------------------------------------------------
 def box_columns(window: int) -> int:
-    """Columns of the conjugate gradients' product grid: the elements in contact lie within
+    """Columns of the rigid loop's box grid (:mod:`~tyreroad.contact.solver.rolling_rigid`;
+    this loop's products run on :func:`span_products`' grids): the elements in contact lie within
     about half the window (its default is twice the rest contact length plus 4), so the
     products of the linear solves run on a grid of ``window // 2 + 1`` columns placed on the
     contact's columns (exact: sources and receivers are the elements in contact), and on the
@@ -503,9 +500,12 @@ def span_products(
     loaded set instead of the former fixed box's 80 x 100.
 
     The ladder: the window's own grid ``fast(window + R)`` (it holds any sources) and the fast
-    lengths below it down to ``R + 2`` columns, each at most ``spacing`` of the one above (so
-    that a product runs on at most ``1 / spacing`` of the points it needs; fewer grids, fewer
-    FFTW plans to make). The rows are the window's grid rows, ``fast(ny + Ry)``.
+    lengths below it down to half of it, each at most ``spacing`` of the one above (a product
+    runs on at most ``1 / spacing`` of the points it needs, a contact spanning less than about
+    half the window on at most twice): each grid is an FFTW plan pair to make once a process
+    (~0.1-0.3 s each at footprint scale; the 14 grids down to ``R + 2`` columns took 2.3 s,
+    the 6 down to half 1 s, and the rolling contact never used the smaller ones). The rows
+    are the window's grid rows, ``fast(ny + Ry)``.
 
     Parameters
     ----------
@@ -537,7 +537,7 @@ def span_products(
         top = scipy.fft.next_fast_len(window + cx - 1, real=True)
         sizes = [top]
         if stepped:
-            for p in range(top - 1, cx, -1):
+            for p in range(top - 1, max(cx, top // 2 - 1), -1):
                 if scipy.fft.next_fast_len(p, real=True) == p and p <= spacing * sizes[-1]:
                     sizes.append(p)
         part = kernel[my - cy : my + cy - 1, mx - cx : mx + cx - 1]
