@@ -51,7 +51,14 @@ whole runs alternated in one shell, load average 0.6-1.1; 2.04x), 171.5 / 119 ag
 load 1.0: 159 steps/s (158-162, wall equal to CPU), 3.5-3.6 s for the strip, floor as run 378
 (41 MFlop, 58 MB a step), 0.42 of it; at load 3.6: 180 CPU, 133 wall; peak traced memory 252
 MiB (356 before); on the engine's newer history kernels (load 2.6): 184 steps/s, wall equal to
-CPU, floor 375, 0.49 of it; the target 200 steps/s not reached.
+CPU, floor 375, 0.49 of it; then the products on grids over the sources' columns
+(:func:`~.rolling_footprint.span_products`: 96 x 100 and 72-75 x 100 for 144 x 100 and the box's
+80 x 100) and lighter conjugate-gradient passes: 196.1 against 171.1 steps/s CPU for the code
+before (medians of 6 whole runs alternated in one shell, load 3.3-4.4; 205.7 against 182.8 in
+the quietest pair, wall equal to CPU), the same 4.29 Newton iterations and 50.1 products a step;
+the bench at load 5.8: 195 steps/s CPU (97 wall), floor as run 423 (35 MFlop, 52 MB a step, the
+products counted on the grids they ran on), 0.46 of it; the target 200 steps/s met on a quiet
+core only.
 Moving-frame curve of 20 speeds: 5.1 s against 52.5 s for the code before (alternated in one
 process, medians of 5, load average 5.5-8; coefficients equal to 7e-15): the LU solves on one
 BLAS thread (two threads spinning on a loaded machine made each ~30x slower), the load and the

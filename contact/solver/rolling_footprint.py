@@ -94,8 +94,14 @@ Predictor
 
 Speed (``tyreroad bench``, case ``rolling.footprint_window``; 120 x 80 window, ~1,700 of
 9,600 elements in contact under 3.5 kN on a chippings road)
-    Now (whole runs alternated with the code before in one shell, medians of 5, one engine
-    thread, load average 4.4-5.2): SPEED_NOW. Against the code before: the products on the
+    Now (whole runs alternated with the code before in one shell, medians of 6, one engine
+    thread, load average 3.3-4.4): 196.1 steps/s CPU against 171.1 for the code before
+    (1.15x; 205.7 against 182.8 in the quietest pair, wall equal to CPU); ``tyreroad bench``
+    at load 5.8: 195 steps/s CPU (97 wall), floor as run 423 (35 MFlop, 52 MB a step; the
+    products on their grids' mean 7,660 points), 0.46 of it; the code before at load 3.2:
+    183.5, floor 378. The target 200 is reached, by ~3 %, where a run had a core to itself
+    (wall equal to CPU: 205.7 and 206.0 in the last two pairs; the code before 182.8 and 177.3
+    CPU), not yet on a quiet machine. Against the code before: the products on the
     sources' columns (:func:`span_products`: 96 x 100 for the window's 144 x 100, 72-75 x 100
     for the fixed box's 80 x 100), the sweeps multiplying by ``1 / D``, the CG's direction
     scattered onto the product grid as it is formed and the product gathered into ``q``
