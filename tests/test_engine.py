@@ -136,6 +136,11 @@ sys.path.insert(0, {tests!r})
 from test_engine import DT, halfspace, law_of, rough, zener
 from tyreroad.contact.solver.drivers import SolverSettings, run_time
 from tyreroad.contact.solver.loading import Loading, harmonic
+import tyreroad.contact.solver.engine as engine, tyreroad.contact.solver.history as history
+# FFTW_MEASURE chooses plans by timing them, so two processes on loaded cores may run other
+# (equally exact) algorithms, ~1e-14 apart; estimated plans are the same in every process
+engine._MEASURE = engine._ESTIMATE
+history._FFTW_FLAGS = ("FFTW_ESTIMATE",)
 n = 16  # large enough that the grid and its FFTs would be split if anything were threaded
 loading = Loading(harmonic(6e-5, 3e-5, 300.0, 200, DT), np.ones(200, bool), None, 6e-5)
 out = run_time(zener(halfspace(n)), DT, rough(n, 4e-5, 7), (n, n), loading,
@@ -156,7 +161,8 @@ print(digest.hexdigest())
 def test_engine_results_do_not_depend_on_the_number_of_threads():
     # the same runs in fresh processes limited to 1 and allowed 2 threads (numba, OpenMP,
     # BLAS), one of them with the history in chunks: the bytes of every force and
-    # compression are identical
+    # compression are identical (FFTW plans estimated, not measured: a measured plan may
+    # differ between processes, which is not what this test is about)
     digests = []
     script = _THREADS_SCRIPT.format(tests=os.path.dirname(__file__))
     for threads in ("1", "2"):
