@@ -349,8 +349,9 @@ class Engine:
         Largest contact set kept as a dense inverse [elements]; larger sets are refused
         (:meth:`run` reports them as failed steps, which the reference then solves).
     working_set : bool or None
-        Solve the springs step on a working set of candidate elements (default: on grids of
-        more than 4096 elements): see the module docstring.
+        Solve the springs step on a working set of candidate elements (default: yes, except
+        on a grid of at most 4096 elements whose first working set would hold more than a
+        third of it): see the module docstring.
     history_chunk : int or None
         Spectral points per chunk of the history (default :func:`history_chunk`; the chunks
         are independent, see the module docstring's Threads).
@@ -460,8 +461,12 @@ class Engine:
 
         # kept inverse on the contact set (of the working set's problem when there is one)
         self.dense_limit = int(dense_limit)
+        # default: a working set, left for the whole grid at its first build on a grid of at
+        # most 4096 elements if it would hold more than a third of them (there the dense
+        # products over it cost more than the whole grid's FFT pairs)
+        self._ws_auto = working_set is None and m <= 4096
         if working_set is None:
-            working_set = m > 4096
+            working_set = True
         self.working_set = bool(working_set) and formulation == "springs"
         # kept_n, refresh due (0 no, 1 partial, 2 full), float32 copy stale, rebuilds made,
         # capacity exceeded
@@ -469,8 +474,9 @@ class Engine:
         self.ws_state = np.zeros(2, dtype=np.int64)  # rebuild due, rebuilds made
         self.ws_index = np.zeros(0, dtype=np.int64)
         self.ws_member = np.zeros(m, dtype=np.bool_)
-        self.ws_size = 0 if self.working_set else m
-        self._allocate_kept(min(m, self.dense_limit, 512) if not self.working_set else 1)
+        # the whole grid's until a working set is built (and kept if it may be left at once)
+        self.ws_size = m if not self.working_set or self._ws_auto else 0
+        self._allocate_kept(min(m, self.dense_limit, 512) if self.ws_size else 1)
         self.accel = new_accel(m)  # Anderson mixing of the chord (of the working set's problem)
 
         # the state of the last step
@@ -517,6 +523,10 @@ class Engine:
         member = (b > -margin) | (self.compression > 0) | self.ws_member
         member |= b > 0
         index = np.flatnonzero(member).astype(np.int64)
+        if self._ws_auto and 3 * index.size > self.size:
+            self._leave_working_set()
+            return
+        self._ws_auto = False  # once on, a working set stays (rebuilt as it must)
         self.ws_member[:] = member
         self.ws_index = index
         self.ws_size = index.size
@@ -537,6 +547,18 @@ class Engine:
         self.accel = new_accel(size)
         self.ws_state[0] = 0
         self.ws_state[1] += 1
+
+    def _leave_working_set(self) -> None:
+        """Solve on the whole grid from now on (the candidates are too many for a working set
+        to pay): an empty kept inverse and Anderson state of the whole grid."""
+        self.working_set = False
+        self._ws_auto = False
+        self.ws_size = self.size
+        self.ws_member[:] = False
+        self.ws_index = np.zeros(0, dtype=np.int64)
+        self._allocate_kept(min(self.size, self.dense_limit, 512))
+        self.accel = new_accel(self.size)
+        self.ws_state[0] = 0
 
     def fill(self, force: np.ndarray, compression: np.ndarray) -> None:
         """Take the rest state ``force`` [N], ``compression`` [m] (M,) as having acted at every
@@ -602,7 +624,7 @@ class Engine:
         approach = np.ascontiguousarray(approach, float)
         record = np.ascontiguousarray(record, np.bool_)
         start = int(start)
-        if self.working_set and self.ws_size == 0:
+        if self.working_set and (self.ws_size == 0 or self._ws_auto):
             self.ws_state[0] = 1
         while True:
             if self.ws_state[0]:
