@@ -101,7 +101,7 @@ def test_bordered_and_downdated_inverse_equals_a_direct_inverse():
     kernel[n - 1, n] *= 1.2  # offset (0, +1) stiffer than (0, -1): G1 not symmetric
     g = kernel[None] / DT
     law = SpringLaws.from_law(PowerLawSprings(5e8), n * n, 3e-4)
-    eng = engine_mod.Engine(g, DT, np.zeros(n * n), (n, n), law)
+    eng = engine_mod.Engine(g, DT, np.zeros(n * n), (n, n), law, correction=True)
     assert not eng.symmetric
     op, kept = eng._operator(), eng._kept()
     rng = np.random.default_rng(3)
@@ -128,6 +128,42 @@ def test_bordered_and_downdated_inverse_equals_a_direct_inverse():
     assert np.allclose(kept_inverse, direct, rtol=0, atol=1e-10 * np.abs(direct).max())
     correction = (g1[:, idx] @ direct).T
     assert np.allclose(eng.corr[:count], correction, rtol=0, atol=1e-10 * np.abs(correction).max())
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+@pytest.mark.parametrize("loaded", [14, 36])
+def test_chord_direction_from_the_kept_inverse_equals_the_direct_one(symmetric, loaded):
+    # the engine's chord direction without a correction matrix, -r + G1[:, k] y with
+    # y = A^-1 r_k from a float32 copy of A^-1 (its lower triangle when G1 is symmetric; with
+    # every element kept, -diag(c) y), against the float64 direct formula: float32 rounding
+    # of A^-1 and r_k (~6e-8 relative, times the condition number ~1e2 of A and the
+    # cancellation in -r + G1 y, ~1e1 here) stays below 1e-4 of the largest component
+    n = 6
+    kernel = halfspace(n)
+    if not symmetric:
+        kernel[n - 1, n] *= 1.2
+    eng = engine_mod.Engine(kernel[None] / DT, DT, np.zeros(n * n), (n, n),
+                            SpringLaws.from_law(PowerLawSprings(5e8), n * n, 3e-4))  # fmt: skip
+    assert eng.symmetric == symmetric and eng.corr.shape[0] == 0
+    op, kept = eng._operator(), eng._kept()
+    rng = np.random.default_rng(5)
+    c = rng.uniform(1e-6, 5e-6, n * n)
+    members = rng.permutation(n * n)[:loaded]
+    for e in members:
+        assert engine_mod._add(op, kept, e, c[e])
+    r = rng.standard_normal(n * n) * 1e-6
+    d = np.empty(n * n)
+    engine_mod._kept_direction(op, kept, r, d)
+    idx = eng.kept[:loaded]
+    g1 = np.array(
+        [
+            [kernel[i // n - j // n + n - 1, i % n - j % n + n - 1] for j in range(n * n)]
+            for i in range(n * n)
+        ]
+    )
+    y = np.linalg.solve(np.diag(c[idx]) + g1[np.ix_(idx, idx)], r[idx])
+    direct = -r + g1[:, idx] @ y
+    assert np.allclose(d, direct, rtol=0, atol=1e-4 * np.abs(direct).max())
 
 
 _THREADS_SCRIPT = """

@@ -361,6 +361,11 @@ class Engine:
         block's far history (:func:`_history_partial`) is gathered on a second thread during
         the block's steps. The results do not depend on it (the same operations in the same
         order).
+    correction : bool
+        Keep the correction matrix ``C = G1[:, kept] A^-1`` (n x M) with the kept inverse, and
+        its float32 copy for the chord directions (the rolling loops shift it with their
+        window); without it (the engine's own steps) the directions come from a float32 copy
+        of ``A^-1`` (:func:`_kept_direction`) and no O(M n) updates are made.
     """
 
     def __init__(
@@ -380,6 +385,7 @@ class Engine:
         working_set: bool | None = None,
         history_chunk: int | None = None,
         threads: int | None = None,
+        correction: bool = False,
     ):
         g = np.asarray(g, dtype=float)
         ng, ny, nx = check_kernel(g, shape)
@@ -461,6 +467,7 @@ class Engine:
 
         # kept inverse on the contact set (of the working set's problem when there is one)
         self.dense_limit = int(dense_limit)
+        self.correction = bool(correction)
         # default: a working set, left for the whole grid at its first build on a grid of at
         # most 4096 elements if it would hold more than a third of them (there the dense
         # products over it cost more than the whole grid's FFT pairs)
@@ -507,8 +514,11 @@ class Engine:
         self.position = np.full(max(size, 1), -1, dtype=np.int64)
         self.diag = np.zeros(cap)  # 1/k at the last refresh (springs), 0 (rigid)
         self.ainv = np.zeros((cap, cap))
-        self.corr = np.zeros((cap, max(size, 1)))  # C^T, C = G1[:, kept] A^-1 (rows: kept)
-        self.corr32 = np.zeros((cap, max(size, 1)), dtype=np.float32)
+        # the correction matrix C^T (rows: kept), C = G1[:, kept] A^-1, and its float32 copy;
+        # without it 0 rows (the kernels skip its updates) and a float32 copy of A^-1
+        rows, width = (cap, max(size, 1)) if self.correction else (0, cap)
+        self.corr = np.zeros((rows, max(size, 1)))
+        self.corr32 = np.zeros((cap, width), dtype=np.float32)
         self.kstate[0] = 0
         self.kstate[1] = 2  # rebuild at the next iteration
         self.kstate[2] = 1
@@ -715,10 +725,12 @@ class Engine:
         diag[:n] = self.diag[:n]
         ainv = np.zeros((cap, cap))
         ainv[:n, :n] = self.ainv[:n, :n]
-        corr = np.zeros((cap, size))
-        corr[:n] = self.corr[:n]
-        self.kept, self.diag, self.ainv, self.corr = kept, diag, ainv, corr
-        self.corr32 = np.zeros((cap, size), dtype=np.float32)
+        if self.correction:
+            corr = np.zeros((cap, size))
+            corr[:n] = self.corr[:n]
+            self.corr = corr
+        self.kept, self.diag, self.ainv = kept, diag, ainv
+        self.corr32 = np.zeros((cap, size if self.correction else cap), dtype=np.float32)
         self.kstate[2] = 1
         self.capacity = cap
         return True
@@ -1525,11 +1537,13 @@ def _rebuild(op, kept_t, members, diag_values):  # pragma: no cover - compiled
         position[members[p]] = p
         diag[p] = diag_values[p]
     m = corr.shape[1]
-    gk = np.empty((n, m))  # G1[:, kept]^T
+    with_c = corr.shape[0] > 0  # a correction matrix C to keep (the rolling loops)
+    gk = np.empty((n if with_c else 0, m))  # G1[:, kept]^T
     column = np.empty(m)
     for q in range(n):
         _column(op, kept[q], column)
-        gk[q] = column
+        if with_c:
+            gk[q] = column
         for p in range(n):
             a[p, q] = column[kept[p]]
         a[q, q] += diag[q]
@@ -1543,7 +1557,8 @@ def _rebuild(op, kept_t, members, diag_values):  # pragma: no cover - compiled
         kstate[0] = 0
         return False
     ainv[:n, :n] = inv
-    corr[:n] = inv.T @ gk  # (G1_k A^-1)^T
+    if with_c:
+        corr[:n] = inv.T @ gk  # (G1_k A^-1)^T
     kstate[2] = 1
     return True
 
@@ -1590,6 +1605,13 @@ def _add(op, kept_t, e, c):  # pragma: no cover - compiled
         ainv[p, n] = -v[p] / s
         ainv[n, p] = -wt[p] / s
     ainv[n, n] = 1.0 / s
+    kept[n] = e
+    position[e] = n
+    diag[n] = c
+    kstate[0] = n + 1
+    kstate[2] = 1
+    if corr.shape[0] == 0:
+        return True
     # C' = [C + (G1_k v - g_e) wt / s, -(G1_k v - g_e) / s] with g_e = G1[:, e]
     h = np.zeros(m)  # (C u - g_e) / s, C u = G1_k A^-1 u = G1_k v
     for q in range(n):
@@ -1606,11 +1628,6 @@ def _add(op, kept_t, e, c):  # pragma: no cover - compiled
             row[i] += h[i] * f
     for i in range(m):
         corr[n, i] = -h[i]
-    kept[n] = e
-    position[e] = n
-    diag[n] = c
-    kstate[0] = n + 1
-    kstate[2] = 1
     return True
 
 
@@ -1628,8 +1645,9 @@ def _swap(kept_t, p, q):  # pragma: no cover - compiled
         ainv[i, p], ainv[i, q] = ainv[i, q], ainv[i, p]
     for j in range(n):
         ainv[p, j], ainv[q, j] = ainv[q, j], ainv[p, j]
-    for i in range(corr.shape[1]):
-        corr[p, i], corr[q, i] = corr[q, i], corr[p, i]
+    if corr.shape[0] > 0:
+        for i in range(corr.shape[1]):
+            corr[p, i], corr[q, i] = corr[q, i], corr[p, i]
 
 
 @numba.njit(cache=True)
@@ -1645,12 +1663,13 @@ def _remove(kept_t, e):  # pragma: no cover - compiled
         f = ainv[p, last] / b22
         for q in range(last):
             ainv[p, q] -= f * ainv[last, q]
-    lastrow = corr[last]
-    for q in range(last):
-        f = ainv[last, q] / b22
-        row = corr[q]
-        for i in range(corr.shape[1]):
-            row[i] -= f * lastrow[i]
+    if corr.shape[0] > 0:
+        lastrow = corr[last]
+        for q in range(last):
+            f = ainv[last, q] / b22
+            row = corr[q]
+            for i in range(corr.shape[1]):
+                row[i] -= f * lastrow[i]
     position[e] = -1
     kstate[0] = last
     kstate[2] = 1
@@ -1674,12 +1693,13 @@ def _rescale(op, kept_t, p, c):  # pragma: no cover - compiled
         ci = col[i] * f
         for j in range(n):
             ainv[i, j] -= ci * row[j]
-    crow = corr[p].copy()  # column p of C
-    for j in range(n):
-        fj = f * row[j]
-        target = corr[j]
-        for i in range(crow.size):
-            target[i] -= fj * crow[i]
+    if corr.shape[0] > 0:
+        crow = corr[p].copy()  # column p of C
+        for j in range(n):
+            fj = f * row[j]
+            target = corr[j]
+            for i in range(crow.size):
+                target[i] -= fj * crow[i]
     diag[p] = c
     kstate[2] = 1
     return True
@@ -1704,6 +1724,54 @@ def _direction(kept_t, r, out):  # pragma: no cover - compiled
             acc[i] += rq * row[i]
     for i in range(m):
         out[i] = acc[i] - r[i]
+
+
+@numba.njit(cache=True, fastmath=True)
+def _kept_direction(op, kept_t, r, out):  # pragma: no cover - compiled
+    """Chord direction ``dzeta = -r + G1[:, kept] y``, ``y = A^-1 r_kept``, without a
+    correction matrix: ``y`` from a float32 copy of the kept ``A^-1`` (it only steers; its lower
+    triangle when G1 is symmetric: n^2 / 2 entries streamed against the n M of C). When every
+    element is kept, ``G1 y = A y - diag(c) y = r - diag(c) y`` gives ``dzeta = -diag(c) y``
+    with no product (c the kept 1/k); else ``G1[:, kept] y`` is one product with G1."""
+    kept, position, diag, ainv, corr, corr32, kstate = kept_t
+    symmetric = op[1]
+    n = kstate[0]
+    m = r.size
+    if kstate[2] == 1:
+        for p in range(n):
+            for q in range(p + 1 if symmetric else n):
+                corr32[p, q] = ainv[p, q]
+        kstate[2] = 0
+    rk = np.empty(n, dtype=np.float32)  # float32 throughout: full-width SIMD
+    for q in range(n):
+        rk[q] = r[kept[q]]
+    y = np.zeros(n, dtype=np.float32)
+    if symmetric:
+        for p in range(n):  # y = S rk from the lower triangle, each entry read once
+            row = corr32[p]
+            rp = rk[p]
+            acc = np.float32(0.0)
+            for q in range(p):
+                acc += row[q] * rk[q]
+                y[q] += row[q] * rp
+            y[p] += acc + row[p] * rp
+    else:
+        for p in range(n):
+            row = corr32[p]
+            acc = np.float32(0.0)
+            for q in range(n):
+                acc += row[q] * rk[q]
+            y[p] = acc
+    if n == m:
+        for q in range(n):
+            out[kept[q]] = -diag[q] * y[q]
+        return
+    full = np.zeros(m)
+    for q in range(n):
+        full[kept[q]] = y[q]
+    _apply(op, full, out)
+    for i in range(m):
+        out[i] -= r[i]
 
 
 @numba.njit(cache=True)
@@ -2041,7 +2109,10 @@ def _springs_step(
                 fresh = full
             kstate[1] = 0
             changed = kstate[2] == 1  # the kept inverse changed since the last direction
-            _direction(kept_t, r, d)
+            if kept_t[4].shape[0] > 0:
+                _direction(kept_t, r, d)  # from the kept correction matrix (rolling loops)
+            else:
+                _kept_direction(op, kept_t, r, d)
             mixed = False
             if accel is not None:
                 if changed or not mix:
