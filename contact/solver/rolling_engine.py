@@ -322,7 +322,7 @@ def roll_compiled(
     # with the instantaneous kernel only (its history is not used)
     g1 = np.ascontiguousarray(np.asarray(instantaneous, float).transpose(0, 2, 1))
     eng = Engine(g1, dt, np.zeros(m), (window, ny), None, "rigid", tolerance, 60,
-                 "quadratic", block=1, dense_limit=dense_limit)  # fmt: skip
+                 "quadratic", block=1, dense_limit=dense_limit, correction=True)  # fmt: skip
     reach = (g.shape[2] - 1) // 2
     lags, travel = lag_cut(columns, window, reach, g.shape[0])
     hist, hist_keep = periodic_history(g[:lags], dt, ny, window, travel)
