@@ -491,3 +491,32 @@ def test_engine_threads_default_takes_a_second_thread_only_on_a_free_core(monkey
     for setting, expected in (("2", 2), ("1", 1), ("0", 1), ("many", 1)):
         monkeypatch.setenv("TYREROAD_ENGINE_THREADS", setting)
         assert threads.engine_threads() == expected, setting
+
+
+def test_compiled_predictor_chooses_the_orders_of_the_reference():
+    # the adaptive predictor's order choice (all six orders in one pass once usable,
+    # engine._order_errors_5) and its predictions against the readable Predictor over 60
+    # smooth-plus-noise steps: the order choice makes the same products and sums in the same
+    # order, so the same order at every step; the predictions differ from the reference's
+    # BLAS product only by rounding (1e-14 of the largest: 6 terms of binomial weights <= 20)
+    from tyreroad.contact.solver.drivers import Predictor
+
+    m = 50
+    rng = np.random.default_rng(11)
+    phase = rng.uniform(0, 2 * np.pi, m)
+    reference = Predictor(m, 5, adaptive=True)
+    weights = reference.weights.copy()
+    recent, pstate = np.zeros_like(reference.recent), np.array([0, 2], dtype=np.int64)
+    predicted = np.empty(m)
+    orders = set()
+    for step in range(60):
+        z = 1e-5 * np.sin(0.05 * step + phase) + 1e-9 * rng.standard_normal(m) * (step % 7 == 0)
+        if step:
+            engine_mod._predict(recent, weights, pstate, True, z, predicted)
+            expected = reference.predict()
+            assert np.allclose(predicted, expected, rtol=0, atol=1e-14 * np.abs(expected).max())
+        reference.push(z)
+        engine_mod._predictor_push(recent, weights, pstate, True, z)
+        assert pstate[1] == reference.order
+        orders.add(reference.order)
+    assert len(orders) >= 3  # the choice moves: the comparison is not of one fixed order

@@ -1739,8 +1739,10 @@ def _kept_direction(op, kept_t, r, out):  # pragma: no cover - compiled
     m = r.size
     if kstate[2] == 1:
         for p in range(n):
+            source = ainv[p]
+            target = corr32[p]
             for q in range(p + 1 if symmetric else n):
-                corr32[p, q] = ainv[p, q]
+                target[q] = source[q]
         kstate[2] = 0
     rk = np.empty(n, dtype=np.float32)  # float32 throughout: full-width SIMD
     for q in range(n):
@@ -1897,12 +1899,14 @@ def _newton_direction(op, stiff, r, out):  # pragma: no cover - compiled
     for a symmetric G1; deterministic, no LAPACK threads). Returns False if A is not
     positive definite."""
     m = r.size
-    n = 0
+    # np.int64, not a literal 0: a literal would compile a second specialisation of
+    # _cholesky and _cholesky_solve (Literal[int](0)) beside the int64 one
+    n = np.int64(0)
     for e in range(m):
         if stiff[e] > 0.0:
             n += 1
     members = np.empty(n, dtype=np.int64)
-    n = 0
+    n = np.int64(0)
     for e in range(m):
         if stiff[e] > 0.0:
             members[n] = e
@@ -1938,6 +1942,9 @@ def _newton_direction(op, stiff, r, out):  # pragma: no cover - compiled
 
 
 ANDERSON_DEPTH = 3  # secant pairs kept by the Anderson mixing of the chord iteration
+# _anderson_reset's flag as a typed bool (a literal True / False would compile one
+# specialisation each)
+_KEEP, _FORGET = np.bool_(True), np.bool_(False)
 
 
 def new_accel(size: int, depth: int = ANDERSON_DEPTH) -> tuple:
@@ -2077,9 +2084,11 @@ def _springs_step(
     escalated = 0  # 0: partial refresh next, 1: full refresh next
     mix = True  # Anderson-mix the chord direction (off for one retry after a failed mix)
     if accel is not None:
-        _anderson_reset(accel, True)
+        _anderson_reset(accel, _KEEP)
+    # the convergence test of the current iterate (each evaluation is tested once)
+    converged = _converged(r, force, stiff, tolerance, bscale)
     while True:
-        if _converged(r, force, stiff, tolerance, bscale):
+        if converged:
             return STATUS_CONVERGED, iterations, np.max(np.abs(r))
         if iterations >= max_iterations:
             return STATUS_FAILED, iterations, np.max(np.abs(r))
@@ -2093,7 +2102,7 @@ def _springs_step(
             # date as the set and the stiffnesses change); the kept inverse is dropped
             _forget_kept(kept_t)
             if accel is not None:
-                _anderson_reset(accel, False)
+                _anderson_reset(accel, _FORGET)
             if not _newton_direction(op, stiff, r, d):
                 return STATUS_FAILED, iterations, np.max(np.abs(r))
             fresh = True
@@ -2116,7 +2125,7 @@ def _springs_step(
             mixed = False
             if accel is not None:
                 if changed or not mix:
-                    _anderson_reset(accel, False)
+                    _anderson_reset(accel, _FORGET)
                 if mix:
                     _anderson(accel, zeta, d)
                     mixed = accel[4][0] > 0
@@ -2132,13 +2141,13 @@ def _springs_step(
             for e in range(m):
                 r_t[e] += trial[e] - b[e]
             norm_t = _norm2(r_t)
-            if norm_t <= (1.0 - 1e-4 * alpha) * norm or _converged(
-                r_t, f_t, k_t, tolerance, bscale
-            ):
+            converged = _converged(r_t, f_t, k_t, tolerance, bscale)
+            if converged or norm_t <= (1.0 - 1e-4 * alpha) * norm:
                 accepted = True
                 break
             alpha *= 0.5
         if not accepted:
+            converged = False  # the current iterate stays (it was not converged)
             if fresh:
                 return STATUS_FAILED, iterations, np.max(np.abs(r))
             if mixed:
@@ -2152,7 +2161,7 @@ def _springs_step(
         r[:] = r_t
         iterations += 1
         fresh = False
-        if norm_t > 0.25 * norm and not _converged(r, force, stiff, tolerance, bscale):
+        if norm_t > 0.25 * norm and not converged:
             # a poor contraction: refresh the kept stiffnesses (partial first, then full);
             # a mixed step may contract unevenly, so there only once it is the fourth
             if not mixed or iterations >= 8:
@@ -2283,13 +2292,55 @@ def _combine(recent, weights, p, out):  # pragma: no cover - compiled
                 out[e] += w * row[e]
 
 
+# vectorised, but neither reassociated nor contracted into FMAs: the guesses round as the
+# plain products and sums of _combine and the reference's order choice
+_NO_CONTRACT = _NO_REASSOC - {"contract"}
+
+
+@numba.njit(cache=True, fastmath=_NO_CONTRACT)
+def _order_errors_5(recent, weights, solved, errors):  # pragma: no cover - compiled
+    """``errors[p] = max |weights[p] @ recent - solved|`` for the six orders p = 0..5 of the
+    adaptive predictor in one vectorised pass over the elements. Order p's weights are nonzero
+    in its last p + 1 columns (:class:`Engine`); each guess adds them in column order from 0.0,
+    as :func:`_combine` does: the same values, so the same order is chosen."""
+    w = weights
+    e0 = e1 = e2 = e3 = e4 = e5 = 0.0
+    for e in range(solved.size):
+        r0, r1, r2 = recent[0, e], recent[1, e], recent[2, e]
+        r3, r4, r5 = recent[3, e], recent[4, e], recent[5, e]
+        s = solved[e]
+        z0 = 0.0 + w[0, 5] * r5
+        z1 = (0.0 + w[1, 4] * r4) + w[1, 5] * r5
+        z2 = ((0.0 + w[2, 3] * r3) + w[2, 4] * r4) + w[2, 5] * r5
+        z3 = (((0.0 + w[3, 2] * r2) + w[3, 3] * r3) + w[3, 4] * r4) + w[3, 5] * r5
+        z4 = ((((0.0 + w[4, 1] * r1) + w[4, 2] * r2) + w[4, 3] * r3) + w[4, 4] * r4) + w[4, 5] * r5
+        z5 = (0.0 + w[5, 0] * r0) + w[5, 1] * r1
+        z5 = (((z5 + w[5, 2] * r2) + w[5, 3] * r3) + w[5, 4] * r4) + w[5, 5] * r5
+        e0 = max(e0, abs(z0 - s))
+        e1 = max(e1, abs(z1 - s))
+        e2 = max(e2, abs(z2 - s))
+        e3 = max(e3, abs(z3 - s))
+        e4 = max(e4, abs(z4 - s))
+        e5 = max(e5, abs(z5 - s))
+    errors[0], errors[1], errors[2], errors[3], errors[4], errors[5] = e0, e1, e2, e3, e4, e5
+
+
 @numba.njit(cache=True)
 def _predictor_push(recent, weights, pstate, adaptive, solved):  # pragma: no cover - compiled
     """:meth:`Predictor.push`: choose the order that would have predicted ``solved`` best, then
     shift it into the recent compressions."""
     count = pstate[0]
     n = recent.shape[0]
-    if adaptive and count >= 2:
+    if adaptive and count >= n and n == 6:  # all six orders usable: one pass
+        errors = np.empty(6)
+        _order_errors_5(recent, weights, solved, errors)
+        best = np.inf
+        order = 0
+        for p in range(6):
+            if errors[p] < best:
+                best, order = errors[p], p
+        pstate[1] = order
+    elif adaptive and count >= 2:
         usable = min(count, n)
         best = np.inf
         order = 0
