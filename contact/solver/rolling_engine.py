@@ -160,6 +160,9 @@ WINDOW_LIMIT = 2048
 # largest contact set [elements] the coupled Newton of a loaded springs step factorises afresh
 # (a Cholesky of n^3 / 3 flops per iteration: ~0.4 ms at 192); beyond it the nested solve
 _COUPLED_LIMIT = 192
+# the engine's _springs_step takes its iteration limit as a typed value: a literal 60 types as
+# Literal[int](60), a specialisation of its own
+_SPRINGS_ITERATIONS = np.int64(60)
 # columns of the per-step output table
 _OUT = OUTPUT_COLUMNS
 
@@ -618,7 +621,7 @@ def _solve_at(rigid, law, op, kept_t, state, base, delta, tolerance, fresh, stat
         # the engine's _rigid_step (and its kernels) beside the engine's own int64 one
         status, its, _ = _rigid_step(op, kept_t, state, b, np.int64(100))
     else:
-        status, its, _ = _springs_step(law, op, kept_t, state, b, tolerance, 60)
+        status, its, _ = _springs_step(law, op, kept_t, state, b, tolerance, _SPRINGS_ITERATIONS)
     stats[0] += 1
     stats[1] += its
     return status
