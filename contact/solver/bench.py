@@ -20,8 +20,9 @@ steps/s of several runs, and for the engine:
 
 - the counted floor: flops and bytes per step (:func:`engine_cost`: the residual products with
   G1 (the loaded elements' columns, or an FFT pair when many are loaded), the directions (a
-  Cholesky factorisation on few loaded elements, else the float32 kept correction, 4 n M
-  bytes, Anderson-mixed), the law, the predictor, and the history term of
+  Cholesky factorisation on few loaded elements, else the lower triangle of a float32 kept
+  inverse, 2 n^2 bytes, and a G1 product unless every element is loaded, Anderson-mixed), the
+  law, the predictor, and the history term of
   :func:`~tyreroad.contact.solver.history.partitioned_cost`) against this machine's one-core
   throughput measured once (:func:`machine_rates`: a dense matrix product for the flop rate, a
   DAXPY over the history's working set and a DGEMV on a cache-resident matrix for bandwidths),
@@ -172,8 +173,9 @@ def engine_cost(
     loaded elements' dense columns, 2 n M flops and 8 n M bytes, when few are loaded, else an
     FFT pair on the padded grid), ``iterations`` directions (up to
     :data:`~tyreroad.contact.solver.engine._EXACT_LIMIT` loaded elements a Cholesky
-    factorisation, n^3 / 3 flops, plus one product; beyond, the float32 kept correction
-    C r_a: 2 n M flops, 4 n M bytes, and its Anderson mixing, ~40 M flops), the law sweeps
+    factorisation, n^3 / 3 flops, plus one product; beyond, ``A^-1 r_a`` from the lower
+    triangle of the float32 kept inverse: n^2 flops, 2 n^2 bytes, one product with G1 unless
+    every element is loaded, and the Anderson mixing, ~40 M flops), the law sweeps
     (~30 flops per element) and the history term of
     :func:`~tyreroad.contact.solver.history.partitioned_cost`. With a working set of
     ``working`` elements the Newton runs on it (M -> working) and one product on the whole
@@ -212,12 +214,16 @@ def engine_cost(
         direction_flops = iterations * (loaded**3 / 3.0 + 2.0 * loaded * size)
         direction_bytes = iterations * (8.0 * loaded**2 + 8.0 * loaded * size)
     else:
-        # the float32 kept correction, then the Anderson mixing of the chord direction
+        # the float32 kept inverse's lower triangle (engine._kept_direction), a product with
+        # G1 unless every element is loaded, then the Anderson mixing of the chord direction
         # (engine._anderson: the new pair, the normal equations and the update over
         # ANDERSON_DEPTH pairs, k (k + 1) + 2 k + 3 k + 4 flops and ~2 k + 4 vectors per element)
         k = ANDERSON_DEPTH
-        direction_flops = iterations * (2.0 * loaded * size + (k * (k + 1) + 5 * k + 4) * size)
-        direction_bytes = iterations * (4.0 * loaded * size + (2 * k + 4) * 8.0 * size)
+        direction_flops = iterations * (loaded**2 + (k * (k + 1) + 5 * k + 4) * size)
+        direction_bytes = iterations * (2.0 * loaded**2 + (2 * k + 4) * 8.0 * size)
+        if loaded < size:
+            direction_flops += iterations * product_flops
+            direction_bytes += iterations * product_bytes
     law = (iterations + 1) * 30.0 * size
     newton_flops = residual + direction_flops + law
     newton_bytes = (iterations + 1) * product_bytes + direction_bytes

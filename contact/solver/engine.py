@@ -1990,30 +1990,47 @@ def _anderson(accel, zeta, d):  # pragma: no cover - compiled
     dx, df, xp, fp, astate = accel
     depth, m = dx.shape
     count, slot = astate[0], astate[1]
-    if astate[2]:
-        for e in range(m):
+    pair = astate[2] == 1
+    for e in range(m):
+        if pair:
             dx[slot, e] = zeta[e] - xp[e]
             df[slot, e] = d[e] - fp[e]
-        slot = (slot + 1) % depth
-        count = min(count + 1, depth)
-    for e in range(m):
         xp[e] = zeta[e]
         fp[e] = d[e]
+    if pair:
+        slot = (slot + 1) % depth
+        count = min(count + 1, depth)
     astate[0], astate[1], astate[2] = count, slot, 1
     if count == 0:
         return
+    # the normal equations' entries in one pass over the elements: each is the same sum in
+    # the same order as a pass of its own, but the independent sums overlap (one pass per
+    # sum was bound by the latency of its chain of additions)
     h = np.zeros((count, count))
     g = np.zeros(count)
-    for i in range(count):
-        for j in range(i + 1):
-            acc = 0.0
-            for e in range(m):
-                acc += df[i, e] * df[j, e]
-            h[i, j] = acc
-        acc = 0.0
+    if count == 3:  # the default depth, full: the nine sums in registers
+        h00 = h10 = h11 = h20 = h21 = h22 = g0 = g1 = g2 = 0.0
         for e in range(m):
-            acc += df[i, e] * d[e]
-        g[i] = acc
+            a, b, c, de = df[0, e], df[1, e], df[2, e], d[e]
+            h00 += a * a
+            h10 += b * a
+            h11 += b * b
+            h20 += c * a
+            h21 += c * b
+            h22 += c * c
+            g0 += a * de
+            g1 += b * de
+            g2 += c * de
+        h[0, 0], h[1, 0], h[1, 1], h[2, 0], h[2, 1], h[2, 2] = h00, h10, h11, h20, h21, h22
+        g[0], g[1], g[2] = g0, g1, g2
+    else:
+        for e in range(m):
+            de = d[e]
+            for i in range(count):
+                dfi = df[i, e]
+                for j in range(i + 1):
+                    h[i, j] += dfi * df[j, e]
+                g[i] += dfi * de
     # Cholesky in the lower triangle; a dependent pair gets gamma = 0
     use = np.ones(count, dtype=np.bool_)
     for j in range(count):
