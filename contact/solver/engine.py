@@ -46,43 +46,58 @@ Springs step (eq. 32)
     ``zeta^{a+1} = zeta^a - f/(1 + k(zeta^a) g(1) dt)``, as eq. (21) says: the scalar form of
     this step, which the direction below reduces to for one element). With ``a`` the elements
     with k > 0 and ``A = diag(1/k_a) + G1_aa`` the direction is
-    ``dzeta = -r + C r_a``, ``C = G1[:, a] A^-1``. Two ways to get it, by the number n of
+    ``dzeta = -r + G1[:, a] y``, ``y = A^-1 r_a``. Two ways to get it, by the number n of
     loaded elements:
 
     - n <= :data:`_EXACT_LIMIT` (96) and G1 symmetric: the exact Newton direction, a fresh
       Cholesky factorisation of A every iteration (n^3 / 3 flops: ~20 us at n = 40) and one
-      product ``G1[:, a] y``. Quadratic convergence: 3.4 iterations per step on the partial
+      product ``G1[:, a] y``. Quadratic convergence: 3.35 iterations per step on the partial
       bench case against 9.2 for the chord below (which must also re-border or refresh its
       inverse at most steps as elements enter and leave).
-    - beyond: a chord iteration on a kept ``A^-1`` and ``C`` (stiffnesses of the last
-      refresh), updated in O(n^2) + O(M n) when an element enters (bordering) or leaves
-      (Schur complement downdate), refreshed (rank-one updates when at most n / 32
-      stiffnesses drifted by more than 1/8, else a full rebuild: 400 rank-one updates cost
-      ~10x a rebuild) when an iteration reduces ``|r|`` less than four-fold; the direction
-      uses a float32 copy of C (it only steers: the iterates converge to the same tolerance
-      on the exact residual). The chord directions are Anderson-mixed (:func:`_anderson`,
-      three secant pairs kept across steps while the kept inverse stays the same, reset
-      when it changes; a mixed direction the line search rejects is retried plain): the
-      chord alone contracts ~12-fold per iteration at 20 x 20 all active (the drift of the
-      kept stiffnesses), so the adaptive predictor's residual (~270 times the tolerance)
-      took 4.13 iterations; mixed, the first iteration of a step already gains ~180-fold
-      and a step takes 2.73. A mixed step may contract unevenly, so only from its eighth
-      iteration does a poor contraction trigger a refresh (else rebuilds ran at every ~30
-      steps, 2.5 ms each).
+    - beyond: a chord iteration on a kept ``A^-1`` (stiffnesses of the last refresh),
+      bordered in O(n^2) when an element enters, downdated (Schur complement) when one
+      leaves, refreshed (rank-one updates when at most n / 32 stiffnesses drifted by more
+      than 1/8, else a full rebuild) when an iteration reduces ``|r|`` less than four-fold.
+      ``y`` comes from a float32 copy of ``A^-1`` (it only steers: the iterates converge to
+      the same tolerance on the exact residual), its lower triangle when G1 is symmetric
+      (n^2 / 2 entries, 320 kB at n = 400; :func:`_kept_direction`). With every element
+      loaded, ``G1 y = A y - diag(c) y = r_a - diag(c) y`` (c the kept 1/k) makes the
+      direction ``-diag(c) y``, no product; else ``G1[:, a] y`` is one float64 product.
+      (The code before kept ``C = G1[:, a] A^-1``, n x M, with O(M n) work per change and
+      streamed its float32 copy, 640 kB at 400 elements, for ``-r + C r_a``, a difference
+      of two nearly equal terms there: 2.72 iterations per step at 20 x 20 all active
+      against 2.67 now. The rolling loops still keep C, ``Engine(correction=True)``: their
+      window shift moves its rows.) The chord directions are Anderson-mixed
+      (:func:`_anderson`, three secant pairs kept across steps while the kept inverse stays
+      the same, reset when it changes; a mixed direction the line search rejects is retried
+      plain): the chord alone contracts ~12-fold per iteration at 20 x 20 all active (the
+      drift of the kept stiffnesses), so the adaptive predictor's residual (~270 times the
+      tolerance) took 4.13 iterations; mixed, the first iteration of a step already gains
+      ~180-fold. A mixed step may contract unevenly, so only from its eighth iteration does
+      a poor contraction trigger a refresh (else rebuilds ran at every ~30 steps).
 
     The residual is evaluated in float64: the loaded elements' columns of G1 when few are
     loaded (dense columns on grids up to 1024 elements, else read from the kernel), else an
     FFT pair on the padded grid (at 20 x 20 all active 8 us against 24 us for the dense
     product, whose 1.3 MB also pushed the history out of L2; rounding ~1e-16 of ``|G1| |F|``,
     far below the tolerance). A backtracking line search on ``|r|_2`` (Armijo, c = 1e-4)
-    guards each step. Convergence: ``|r|_inf <= tol |b|_inf`` and ``|k r|_inf <= tol |F|_inf``
-    (floored at the rounding level), as the reference.
+    guards each step; the evaluation it accepts is the next iterate's residual (one law
+    sweep and one product per iteration). Convergence: ``|r|_inf <= tol |b|_inf`` and
+    ``|k r|_inf <= tol |F|_inf`` (floored at the rounding level), as the reference, tested
+    once per evaluation.
 
-Working set (springs, grids of more than 4096 elements by default)
+Working set (springs, by default)
     An element with ``b <= 0`` cannot be compressed when G1 >= 0 and F >= 0
     (``zeta = b - G1 F <= b``), so the Newton runs on a working set S of candidates (``b >
     -b_max / 2``, those in contact): dense ``G1_SS`` (|S| ~ 100-300 at the footprint against
-    M = 15,000), the laws of S, a kept inverse over S. After the solve one product on the
+    M = 15,000; 79 of 400 at 20 x 20 partial, 26 of them loaded), the laws of S, a kept
+    inverse over S, the predictor's order chosen on S. On a grid of at most 4096 elements
+    whose first working set would hold more than a third of it, the engine solves on the
+    whole grid instead (at 20 x 20 all active, S = all 400: its dense products cost more
+    than the FFT pairs, ~3,000 against ~5,000 steps/s measured); once built, a working set
+    stays. At 20 x 20 partial the working set is what takes the step from ~12,000 to
+    ~16,000 steps/s (below): law sweeps, products, convergence tests and the Newton's copies
+    over 79 elements instead of 400. After the solve one product on the
     whole grid gives ``zeta = b - G1 F`` outside S exactly; if any of them (or any ``b > 0``
     outside S) would touch, S is rebuilt in Python and the step solved again. With G1 >= 0
     (checked once: the half-space kernels) none can touch (``zeta <= b <= 0`` there), so
@@ -134,34 +149,26 @@ not gain from two threads in isolation (16 lags: 0.51-0.58 ms on two against 0.5
 one, 5 rounds at load 2: bandwidth-bound); it now sums the older lags once per sub-block of
 4 steps on the main thread (History), which needs no hand-over.
 
-Profile (where a step's time goes: timers inside the compiled loop, wall clock with the
-2-core machine at load ~9, so wall ~2x CPU time; the proportions are what count):
+Profile (where a step's time goes now: timers in the compiled loop reading the monotonic
+clock, ~20 ns a read, medians of 3 runs of 4,096 steps, load 3-4, so wall ~1.6x CPU time;
+the proportions are what count): 20 x 20 all active, 257 us wall (160 CPU): history 97
+(w 21, push with the flush amortised 76), the products with G1 (FFT pairs) 53 (the first
+residual's 14.5 and 2.71 line-search evaluations), the directions from the float32 kept
+inverse 54 (20 a call), the law sweeps 28 (7 a sweep), Anderson 6.4, the predictor's push
+5.2, refreshes of the kept inverse 3.9, convergence tests and norms 4.6, copies and set-up
+5.5. 20 x 20 partial (working set of 79), 127 us wall (78 CPU): history 76 (60 %), the
+exact-Newton directions 27 (8 an iteration, 3.35 iterations), the products 8.6, the law 6,
+the predictor 5.4, the rest ~4. Earlier versions (the two-level history, the chord with C,
+the whole grid at partial contact) spent 660 / 245 us wall at load ~9; the counts of the
+history's parts are in the notes below.
 
-- before (dd975f1): 20 x 20 all active ~660 us per step: 4.1 chord iterations each streaming
-  the dense G1 (1.3 MB) and the float32 C (0.64 MB), and a two-level history (block 65, time
-  FFTs of length 320 over all 840 spectral points, 4.3 MB of kernel spectra along time and a
-  4.3 MB ring of Ng + 65 steps) whose flushes evicted both from L2 (history 120 us even in
-  isolation). 20 x 20 partial ~245 us: 9.2 chord iterations per step with 0.2 rebuilds and 2.7
-  borderings of the kept inverse, history ~105 us. 150 x 100 ~100 ms: history 16 ms in
-  isolation; the kept inverse's O(M n) updates (6 rank-one refreshes a step, M = 15,000), the
-  n x M directions and full-grid products of every iteration; 1.3 GB resident.
-- after, 20 x 20 all active, 485 us wall (238 us CPU): history 43 (w) + 134 (push, the
-  delay-line flush amortised), kept-inverse directions 91, line search (law + FFT pair) 139,
-  predictor 17.
-- after, 20 x 20 partial, 277 us wall (150 us CPU): history 28 + 96, exact-Newton directions
-  95 (3.35 iterations), line search 21, predictor 8.
-- after, 150 x 100 partial, 11.0 ms wall (4.4 ms CPU): history 3.8 + 5.8 ms (memory-bound: the
-  direct part reads ~11 MB and the delay line ~12 MB per step), Newton on the working set
-  1.5 ms (2.7 iterations), predictor 0.06 ms.
-- next (Anderson-mixed chord, vectorised direct part; CPU time per step from timers that read
-  the process clock in the compiled loop, load 4-7): 20 x 20 all active ~190 us: history
-  ~20 (w) + ~45 (push) in the loop against 38 us in isolation (the flush streams the 7.7 MB
-  delay line and 3.5 MB of Q once per 32 steps: ~730 us, 630 of them the multiply-adds at the
-  L3 bandwidth), the first residual (law + FFT pair) ~18, 2.73 mixed chord iterations of
-  ~28 each (the float32 correction 12 us, the law 3.6 us, the FFT pair 8 us), predictor ~7.
-  20 x 20 partial ~100 us: history 12 + 44 (isolated 38), exact-Newton directions 26 (3.35
-  iterations), line search 16, predictor 7. 150 x 100: history 2.7 ms of ~3.7 ms in
-  isolation, the flush 47 ms per 32 steps (11 ms of it the time FFTs of 30,200 columns).
+Speed of the Newton side as now (the working set at small grids, the directions from the
+kept A^-1, the one-pass Anderson sums and predictor order) against the code before, one
+engine run of 4,096 steps (256 at 150 x 100) per fresh process, alternated in one shell,
+CPU-time medians of 7 (5), one thread, load 3.3-5.3: all active 6,733 against 5,815 steps/s
+(2.68 against 2.72 iterations), partial 14,054 against 9,760 (3.35 both), footprint 385
+against 387 (3.00 iterations both: the same); an earlier round at load ~1-3 (before the
+Anderson sums): 7,226 against 6,599 and 16,257 against 12,007.
 
 - then (the delay line's older terms gathered into a second far buffer, the outside
   compressions of a working set only when output; CPU time of parts in isolation at the
@@ -247,7 +254,7 @@ bytes streamed), and what was measured:
 - A longer partition with the sub-blocked direct part: L = 64 (sub-blocks of 8 or 16) counts
   6 % less (the delay line's A halves) but measured the same at 150 x 100 and 10 % slower at
   20 x 20 (:func:`~tyreroad.contact.solver.history.default_partition` keeps L = 32).
-- The Newton's iterations (2.73 per step all active) are set by the force criterion
+- The Newton's iterations (2.67 per step all active) are set by the force criterion
   ``|k r|_inf <= tol |F|_inf``: after the second iteration ``|r|_inf`` is already 0.05-0.15 of
   its bound at most steps. Measured and rejected: a linear-response start (the predicted
   compressions corrected by the kept inverse times the extrapolation error of b: 2.75
@@ -255,9 +262,12 @@ bytes streamed), and what was measured:
   least-squares extrapolation over 8-12 past steps (3.5-4.3 iterations), Anderson depths 2, 4,
   6, 8 (2.83, 2.67, 2.85, 3.02 iterations; 4 is within the noise of 3 in time). An exact Newton
   at 400 loaded elements (a Cholesky per iteration, 21 Mflop) costs ~5 steps' budget.
-- So the targets (10,000 / 15,000 / 500) are not reached on one core: per all-active step
-  the first residual (law + FFT pair) ~18 us, 2.7 iterations of ~28 us and the history's
-  ~40 us (quiet machine) leave ~125 us; partial ~100 us, half of it history; the footprint's
+- So the targets (10,000 / 15,000 / 500) are not all reached on one core. All active
+  (~140 us a step, load ~4): the history ~40 % of a step, the Newton's first residual and
+  2.67 iterations (an FFT pair, a law sweep and a float32 direction each, ~9 + 4.5 + 12 us
+  CPU-equivalent) the rest: 10,000 needs ~100 us, i.e. ~1 iteration fewer or a history of
+  ~15 us. Partial (~65-70 us, 14,000-16,000 steps/s measured, load 3-5) is at its target
+  when the history (60 % of it) gets no slower; its Newton is ~25 us. The footprint's
   history (~2.2 ms of ~2.4) streams ~25 MB per step as counted (the delay line's A and Q
   ~11.6 MB and the time FFTs' passes ~6 MB, the direct part 4.6 MB, the 2-D FFTs ~2 MB, at
   ~10 GB/s on one core). Two threads take the
