@@ -2092,6 +2092,8 @@ def _springs_step(
     force, zeta, stiff, closed, interval, _ = state
     kstate = kept_t[6]
     m = zeta.size
+    if m == 0:  # an empty working set (no candidate can touch): nothing to solve
+        return STATUS_CONVERGED, 0, 0.0
     evaluate_all(law, zeta, force, stiff, interval)
     r = np.empty(m)
     _apply(op, force, r)
