@@ -460,16 +460,8 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
         cy, cx = min(my, ny), min(mx, window)
         px = scipy.fft.next_fast_len(window + cx - 1, real=True)
         py = scipy.fft.next_fast_len(ny + cy - 1, real=True)
-        real = pyfftw.empty_aligned((px, py), dtype="float64")
-        spec = pyfftw.empty_aligned((px, py // 2 + 1), dtype="complex128")
-        plans = _Plans()
-        handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)], dtype=np.uint64)
         part = kernel[my - cy : my + cy - 1, mx - cx : mx + cx - 1]
-        grid = np.zeros((px, py))
-        oy = np.arange(-(cy - 1), cy) % py
-        ox = np.arange(-(cx - 1), cx) % px
-        grid[ox[:, None], oy[None, :]] = part.T
-        spectrum = scipy.fft.rfft2(grid) / (px * py)
+        real, spec, spectrum, handles, plans = _product_grid(part, px, py)
         side = 2 * _NEAR + 1
         near = np.zeros((side, side))  # offsets -R..R (receiver minus source), row, column
         ry, rx = min(_NEAR, cy - 1), min(_NEAR, cx - 1)
@@ -481,6 +473,23 @@ def window_products(kernels: list[np.ndarray], ny: int, window: int) -> tuple[tu
                       near))  # fmt: skip
         keep += [plans, real, spec]
     return tuple(grids), keep
+
+
+def _product_grid(part: np.ndarray, px: int, py: int) -> tuple:
+    """One product grid of ``px x py`` points (transposed: element ``ix * ny + iy`` at
+    ``real[ix, iy]``) for the kernel ``part`` [m N-1] on centred offsets (2 cy - 1, 2 cx - 1):
+    the FFTW-aligned arrays, the kernel's spectrum with the FFTW normalisation, the plan pair
+    (r2c, c2r) and their owner."""
+    cy, cx = (part.shape[0] + 1) // 2, (part.shape[1] + 1) // 2
+    real = pyfftw.empty_aligned((px, py), dtype="float64")
+    spec = pyfftw.empty_aligned((px, py // 2 + 1), dtype="complex128")
+    plans = _Plans()
+    handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)], dtype=np.uint64)
+    grid = np.zeros((px, py))
+    oy = np.arange(-(cy - 1), cy) % py
+    ox = np.arange(-(cx - 1), cx) % px
+    grid[ox[:, None], oy[None, :]] = part.T
+    return real, spec, scipy.fft.rfft2(grid) / (px * py), handles, plans
 
 
 def span_products(
@@ -547,17 +556,8 @@ def span_products(
                 if scipy.fft.next_fast_len(p, real=True) == p and p <= spacing * sizes[-1]:
                     sizes.append(p)
         part = kernel[my - cy : my + cy - 1, mx - cx : mx + cx - 1]
-        oy = np.arange(-(cy - 1), cy) % py
         for px in sorted(sizes):
-            real = pyfftw.empty_aligned((px, py), dtype="float64")
-            spec = pyfftw.empty_aligned((px, py // 2 + 1), dtype="complex128")
-            plans = _Plans()
-            handles = np.array([plans.r2c_2d(real, spec), plans.c2r_2d(spec, real)],
-                               dtype=np.uint64)  # fmt: skip
-            grid = np.zeros((px, py))
-            ox = np.arange(-(cx - 1), cx) % px
-            grid[ox[:, None], oy[None, :]] = part.T
-            spectrum = scipy.fft.rfft2(grid) / (px * py)
+            real, spec, spectrum, handles, plans = _product_grid(part, px, py)
             grids.append((real, spec, spectrum, handles, _EXECUTE, int(ny), int(px)))
             columns.append(px)
             keep += [plans, real, spec]
